@@ -1,0 +1,122 @@
+"""Uniform periodic grids and their Fourier wavenumbers.
+
+One convention everywhere (shared/design/conventions.md): x_i = i L / n,
+i = 0..n-1, axis 0 = x, `indexing="ij"`. The discrete Fourier transform of a
+field f on this grid is numpy's unnormalised one, F_k = sum_j f_j e^{-i k x_j},
+so that the Fourier coefficient of the paper's orthonormal basis psi (Eq. psi)
+is hat f = sqrt(V) F_k / N.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import numpy as np
+
+from .errors import GrainflowInputError
+from .validation import field_array, lengths_for
+
+
+def coordinates(lengths: Sequence[float], shape: Sequence[int]) -> list[np.ndarray]:
+    """1D coordinate arrays x_i = i L / n of a periodic grid."""
+    return [np.arange(n) * (L / n) for L, n in zip(lengths, shape)]
+
+
+def mesh(lengths: Sequence[float], shape: Sequence[int]) -> list[np.ndarray]:
+    """Full coordinate arrays (indexing="ij")."""
+    return np.meshgrid(*coordinates(lengths, shape), indexing="ij")
+
+
+def wavenumbers(lengths: Sequence[float], shape: Sequence[int], *, sparse: bool = True) -> list[np.ndarray]:
+    """Angular wavenumbers k = 2 pi alpha / L per axis, broadcastable to `shape`."""
+    ks = [2.0 * np.pi * np.fft.fftfreq(n, d=L / n) for L, n in zip(lengths, shape)]
+    return np.meshgrid(*ks, indexing="ij", sparse=sparse)
+
+
+def mode_indices(shape: Sequence[int]) -> list[np.ndarray]:
+    """Integer mode numbers alpha (signed) per axis, broadcastable to `shape`."""
+    return np.meshgrid(*[np.rint(np.fft.fftfreq(n, d=1.0 / n)).astype(int) for n in shape],
+                       indexing="ij", sparse=True)
+
+
+def sample_potential(W, lengths, shape=None, *, name: str = "W") -> np.ndarray:
+    """Potential values on the grid: `W` is an array, or a callable W(x, y[, z]) with `shape`."""
+    if callable(W):
+        if shape is None:
+            raise GrainflowInputError(f"{name} is a callable: pass shape=(nx, ny[, nz]) as well")
+        shape = tuple(int(n) for n in shape)
+        if len(shape) not in (2, 3) or min(shape) < 2:
+            raise GrainflowInputError(f"shape must be 2 or 3 integers >= 2, got {shape}")
+        L = lengths_for("lengths", lengths, len(shape))
+        values = W(*mesh(L, shape))
+        values = np.broadcast_to(np.asarray(values, dtype=float), shape)
+        return field_array(f"{name}(x, ...)", values)
+    arr = field_array(name, W)
+    if shape is not None and tuple(shape) != arr.shape:
+        raise GrainflowInputError(f"shape={tuple(shape)} does not match {name}.shape={arr.shape}")
+    lengths_for("lengths", lengths, arr.ndim)
+    return arr
+
+
+def spectral_tail_fraction(values: np.ndarray, fraction: float = 1.0 / 3.0) -> float:
+    """Share of the (mean-free) spectral energy of `values` in the outer band of
+    modes, |alpha_i| > (1 - fraction) * n_i / 2 along any axis (the outer
+    `fraction` of the resolved index range): a resolution measure, 0 for a
+    field well resolved by the grid."""
+    F = np.fft.fftn(values)
+    F.flat[0] = 0.0
+    power = np.abs(F) ** 2
+    total = power.sum()
+    if total == 0.0:
+        return 0.0
+    outer = np.zeros(values.shape, dtype=bool)
+    for axis, alpha in enumerate(mode_indices(values.shape)):
+        n = values.shape[axis]
+        outer = outer | (np.abs(alpha) > (1.0 - fraction) * n / 2.0)
+    return float(power[outer].sum() / total)
+
+
+def pad_spectrum(F: np.ndarray, shape: Sequence[int]) -> np.ndarray:
+    """Embed the unnormalised DFT `F` of a grid into a larger grid of `shape`,
+    so that ifftn of the result (times prod(shape)/F.size) is the trigonometric
+    interpolant of the original samples. An even grid's Nyquist coefficient is
+    split equally between +n/2 and -n/2, which keeps the interpolant real."""
+    out = F
+    for axis, m in enumerate(shape):
+        n = out.shape[axis]
+        if m < n:
+            raise ValueError("pad_spectrum only enlarges")
+        src = np.moveaxis(out, axis, 0)
+        dst = np.zeros((m,) + src.shape[1:], dtype=complex)
+        h = n // 2
+        if n % 2 == 0:
+            dst[:h] = src[:h]
+            if n - h - 1 > 0:
+                dst[m - (n - h - 1):] = src[h + 1:]
+            dst[h] += 0.5 * src[h]
+            dst[m - h] += 0.5 * src[h]
+        else:
+            dst[: h + 1] = src[: h + 1]
+            dst[m - h:] = src[h + 1:]
+        out = np.moveaxis(dst, 0, axis)
+    return out
+
+
+def fold_spectrum(F: np.ndarray, shape: Sequence[int]) -> np.ndarray:
+    """Unnormalised DFT on a coarse grid of `shape` of the band-limited field
+    whose DFT on a finer grid is `F`: sampling the field at the coarse points
+    folds (aliases) every fine mode onto its residue modulo n. Exact."""
+    out = F
+    for axis, n in enumerate(shape):
+        m = out.shape[axis]
+        signed = np.rint(np.fft.fftfreq(m, d=1.0 / m)).astype(int)
+        src = np.moveaxis(out, axis, 0)
+        dst = np.zeros((n,) + src.shape[1:], dtype=complex)
+        np.add.at(dst, signed % n, src)
+        out = np.moveaxis(dst, 0, axis)
+    return out
+
+
+def evaluate_on(func: Callable, lengths, shape) -> np.ndarray:
+    """Evaluate func(x, y[, z]) on the periodic grid."""
+    return np.asarray(func(*mesh(lengths, shape)), dtype=float)

@@ -1,0 +1,1 @@
+"""Theory of the weakly perturbed granular fluid (no simulation imports here)."""

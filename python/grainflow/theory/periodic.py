@@ -1,0 +1,314 @@
+"""Perturbative theory of the granular fluid on a periodic box (2D and 3D).
+
+Supplemental Material, section "Solving the perturbative equations in a
+bounded domain". To leading order in a weak potential W:
+
+    xi^2 lap rho - rho = gamma W                        # Eq. (heatlin)
+    div u = 0,  eta0 lap (curl u) = grad rho x grad W   # Eqs. (divu), (flowlin)
+
+In Fourier space rho_k = -gamma W_k / (1 + xi^2 k^2) (Eq. rhonm); in 2D the
+baroclinic source B = e_z.(grad rho x grad W)/eta0 (Eq. Bsource) gives the
+vorticity omega_k = -B_k/k^2 (Eq. omeganm), the stream function
+S_k = -omega_k/k^2 (Eq. Snm) and u = e_z x grad S (Eqs. stream, unm). In 3D
+the vector form gives u_k = -i k x F_k / (eta0 k^4) with F = grad rho x grad W,
+divergence-free by construction.
+
+Exactness. B is a product of two fields; the product is formed on a grid of
+at least 2n+1 points per axis (`dealias=True`), which represents every mode
+of the product of two trigonometric interpolants of the input samples. So for
+a W band-limited on its grid the flow, the kinetic energy (Eq. totalK) and
+u_kin (Eq. ukin) are exact to round-off; the returned fields are the exact
+band-limited fields sampled at the original grid points (by spectral
+folding). `dealias=False` forms the product on the input grid (aliased).
+
+Note on the paper: its Eq. (Bnm) writes the mode coupling as
+nu(alpha-nu) - mu(beta-mu); the cross product e_z.(grad rho x grad W) gives
+[nu(beta-mu) - mu(alpha-nu)] / (Lx Ly) instead. The closed forms Eqs.
+(ukinpart), (upart) agree with the corrected coupling (and with this solver).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import scipy.fft as sfft
+import xarray as xr
+
+from .. import __version__
+from ..errors import GrainflowInputError, ResolutionWarning
+from ..grids import (coordinates, fold_spectrum, pad_spectrum, sample_potential,
+                     spectral_tail_fraction, wavenumbers)
+from ..validation import finite, lengths_for, positive
+from .state import coerce_state
+
+#: Warn when more than this share of W's spectral energy sits in the outer third of its modes.
+TAIL_WARNING_THRESHOLD = 1e-6
+
+_AXES = ("x", "y", "z")
+
+
+def _resolve_parameters(xi, gamma, eta0, state):
+    """(xi, gamma, eta0, state) with the state's values taking precedence."""
+    if state is not None:
+        state = coerce_state(state)
+        if xi is not None or gamma is not None:
+            raise GrainflowInputError(
+                "pass either state= (xi and gamma are then computed from it, Eqs. corr, gamma) "
+                "or xi= and gamma=, not both"
+            )
+        xi, gamma = state.xi, state.gamma
+        eta0 = state.eta0 if eta0 is None else eta0
+    missing = [n for n, v in (("xi", xi), ("gamma", gamma), ("eta0", eta0)) if v is None]
+    if missing:
+        raise GrainflowInputError(f"missing {', '.join(missing)} (or pass state=)")
+    return positive("xi", xi), finite("gamma", gamma), positive("eta0", eta0), state
+
+
+def _check_resolution(W: np.ndarray) -> float:
+    tail = spectral_tail_fraction(W)
+    if tail > TAIL_WARNING_THRESHOLD:
+        warnings.warn(
+            f"W is not resolved by its {W.shape} grid: {tail:.2e} of its spectral energy lies "
+            "in the outer third of the resolved modes; refine the grid (nx, ny[, nz])",
+            ResolutionWarning,
+            stacklevel=3,
+        )
+    return tail
+
+
+def product_grid_shape(shape: Sequence[int]) -> tuple[int, ...]:
+    """Grid on which products of two fields of `shape` are alias-free:
+    at least 2n+1 points per axis, rounded up to a fast FFT length."""
+    return tuple(sfft.next_fast_len(2 * n + 1) for n in shape)
+
+
+def solve(
+    W,
+    lengths: Sequence[float],
+    *,
+    xi: float | None = None,
+    gamma: float | None = None,
+    eta0: float | None = None,
+    state=None,
+    dealias: bool = True,
+    shape: Sequence[int] | None = None,
+) -> xr.Dataset:
+    """Density, heat potential and flow induced by a weak potential on a periodic box.
+
+    Implements Eqs. (heatlin), (rhonm), (Bsource), (omeganm), (Snm), (unm),
+    (totalK), (ukin); in 3D the vector form of Eq. (flowlin).
+
+    Parameters
+    ----------
+    W : ndarray (nx, ny) or (nx, ny, nz), or callable W(x, y[, z]) with `shape`
+        Potential energy on the grid x_i = i Lx/nx (axis 0 = x).
+    lengths : (Lx, Ly[, Lz])
+    xi, gamma, eta0 : screening length (Eq. corr), factor (Eq. gamma), viscosity.
+    state : optional reference state (`HomogeneousState`, mapping or object
+        with n0, T0, p_n, p_T, G_n, G_T, eta0, kappa0, mu0, m): xi and gamma are
+        then computed from it and `n1`, `T1` are returned as well.
+    dealias : form the baroclinic product alias-free (exact for band-limited W).
+
+    Returns
+    -------
+    xarray.Dataset with `W`, `rho`, `B` (baroclinic source; 3D: `Bx`, `By`, `Bz`),
+    `omega` (2D; 3D: `omega_x`, `omega_y`, `omega_z`), `stream` (2D), `ux`,
+    `uy` (`uz`), optionally `n1`, `T1`; attrs `u_kin`, `K_over_m_n0`, and
+    every parameter.
+    """
+    W_arr = sample_potential(W, lengths, shape)
+    dim = W_arr.ndim
+    L = lengths_for("lengths", lengths, dim)
+    xi, gamma, eta0, state = _resolve_parameters(xi, gamma, eta0, state)
+    tail = _check_resolution(W_arr)
+
+    n_shape = W_arr.shape
+    m_shape = product_grid_shape(n_shape) if dealias else n_shape
+    N, M = math.prod(n_shape), math.prod(m_shape)
+
+    W_hat = sfft.fftn(W_arr)
+    W_hat_m = pad_spectrum(W_hat, m_shape) * (M / N) if dealias else W_hat
+    k = wavenumbers(L, m_shape)
+    k2 = sum(ki**2 for ki in k)
+
+    rho_hat_m = -gamma * W_hat_m / (1.0 + xi**2 * k2)  # Eq. (rhonm)
+
+    def grad(F_hat):
+        return [sfft.ifftn(1j * ki * F_hat).real for ki in k]
+
+    grad_rho, grad_W = grad(rho_hat_m), grad(W_hat_m)
+    if dim == 2:
+        # Eq. (Bsource): B = e_z.(grad rho x grad W) / eta0
+        F = [grad_rho[0] * grad_W[1] - grad_rho[1] * grad_W[0]]
+    else:
+        F = list(np.cross(np.stack(grad_rho, -1), np.stack(grad_W, -1)).transpose(3, 0, 1, 2))
+    F_hat = [sfft.fftn(f) / eta0 for f in F]  # source of eta0 lap(curl u) = F
+
+    with np.errstate(divide="ignore", invalid="ignore"):
+        inv_k2 = np.where(k2 > 0.0, 1.0 / k2, 0.0)
+    if dim == 2:
+        omega_hat = -F_hat[0] * inv_k2   # Eq. (omeganm)
+        S_hat = -omega_hat * inv_k2      # Eq. (Snm)
+        u_hat = [-1j * k[1] * S_hat, 1j * k[0] * S_hat]  # Eq. (unm)
+        vort_hat = [omega_hat]
+    else:
+        # u_k = i k x Omega_k / k^2 with Omega_k = -F_k/(eta0 k^2); the curl makes u
+        # divergence-free to round-off even where F is not exactly transverse.
+        Om = [-f * inv_k2 for f in F_hat]
+        u_hat = [1j * (k[1] * Om[2] - k[2] * Om[1]) * inv_k2,
+                 1j * (k[2] * Om[0] - k[0] * Om[2]) * inv_k2,
+                 1j * (k[0] * Om[1] - k[1] * Om[0]) * inv_k2]
+        vort_hat = [1j * (k[1] * u_hat[2] - k[2] * u_hat[1]),
+                    1j * (k[2] * u_hat[0] - k[0] * u_hat[2]),
+                    1j * (k[0] * u_hat[1] - k[1] * u_hat[0])]
+
+    volume = math.prod(L)
+    mean_u2 = sum(float(np.sum(np.abs(c) ** 2)) for c in u_hat) / M**2  # Parseval
+    K_over_m_n0 = 0.5 * volume * mean_u2  # Eq. (totalK)
+    u_kin = math.sqrt(mean_u2)            # Eq. (ukin): sqrt(2K/(m N)), N = n0 V
+
+    def sample(F_hat_m):
+        """Exact values at the input grid points of the field with spectrum F_hat_m."""
+        if dealias:
+            F_hat_m = fold_spectrum(F_hat_m, n_shape) * (N / M)
+        return sfft.ifftn(F_hat_m).real
+
+    coords = {ax: (ax, c, {"units": "sigma", "long_name": f"{ax} (box corner at 0)"})
+              for ax, c in zip(_AXES, coordinates(L, n_shape))}
+    dims = _AXES[:dim]
+    data = {
+        "W": (dims, W_arr, {"long_name": "external potential energy W", "equation": "input"}),
+        "rho": (dims, sample(rho_hat_m), {"long_name": "heat potential rho", "equation": "Eq. (rhonm)"}),
+    }
+    if dim == 2:
+        data["B"] = (dims, sample(F_hat[0]), {"long_name": "baroclinic source e_z.(grad rho x grad W)/eta0",
+                                              "equation": "Eq. (Bsource)"})
+        data["omega"] = (dims, sample(vort_hat[0]), {"long_name": "vorticity", "equation": "Eq. (omeganm)"})
+        data["stream"] = (dims, sample(S_hat), {"long_name": "stream function S, u = e_z x grad S",
+                                                "equation": "Eq. (Snm)"})
+    else:
+        for ax, f in zip(_AXES, F_hat):
+            data[f"B{ax}"] = (dims, sample(f), {"long_name": f"(grad rho x grad W)_{ax}/eta0",
+                                                "equation": "Eq. (flowlin)"})
+        for ax, f in zip(_AXES, vort_hat):
+            data[f"omega_{ax}"] = (dims, sample(f), {"long_name": f"vorticity component {ax}"})
+    for ax, f in zip(_AXES, u_hat):
+        data[f"u{ax}"] = (dims, sample(f), {"long_name": f"flow velocity {ax}", "equation": "Eq. (unm)"})
+
+    attrs = {
+        "title": "grainflow perturbative flow on a periodic box",
+        "grainflow_version": __version__,
+        "dim": dim,
+        "lengths": list(L),
+        "xi": xi,
+        "gamma": gamma,
+        "eta0": eta0,
+        "dealias": int(bool(dealias)),
+        "product_grid": list(m_shape),
+        "u_kin": u_kin,
+        "K_over_m_n0": K_over_m_n0,
+        "W_spectral_tail": tail,
+        "units": "lengths in sigma; W in energy units; u in length/time of the inputs",
+        "equations": "heatlin, rhonm, Bsource, omeganm, Snm, unm, totalK, ukin",
+    }
+    if state is not None:
+        # Eqs. (rhodef), (hydrostatic1). The additive constant of W is fixed so
+        # that the number of grains is unchanged, <n1> = 0 (then also <T1> = 0).
+        Wp = W_arr - W_arr.mean()
+        rho_p = data["rho"][1] - data["rho"][1].mean()
+        n1 = rho_p - state.rho_shift * Wp
+        T1 = -(state.n0 * Wp + state.p_n * n1) / state.p_T
+        data["n1"] = (dims, n1, {"long_name": "first-order density n^(1)", "equation": "Eq. (rhodef)"})
+        data["T1"] = (dims, T1, {"long_name": "first-order temperature T^(1)",
+                                 "equation": "Eq. (hydrostatic1)"})
+        attrs.update({f"state_{k}": v for k, v in state.as_dict().items()})
+    return xr.Dataset(data, coords=coords, attrs=attrs)
+
+
+# --- the paper's two-mode potential -------------------------------------------------
+
+def two_mode_potential(lengths: Sequence[float], W0: float = 1.0) -> Callable:
+    """W(x, y) = -W0 [cos(2 pi x/Lx) + cos(2 pi y/Ly)], Eq. (Wpart) (box corner at 0)."""
+    Lx, Ly = lengths_for("lengths", lengths, 2)
+    W0 = finite("W0", W0)
+
+    def W(x, y):
+        return -W0 * (np.cos(2.0 * np.pi * x / Lx) + np.cos(2.0 * np.pi * y / Ly))
+
+    return W
+
+
+def two_mode_ukin(Lx: float, Ly: float, xi: float, gamma: float, eta0: float, W0: float = 1.0) -> float:
+    """Closed form of u_kin for the two-mode potential, Eq. (ukinpart)."""
+    Lx, Ly, xi, eta0 = (positive(n, v) for n, v in (("Lx", Lx), ("Ly", Ly), ("xi", xi), ("eta0", eta0)))
+    gamma, W0 = finite("gamma", gamma), finite("W0", W0)
+    return (math.pi * abs(gamma) * W0**2 / eta0 * xi**2 * abs(Lx**2 - Ly**2)
+            / ((Lx**2 + Ly**2) ** 1.5 * (1 + (2 * math.pi * xi / Lx) ** 2)
+               * (1 + (2 * math.pi * xi / Ly) ** 2)))
+
+
+def two_mode_flow(x, y, Lx: float, Ly: float, xi: float, gamma: float, eta0: float,
+                  W0: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+    """Closed form of the flow (ux, uy) for the two-mode potential, Eq. (upart)."""
+    ukin = two_mode_ukin(Lx, Ly, xi, gamma, eta0, W0)
+    pref = 2.0 * np.sign(gamma) * np.sign(Lx**2 - Ly**2) / math.hypot(Lx, Ly) * ukin
+    ax, ay = 2.0 * np.pi * np.asarray(x) / Lx, 2.0 * np.pi * np.asarray(y) / Ly
+    return pref * Lx * np.sin(ax) * np.cos(ay), -pref * Ly * np.cos(ax) * np.sin(ay)
+
+
+# --- scans ---------------------------------------------------------------------------
+
+def scan_xi(W, lengths, xis: Sequence[float], *, gamma: float = 1.0, eta0: float = 1.0,
+            shape=None, dealias: bool = True, progress: Callable | None = None) -> xr.Dataset:
+    """u_kin versus xi at fixed W and box (Fig. A, right)."""
+    xis = np.asarray(xis, dtype=float)
+    if xis.ndim != 1 or xis.size < 2:
+        raise GrainflowInputError("xis must be a 1D sequence of at least two values")
+    for i, v in enumerate(xis):
+        positive(f"xis[{i}]", v)
+    W_arr = sample_potential(W, lengths, shape)
+    u = np.empty_like(xis)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ResolutionWarning)  # checked once below
+        for i, xi in enumerate(xis):
+            u[i] = solve(W_arr, lengths, xi=xi, gamma=gamma, eta0=eta0, dealias=dealias).attrs["u_kin"]
+            if progress is not None:
+                progress()
+    _check_resolution(W_arr)
+    return xr.Dataset(
+        {"u_kin": ("xi", u, {"long_name": "u_kin", "equation": "Eq. (ukin)"})},
+        coords={"xi": ("xi", xis, {"units": "sigma", "long_name": "screening length xi"})},
+        attrs={"grainflow_version": __version__, "lengths": list(lengths_for("lengths", lengths)),
+               "gamma": float(gamma), "eta0": float(eta0), "shape": list(W_arr.shape)},
+    )
+
+
+def scan_aspect_ratio(ratios: Sequence[float], *, ly: float = 30.0, xi: float, gamma: float = 1.0,
+                      eta0: float = 1.0, W0: float = 1.0, points_per_length: float = 1.0,
+                      progress: Callable | None = None) -> xr.Dataset:
+    """u_kin of the two-mode potential versus Lx/Ly at fixed Ly (Fig. 1, top, theory):
+    the spectral solver and the closed form Eq. (ukinpart) side by side."""
+    ratios = np.asarray(ratios, dtype=float)
+    for i, r in enumerate(ratios):
+        positive(f"ratios[{i}]", r)
+    ly = positive("ly", ly)
+    spectral, closed = np.empty_like(ratios), np.empty_like(ratios)
+    for i, r in enumerate(ratios):
+        lx = r * ly
+        # The two-mode W is band-limited: a modest grid is exact; keep >= 8 points.
+        shape = (max(8, int(round(points_per_length * 8))), 8)
+        ds = solve(two_mode_potential((lx, ly), W0), (lx, ly), shape=shape, xi=xi, gamma=gamma, eta0=eta0)
+        spectral[i] = ds.attrs["u_kin"]
+        closed[i] = two_mode_ukin(lx, ly, xi, gamma, eta0, W0)
+        if progress is not None:
+            progress()
+    return xr.Dataset(
+        {"u_kin": ("aspect_ratio", spectral, {"long_name": "u_kin (spectral solver)"}),
+         "u_kin_closed_form": ("aspect_ratio", closed, {"equation": "Eq. (ukinpart)"})},
+        coords={"aspect_ratio": ("aspect_ratio", ratios, {"long_name": "Lx/Ly"})},
+        attrs={"grainflow_version": __version__, "ly": ly, "xi": float(xi), "gamma": float(gamma),
+               "eta0": float(eta0), "W0": float(W0)},
+    )
