@@ -1,0 +1,295 @@
+"""Command-line interface: `grainflow SUBCOMMAND --help`.
+
+Every subcommand that computes numbers accepts `--json` (one JSON object on
+stdout, nothing else) and `--out FILE.nc` (an xarray Dataset as NetCDF with
+coordinates, units and all parameters in its attributes).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+import time
+import warnings
+from enum import Enum
+from pathlib import Path
+from typing import Annotated, Optional
+
+import numpy as np
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from . import __version__
+from .errors import GrainflowInputError, GrainflowWarning
+
+app = typer.Typer(
+    name="grainflow",
+    help="Granular fluids in external potentials: perturbative theory, kinetic theory, phoresis, MD.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+periodic_app = typer.Typer(help="Perturbative flow on a periodic box (Supplemental Material, bounded domain).",
+                           invoke_without_command=True)
+app.add_typer(periodic_app, name="periodic")
+
+console = Console(stderr=True)
+
+
+class PotentialName(str, Enum):
+    two_mode = "two-mode"
+
+
+class ScanParameter(str, Enum):
+    xi = "xi"
+    aspect = "aspect"
+
+
+def _fail(message: str) -> None:
+    console.print(f"[bold red]error:[/] {message}")
+    raise typer.Exit(code=2)
+
+
+def _emit(result: dict, as_json: bool, title: str) -> None:
+    if as_json:
+        sys.stdout.write(json.dumps(result, default=float) + "\n")
+        return
+    table = Table(title=title, show_header=False)
+    for key, value in result.items():
+        if isinstance(value, float):
+            value = f"{value:.6g}"
+        elif isinstance(value, list) and len(value) > 8:
+            value = f"[{len(value)} values]"
+        table.add_row(key, str(value))
+    Console().print(table)
+
+
+def _run(func):
+    """Turn input errors into a one-line message and route warnings to stderr."""
+    try:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always", GrainflowWarning)
+            out = func()
+        for w in caught:
+            console.print(f"[yellow]warning:[/] {w.message}")
+        return out
+    except GrainflowInputError as exc:
+        _fail(str(exc))
+
+
+def _potential_values(potential, potential_file, lengths, shape, w0):
+    """(W array, lengths, is_two_mode) from the CLI potential options."""
+    from .grids import sample_potential
+    from .io import load_potential
+    from .theory.periodic import two_mode_potential
+
+    if potential_file is not None:
+        values, file_lengths = load_potential(potential_file)
+        if lengths is None:
+            if file_lengths is None:
+                raise GrainflowInputError("give --lx and --ly (and --lz) for a .npy potential file")
+            lengths = file_lengths
+        return w0 * np.asarray(values, dtype=float), tuple(lengths), False
+    if lengths is None or len(lengths) != 2:
+        raise GrainflowInputError("the two-mode potential needs --lx and --ly (2D)")
+    return sample_potential(two_mode_potential(lengths, w0), lengths, shape), tuple(lengths), True
+
+
+def _lengths(lx, ly, lz):
+    if lx is None and ly is None:
+        return None
+    if lx is None or ly is None:
+        raise GrainflowInputError("give both --lx and --ly")
+    return (lx, ly) if lz is None else (lx, ly, lz)
+
+
+LX = Annotated[Optional[float], typer.Option("--lx", help="box length Lx (sigma)")]
+LY = Annotated[Optional[float], typer.Option("--ly", help="box length Ly (sigma)")]
+LZ = Annotated[Optional[float], typer.Option("--lz", help="box length Lz (3D potential files)")]
+JSON = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
+OUT = Annotated[Optional[Path], typer.Option("--out", help="write the result as NetCDF")]
+PLOT = Annotated[Optional[Path], typer.Option("--plot", help="write a figure (PNG or PDF)")]
+
+
+@periodic_app.callback()
+def periodic(
+    ctx: typer.Context,
+    lx: LX = 120.0,
+    ly: LY = 30.0,
+    lz: LZ = None,
+    nx: Annotated[int, typer.Option(help="grid points along x")] = 128,
+    ny: Annotated[int, typer.Option(help="grid points along y")] = 64,
+    xi: Annotated[float, typer.Option(help="screening length xi, Eq. (corr)")] = 3.0,
+    gamma: Annotated[float, typer.Option(help="factor gamma, Eq. (gamma)")] = 1.0,
+    eta0: Annotated[float, typer.Option(help="shear viscosity eta0")] = 1.0,
+    w0: Annotated[float, typer.Option(help="potential amplitude W0 (scales a potential file too)")] = 1.0,
+    potential: Annotated[PotentialName, typer.Option(help="named potential")] = PotentialName.two_mode,
+    potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc (variable W)")] = None,
+    no_dealias: Annotated[bool, typer.Option("--no-dealias", help="form the baroclinic product on the input grid")] = False,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """Solve Eqs. (heatlin)-(flowlin) on a periodic box; print u_kin and K/(m n0)."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from .theory.periodic import solve, two_mode_ukin
+
+    def work():
+        W, L, two_mode = _potential_values(potential, potential_file,
+                                           _lengths(lx, ly, lz), (nx, ny), w0)
+        ds = solve(W, L, xi=xi, gamma=gamma, eta0=eta0, dealias=not no_dealias)
+        result = {"u_kin": ds.attrs["u_kin"], "K_over_m_n0": ds.attrs["K_over_m_n0"]}
+        if two_mode:
+            result["u_kin_closed_form"] = two_mode_ukin(L[0], L[1], xi, gamma, eta0, w0)
+            ds.attrs["u_kin_closed_form"] = result["u_kin_closed_form"]
+            ds.attrs["potential"] = "two-mode"
+            ds.attrs["W0"] = w0
+        if out is not None:
+            from .io import write_netcdf
+            write_netcdf(ds, out)
+            result["out"] = str(out)
+        if plot is not None:
+            if ds.attrs["dim"] != 2:
+                raise GrainflowInputError("--plot draws 2D flows only")
+            from .plotting import plot_flow
+            plot_flow(ds, plot)
+            result["plot"] = str(plot)
+        return result
+
+    _emit(_run(work), as_json, "periodic perturbative flow")
+
+
+@periodic_app.command("scan")
+def periodic_scan(
+    param: Annotated[ScanParameter, typer.Option(help="scan xi (Fig. A right) or Lx/Ly (Fig. 1 top)")] = ScanParameter.xi,
+    start: Annotated[float, typer.Option("--min", help="first value")] = 0.1,
+    stop: Annotated[float, typer.Option("--max", help="last value")] = 1000.0,
+    points: Annotated[int, typer.Option(help="number of values (log-spaced for xi)")] = 41,
+    lx: LX = 120.0,
+    ly: LY = 30.0,
+    nx: Annotated[int, typer.Option(help="grid points along x")] = 32,
+    ny: Annotated[int, typer.Option(help="grid points along y")] = 16,
+    xi: Annotated[float, typer.Option(help="xi for the aspect-ratio scan")] = 3.0,
+    gamma: Annotated[float, typer.Option(help="factor gamma")] = 1.0,
+    eta0: Annotated[float, typer.Option(help="shear viscosity eta0")] = 1.0,
+    w0: Annotated[float, typer.Option(help="potential amplitude W0")] = 1.0,
+    potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc")] = None,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """u_kin versus xi or versus the aspect ratio, with fitted asymptotic slopes."""
+    from rich.progress import Progress
+
+    from .asymptotics import asymptotes
+    from .theory.periodic import scan_aspect_ratio, scan_xi, two_mode_ukin
+
+    def work():
+        if points < 2:
+            raise GrainflowInputError(f"--points must be >= 2, got {points}")
+        t0 = time.perf_counter()
+        with Progress(console=console, transient=True, disable=as_json) as bar:
+            task = bar.add_task(f"scan {param.value}", total=points)
+            step = lambda: bar.advance(task)  # noqa: E731
+            if param is ScanParameter.xi:
+                if not (0 < start < stop):
+                    raise GrainflowInputError("--min and --max must satisfy 0 < min < max")
+                W, L, two_mode = _potential_values(None, potential_file, _lengths(lx, ly, None), (nx, ny), w0)
+                xis = np.geomspace(start, stop, points)
+                ds = scan_xi(W, L, xis, gamma=gamma, eta0=eta0, progress=step)
+                u = ds["u_kin"].values
+                result = {"xi": xis.tolist(), "u_kin": u.tolist()}
+                closed = None
+                if two_mode:
+                    closed = np.array([two_mode_ukin(L[0], L[1], x, gamma, eta0, w0) for x in xis])
+                    ds["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
+                    result["u_kin_closed_form"] = closed.tolist()
+                i = int(np.argmax(u))
+                result.update(xi_at_max=float(xis[i]), u_kin_max=float(u[i]))
+                if math.log10(stop / start) >= 2:
+                    lo, hi = asymptotes(xis, u)
+                    result.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+                    ds.attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+                if plot is not None:
+                    from .plotting import plot_scan
+                    plot_scan(xis, u, plot, xlabel=r"$\xi$", closed_form=closed,
+                              fit_asymptotes=math.log10(stop / start) >= 2,
+                              title=f"u_kin vs xi, Lx = {L[0]:g}, Ly = {L[1]:g}")
+            else:
+                ratios = np.linspace(start, stop, points)
+                ds = scan_aspect_ratio(ratios, ly=ly, xi=xi, gamma=gamma, eta0=eta0, W0=w0, progress=step)
+                result = {"aspect_ratio": ratios.tolist(), "u_kin": ds["u_kin"].values.tolist(),
+                          "u_kin_closed_form": ds["u_kin_closed_form"].values.tolist()}
+                if plot is not None:
+                    from .plotting import plot_aspect_scan
+                    plot_aspect_scan(ds, plot)
+        result["wall_seconds"] = time.perf_counter() - t0
+        if out is not None:
+            from .io import write_netcdf
+            write_netcdf(ds, out)
+            result["out"] = str(out)
+        if plot is not None:
+            result["plot"] = str(plot)
+        return result
+
+    _emit(_run(work), as_json, f"u_kin scan over {param.value}")
+
+
+@app.command()
+def quiescent(
+    potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc")] = None,
+    lx: LX = None,
+    ly: LY = None,
+    lz: LZ = None,
+    nx: Annotated[int, typer.Option(help="grid points along x (two-mode)")] = 128,
+    ny: Annotated[int, typer.Option(help="grid points along y (two-mode)")] = 64,
+    xi: Annotated[Optional[float], typer.Option(help="also report the O(W^2) flow source for this xi")] = None,
+    bounded: Annotated[bool, typer.Option("--bounded", help="W is sampled on a bounded (non-periodic) grid, edges included")] = False,
+    tol: Annotated[float, typer.Option(help="relative tolerance of 'constant on a level set'")] = 1e-3,
+    as_json: JSON = False,
+):
+    """Can a stationary quiescent state exist in W? (Eqs. nTxphi, stat1-stat3)"""
+    from .theory.quiescent import assess
+
+    def work():
+        W, L, _ = _potential_values(None, potential_file, _lengths(lx, ly, lz), (nx, ny), 1.0)
+        W = np.asarray(W, dtype=float)
+        if W.ndim != len(L):
+            raise GrainflowInputError(f"the potential is {W.ndim}-dimensional but {len(L)} lengths were given")
+        if bounded:
+            spacing = tuple(Li / (n - 1) for Li, n in zip(L, W.shape))
+        else:
+            spacing = tuple(Li / n for Li, n in zip(L, W.shape))
+        return assess(W, spacing, periodic=not bounded, xi=xi, tol=tol).as_dict()
+
+    _emit(_run(work), as_json, "quiescent-state test")
+
+
+@app.command()
+def demo(
+    out: Annotated[Path, typer.Option("--out", help="results folder")] = Path("results"),
+    as_json: JSON = False,
+):
+    """The main job: the paper's periodic-box theory with default settings, written under --out."""
+    from .demo import run_demo
+
+    _emit(_run(lambda: run_demo(out, progress=not as_json)), as_json, "grainflow demo")
+
+
+@app.command()
+def version():
+    """Print the grainflow version."""
+    from . import _core
+
+    typer.echo(f"grainflow {__version__} (engine {_core.__version__})")
+
+
+def main():  # console-script entry point
+    app()
+
+
+if __name__ == "__main__":
+    main()

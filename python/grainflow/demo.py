@@ -1,0 +1,95 @@
+"""The main job (`make demo`, `grainflow demo`): the perturbative theory of the
+paper on periodic boxes, every number and figure written under one folder.
+
+Parameters are the paper's: Ly = 30 and Lx/Ly in {1.6, 2, 3, 4} (Figs. 1, B),
+the two-mode potential Eq. (Wpart). xi, gamma, eta0 are in the paper's
+"arbitrary units" (xi = 3 sigma, gamma = eta0 = W0 = 1) until the kinetic
+theory supplies them in absolute units.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .asymptotics import asymptotes
+from .io import write_json, write_netcdf
+from .plotting import plot_aspect_scan, plot_flow, plot_scan
+from .theory.periodic import (scan_aspect_ratio, scan_xi, solve, two_mode_potential,
+                              two_mode_ukin)
+from .theory.quiescent import assess
+
+LY = 30.0
+ASPECT_RATIOS = (1.6, 2.0, 3.0, 4.0)
+XI, GAMMA, ETA0, W0 = 3.0, 1.0, 1.0, 1.0
+
+
+def _quiescent_examples() -> dict:
+    """The paper's examples of Eq. (stat3): which admit a quiescent state."""
+    out = {}
+    x = np.linspace(-5.0, 5.0, 101)
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    h = x[1] - x[0]
+    for name, W in (("gravity", 2.0 * Y), ("isotropic_harmonic", X**2 + Y**2),
+                    ("anisotropic_harmonic", X**2 + 3.0 * Y**2)):
+        out[name] = assess(W, h, periodic=False, xi=XI).as_dict()
+    for name, (lx, ly) in (("two_mode_rectangle_4to1", (120.0, 30.0)), ("two_mode_square", (30.0, 30.0))):
+        shape = (64, 32) if lx != ly else (48, 48)
+        xs = [np.arange(n) * L / n for n, L in zip(shape, (lx, ly))]
+        W = two_mode_potential((lx, ly))(*np.meshgrid(*xs, indexing="ij"))
+        out[name] = assess(W, (lx / shape[0], ly / shape[1]), xi=XI).as_dict()
+    return out
+
+
+def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
+    out = Path(out)
+    t0 = time.perf_counter()
+    say = print if progress else (lambda *a, **k: None)
+    summary: dict = {"grainflow_version": __version__, "parameters": {"Ly": LY, "xi": XI, "gamma": GAMMA,
+                                                                      "eta0": ETA0, "W0": W0}}
+
+    flows = {}
+    for r in ASPECT_RATIOS:
+        lx = r * LY
+        ds = solve(two_mode_potential((lx, LY), W0), (lx, LY), shape=(int(32 * r), 32),
+                   xi=XI, gamma=GAMMA, eta0=ETA0)
+        tag = f"Lx{lx:g}_Ly{LY:g}"
+        write_netcdf(ds, out / f"periodic_two_mode_{tag}.nc")
+        plot_flow(ds, out / f"figB_flow_theory_{tag}.png")
+        flows[f"{r:g}"] = {"u_kin": ds.attrs["u_kin"],
+                           "u_kin_closed_form": two_mode_ukin(lx, LY, XI, GAMMA, ETA0, W0)}
+        say(f"flow Lx/Ly = {r:g}: u_kin = {ds.attrs['u_kin']:.6g}")
+    summary["flows"] = flows
+
+    lx = 4.0 * LY
+    xis = np.geomspace(1e-2, 1e4, 49)
+    scan = scan_xi(two_mode_potential((lx, LY), W0), (lx, LY), xis, gamma=GAMMA, eta0=ETA0, shape=(16, 8))
+    closed = np.array([two_mode_ukin(lx, LY, x, GAMMA, ETA0, W0) for x in xis])
+    scan["u_kin_closed_form"] = ("xi", closed)
+    lo, hi = asymptotes(xis, scan["u_kin"].values)
+    scan.attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+    write_netcdf(scan, out / "figA_ukin_vs_xi.nc")
+    plot_scan(xis, scan["u_kin"].values, out / "figA_ukin_vs_xi.png", xlabel=r"$\xi$", closed_form=closed,
+              title="two-mode potential, Lx/Ly = 4")
+    i = int(np.argmax(scan["u_kin"].values))
+    summary["figA"] = {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent,
+                       "xi_at_max": float(xis[i]), "u_kin_max": float(scan["u_kin"][i])}
+    say(f"u_kin ~ xi^{lo.exponent:.4f} (xi -> 0), xi^{hi.exponent:.4f} (xi -> inf)")
+
+    aspect = scan_aspect_ratio(np.linspace(1.0, 4.0, 31), ly=LY, xi=XI, gamma=GAMMA, eta0=ETA0, W0=W0)
+    write_netcdf(aspect, out / "fig1_theory_ukin_vs_aspect.nc")
+    plot_aspect_scan(aspect, out / "fig1_theory_ukin_vs_aspect.png")
+    summary["fig1_theory"] = {"aspect_ratios": aspect["aspect_ratio"].values.tolist(),
+                              "u_kin_theory": aspect["u_kin"].values.tolist()}
+
+    summary["quiescent"] = _quiescent_examples()
+    for name, v in summary["quiescent"].items():
+        say(f"quiescent {name}: {v['case']}")
+    summary["wall_seconds"] = time.perf_counter() - t0
+    write_json(out / "summary.json", summary)
+    say(f"results written under {out}/ in {summary['wall_seconds']:.1f} s")
+    return {"out": str(out), "wall_seconds": summary["wall_seconds"],
+            "slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent}

@@ -1,0 +1,91 @@
+"""Figures in the style of the paper (matplotlib, Agg backend, PNG or PDF)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+import xarray as xr  # noqa: E402
+
+from .asymptotics import asymptotes  # noqa: E402
+
+
+def _save(fig, path) -> Path:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    fig.savefig(tmp, dpi=150, bbox_inches="tight")
+    plt.close(fig)
+    os.replace(tmp, path)
+    return path
+
+
+def plot_flow(ds: xr.Dataset, path, *, center_well: bool = True, title: str | None = None) -> Path:
+    """Streamlines over a colour map of |u|/u_kin, like the paper's flow figures.
+
+    `center_well` rolls the periodic fields by half a box so that the minimum
+    of the two-mode potential (at the corner) is drawn in the middle, as in the
+    paper; the axes keep the corner-origin coordinates of the data (shifted).
+    """
+    x, y = ds["x"].values, ds["y"].values
+    ux, uy = ds["ux"].values, ds["uy"].values
+    u_kin = float(ds.attrs.get("u_kin", np.sqrt(np.mean(ux**2 + uy**2))))
+    if center_well:
+        sx, sy = len(x) // 2, len(y) // 2
+        ux, uy = (np.roll(c, (sx, sy), axis=(0, 1)) for c in (ux, uy))
+        x = x - x[sx]  # the displayed coordinate is the data's, wrapped to [-L/2, L/2)
+        y = y - y[sy]
+    speed = np.hypot(ux, uy) / (u_kin if u_kin > 0 else 1.0)
+    Lx, Ly = ds.attrs["lengths"][:2]
+    fig, ax = plt.subplots(figsize=(min(12.0, 2.0 + 8.0 * Lx / max(Lx, Ly)), min(12.0, 1.5 + 8.0 * Ly / max(Lx, Ly))))
+    mesh = ax.pcolormesh(x, y, speed.T, shading="nearest", cmap="viridis")
+    if u_kin > 0:
+        ax.streamplot(x, y, ux.T, uy.T, color="white", density=1.2, linewidth=0.8, arrowsize=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlim(x.min(), x.max())
+    ax.set_ylim(y.min(), y.max())
+    ax.set_xlabel("x / sigma" + (" (well centred)" if center_well else ""))
+    ax.set_ylabel("y / sigma")
+    fig.colorbar(mesh, ax=ax, label=r"$|u|/u_\mathrm{kin}$", shrink=0.8)
+    ax.set_title(title or f"perturbative flow, Lx/Ly = {Lx / Ly:.2f}, u_kin = {u_kin:.3g}")
+    return _save(fig, path)
+
+
+def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", closed_form=None,
+              fit_asymptotes: bool = True, title: str | None = None) -> Path:
+    """Log-log plot of a scan with the fitted asymptotic power laws (dashed)."""
+    x, y = np.asarray(x), np.asarray(y)
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    ax.loglog(x, y, "o", ms=4, label="spectral solver")
+    if closed_form is not None:
+        ax.loglog(x, closed_form, "-", lw=1, label="closed form")
+    if fit_asymptotes:
+        lo, hi = asymptotes(x, y)
+        for law, name in ((lo, "small"), (hi, "large")):
+            xs = np.geomspace(x.min(), x.max(), 50)
+            ax.loglog(xs, law(xs), "--", lw=1, label=f"{name}-{xlabel.strip('$')} slope {law.exponent:+.3f}")
+        ax.set_ylim(y[y > 0].min() / 3, y.max() * 3)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return _save(fig, path)
+
+
+def plot_aspect_scan(ds: xr.Dataset, path) -> Path:
+    """u_kin versus Lx/Ly (Fig. 1 top, theory)."""
+    fig, ax = plt.subplots(figsize=(6, 4.5))
+    r = ds["aspect_ratio"].values
+    ax.plot(r, ds["u_kin"].values, "o", label="spectral solver")
+    ax.plot(r, ds["u_kin_closed_form"].values, "-", label="Eq. (ukinpart)")
+    ax.set_xlabel(r"$L_x/L_y$")
+    ax.set_ylabel(r"$u_\mathrm{kin}$")
+    ax.set_title(f"two-mode potential, Ly = {ds.attrs['ly']:g}, xi = {ds.attrs['xi']:g}")
+    ax.legend()
+    return _save(fig, path)
