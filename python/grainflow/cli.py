@@ -116,8 +116,8 @@ PLOT = Annotated[Optional[Path], typer.Option("--plot", help="write a figure (PN
 @periodic_app.callback()
 def periodic(
     ctx: typer.Context,
-    lx: LX = 120.0,
-    ly: LY = 30.0,
+    lx: Annotated[Optional[float], typer.Option("--lx", help="box length Lx (sigma) [two-mode default: 120]")] = None,
+    ly: Annotated[Optional[float], typer.Option("--ly", help="box length Ly (sigma) [two-mode default: 30]")] = None,
     lz: LZ = None,
     nx: Annotated[int, typer.Option(help="grid points along x")] = 128,
     ny: Annotated[int, typer.Option(help="grid points along y")] = 64,
@@ -138,8 +138,10 @@ def periodic(
     from .theory.periodic import solve, two_mode_ukin
 
     def work():
-        W, L, two_mode = _potential_values(potential, potential_file,
-                                           _lengths(lx, ly, lz), (nx, ny), w0)
+        lengths = _lengths(lx, ly, lz)
+        if lengths is None and potential_file is None:
+            lengths = (120.0, 30.0)
+        W, L, two_mode = _potential_values(potential, potential_file, lengths, (nx, ny), w0)
         ds = solve(W, L, xi=xi, gamma=gamma, eta0=eta0, dealias=not no_dealias)
         result = {"u_kin": ds.attrs["u_kin"], "K_over_m_n0": ds.attrs["K_over_m_n0"]}
         if two_mode:

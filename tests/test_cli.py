@@ -1,0 +1,93 @@
+"""The CLI contracts: --json prints one object with the documented keys, --out
+writes NetCDF, --plot writes a figure, bad input gives a message, not a traceback."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import xarray as xr
+from typer.testing import CliRunner
+
+from grainflow.cli import app
+from grainflow.theory.periodic import two_mode_ukin
+
+runner = CliRunner()
+
+
+def run_json(*args):
+    result = runner.invoke(app, [*args, "--json"])
+    assert result.exit_code == 0, result.output
+    return json.loads(result.stdout)
+
+
+def test_periodic_two_mode_json_out_and_plot(tmp_path):
+    out, png = tmp_path / "flow.nc", tmp_path / "flow.png"
+    d = run_json("periodic", "--lx", "120", "--ly", "30", "--nx", "32", "--ny", "16", "--xi", "3",
+                 "--gamma", "1", "--eta0", "1", "--w0", "1", "--out", str(out), "--plot", str(png))
+    assert {"u_kin", "K_over_m_n0", "u_kin_closed_form"} <= d.keys()
+    assert d["u_kin"] == pytest.approx(two_mode_ukin(120, 30, 3, 1, 1, 1), rel=1e-12)
+    assert d["u_kin_closed_form"] == pytest.approx(d["u_kin"], rel=1e-12)
+    ds = xr.open_dataset(out)
+    assert {"W", "rho", "omega", "stream", "ux", "uy"} <= set(ds.data_vars)
+    assert ds.attrs["xi"] == 3.0 and ds.attrs["potential"] == "two-mode"
+    assert png.stat().st_size > 10_000
+
+
+def test_periodic_from_potential_files(tmp_path):
+    W = np.random.default_rng(0).standard_normal((16, 16))
+    W = np.fft.ifft2(np.fft.fft2(W) * (np.abs(np.fft.fftfreq(16, 1 / 16))[:, None] < 3)
+                     * (np.abs(np.fft.fftfreq(16, 1 / 16))[None, :] < 3)).real
+    np.save(tmp_path / "W.npy", W)
+    d = run_json("periodic", "--potential-file", str(tmp_path / "W.npy"), "--lx", "20", "--ly", "10")
+    assert "u_kin_closed_form" not in d and d["u_kin"] > 0
+    # a NetCDF written by grainflow carries its lengths
+    run_json("periodic", "--potential-file", str(tmp_path / "W.npy"), "--lx", "20", "--ly", "10",
+             "--out", str(tmp_path / "f.nc"))
+    d2 = run_json("periodic", "--potential-file", str(tmp_path / "f.nc"))
+    assert d2["u_kin"] == pytest.approx(d["u_kin"], rel=1e-12)
+
+
+def test_periodic_scan_xi_and_aspect(tmp_path):
+    d = run_json("periodic", "scan", "--param", "xi", "--min", "1e-2", "--max", "1e4", "--points", "25",
+                 "--nx", "8", "--ny", "8", "--out", str(tmp_path / "s.nc"), "--plot", str(tmp_path / "s.png"))
+    assert d["slope_small_xi"] == pytest.approx(2.0, abs=0.01)
+    assert d["slope_large_xi"] == pytest.approx(-2.0, abs=0.01)
+    assert np.allclose(d["u_kin"], d["u_kin_closed_form"], rtol=1e-10)
+    assert (tmp_path / "s.png").exists() and (tmp_path / "s.nc").exists()
+    a = run_json("periodic", "scan", "--param", "aspect", "--min", "1", "--max", "4", "--points", "4")
+    assert len(a["aspect_ratio"]) == len(a["u_kin"]) == 4 and a["u_kin"][0] < 1e-15
+
+
+def test_quiescent_cli(tmp_path):
+    x = np.arange(64) * 30.0 / 64
+    X, Y = np.meshgrid(x, x, indexing="ij")
+    np.save(tmp_path / "sq.npy", -(np.cos(2 * np.pi * X / 30) + np.cos(2 * np.pi * Y / 30)))
+    d = run_json("quiescent", "--potential-file", str(tmp_path / "sq.npy"), "--lx", "30", "--ly", "30", "--xi", "3")
+    assert d["possible"] is False and d["linear_flow_source"] < 1e-12
+    assert {"level_set_spread", "collinearity_defect", "case"} <= d.keys()
+    xb = np.linspace(-5, 5, 81)
+    Xb, Yb = np.meshgrid(xb, xb, indexing="ij")
+    np.save(tmp_path / "iso.npy", Xb**2 + Yb**2)
+    d = run_json("quiescent", "--potential-file", str(tmp_path / "iso.npy"), "--lx", "10", "--ly", "10", "--bounded")
+    assert d["possible"] is True
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["periodic", "--xi", "-1"], "xi must be finite and positive"),
+    (["periodic", "--lx", "0", "--ly", "30"], "lengths[0]"),
+    (["periodic", "--lx", "30"], "give both --lx and --ly"),
+    (["periodic", "--potential-file", "/nonexistent/W.npy"], "does not exist"),
+    (["quiescent", "--potential-file", "/nonexistent/W.npy"], "does not exist"),
+])
+def test_bad_input_is_a_message_not_a_traceback(args, needle):
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2
+    assert needle in result.stderr and "Traceback" not in result.output
+
+
+def test_console_script_is_installed():
+    out = subprocess.run([sys.executable, "-m", "grainflow.cli", "periodic", "--nx", "8", "--ny", "8", "--json"],
+                         capture_output=True, text=True, check=True)
+    assert json.loads(out.stdout)["u_kin"] > 0
