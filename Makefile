@@ -1,0 +1,28 @@
+# grainflow: the two entry points are `make demo` and `make test`.
+PYTHON ?= python3
+VENV   := .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.grainflow-installed
+SOURCES := pyproject.toml Cargo.toml Cargo.lock $(shell find crates -name '*.rs' -o -name Cargo.toml)
+
+.PHONY: demo test install clean
+
+$(PY):
+	$(PYTHON) -m venv $(VENV)
+
+# Editable install: Python edits are live; Rust edits re-run this rule (maturin rebuilds _core).
+$(STAMP): $(PY) $(SOURCES)
+	$(PY) -m pip install --disable-pip-version-check -e ".[test]"
+	touch $@
+
+install: $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/grainflow demo --out results
+
+test: $(STAMP)
+	cargo test --locked
+	$(PY) -m pytest
+
+clean:
+	rm -rf $(VENV) target results
