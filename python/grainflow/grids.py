@@ -108,11 +108,17 @@ def fold_spectrum(F: np.ndarray, shape: Sequence[int]) -> np.ndarray:
     folds (aliases) every fine mode onto its residue modulo n. Exact."""
     out = F
     for axis, n in enumerate(shape):
-        m = out.shape[axis]
-        signed = np.rint(np.fft.fftfreq(m, d=1.0 / m)).astype(int)
         src = np.moveaxis(out, axis, 0)
-        dst = np.zeros((n,) + src.shape[1:], dtype=complex)
-        np.add.at(dst, signed % n, src)
+        m = src.shape[0]
+        p = m - 1 - m // 2  # numpy order: positions 0..p hold signed 0..p, the rest signed k - m
+        dst = np.zeros((n,) + src.shape[1:], dtype=src.dtype)
+        for first, last, shift in ((0, p + 1, 0), (p + 1, m, -m)):
+            k = first
+            while k < last:  # contiguous runs of residues: a handful of slice additions
+                r = (k + shift) % n
+                run = min(n - r, last - k)
+                dst[r:r + run] += src[k:k + run]
+                k += run
         out = np.moveaxis(dst, 0, axis)
     return out
 
