@@ -1,0 +1,363 @@
+"""Kinetic theory of the driven granular gas: the "Delta model" of Brito,
+Risso & Soto (PRE 87, 022209, 2013) used in the paper's simulations.
+
+Hard disks (D = 2) of mass m and diameter sigma; a collision with unit vector
+s (from 1 to 2) and normal approach speed g_n = (v1 - v2).s > 0 gives
+
+    v1' = v1 - (1+alpha)/2 g_n s - Delta s,   v2' = v2 + (1+alpha)/2 g_n s + Delta s
+
+(the Supplemental Material prints v2* = v1 + ..., which violates momentum
+conservation: a typo). The energy change of a collision is
+dE = m [Delta^2 + alpha Delta g_n - (1 - alpha^2) g_n^2 / 4], so the gas heats
+up when cold and cools when hot: a homogeneous steady state T_st exists for
+alpha < 1, Delta > 0.
+
+Dilute (Boltzmann) results to first order in the Sonine coefficient a2, with
+v0 = sqrt(2T/m), Delta* = Delta/v0, rates in units of n sigma v0. The
+expressions below were checked independently (tests/test_kinetics.py): by
+Monte Carlo evaluation of the collision integrals, by exact Gaussian moments of
+the relative speed, in the Delta = 0 and elastic limits, and by the
+Maxwellian identity kappa/kappa_el = eta/eta_el at the steady state.
+
+* zeta* = sqrt(pi/2) [(1-alpha^2)(1 + 3 a2/16) - sqrt(2 pi) alpha Delta* - 2 Delta*^2 (1 - a2/16)]
+* mu4 (fourth-moment collision integral, mu4 = -<d(v^4)/dt>_coll /(n sigma v0^5)); the
+  steady state solves zeta* = 0 = mu4.
+* Away from T_st the homogeneous "normal" solution has a2 = a2(T) obeying
+  mu4 = zeta* [4 (1 + a2) + 2 X], X = T da2/dT; at T_st (zeta* = 0) regularity
+  gives a quadratic for X, of which the root continuous with X = 0 at
+  zeta_a2 -> 0 is taken.
+* eta = T/(sigma v0 nu_eta*), kappa = (2 T/m)(1 + 2 a2 + X)/(sigma v0 (nu_kappa* - G_T*)),
+  mu = (2 T^2/(m n)) a2/(sigma v0 nu_kappa*), p = n T, G = zeta T (G_n = 0 at T_st).
+
+Since G_n = 0, gamma = -(n0 p_T/p_n) mu0/(p_n kappa0 - p_T mu0): the flow-driving
+factor gamma is carried entirely by mu0, i.e. by a2. The first-Sonine a2 is an
+approximation; `DeltaModel(..., a2=measured)` overrides it (the steady state
+then solves zeta* = 0 alone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq
+
+from .errors import GrainflowInputError
+from .theory.state import HomogeneousState
+from .validation import finite, positive
+
+SQ2PI = math.sqrt(2.0 * math.pi)
+SQPI2 = math.sqrt(math.pi / 2.0)
+#: Close packing of disks, phi = pi n sigma^2 / 4 <= pi / (2 sqrt 3).
+PHI_CLOSE_PACKING = math.pi / (2.0 * math.sqrt(3.0))
+
+
+# --- reduced collision integrals (D = 2), linear in a2 --------------------------------
+
+def zeta_star(alpha, ds, a2):
+    """Reduced cooling rate zeta/(n sigma v0) (dissipation minus injection)."""
+    return SQPI2 * ((1 - alpha**2) * (1 + 3 * a2 / 16) - SQ2PI * alpha * ds - 2 * ds**2 * (1 - a2 / 16))
+
+
+def mu4_star(alpha, ds, a2):
+    """Reduced fourth-moment collision integral -<d v^4/dt>_coll/(n sigma v0^5)."""
+    a = alpha
+    A0 = (SQ2PI * (1 - a * a) * (7 / 4 + a * a / 2) - math.pi / 2 * a * ds * (5 + 3 * a * a)
+          - SQ2PI * ds**2 * (5 / 2 + 3 * a * a) - 2 * math.pi * a * ds**3 - SQ2PI * ds**4)
+    A1 = (SQPI2 * (3 / 32 * (59 + 10 * a * a) * (1 - a * a) + (1 + a))
+          + math.pi * ds * (0.5 - 11 * a / 4 - 3 * a**3 / 4)
+          - SQ2PI * ds**2 * (39 / 32 + 9 * a * a / 16) + SQ2PI * ds**4 / 16)
+    return A0 + a2 * A1
+
+
+def nu_eta_star(alpha, ds, a2):
+    """Reduced collision frequency of the shear viscosity."""
+    return (SQ2PI * (1 + alpha) * (7 - 3 * alpha) / 8 * (1 - a2 / 32) + math.pi / 2 * (1 - alpha) * ds
+            - SQ2PI / 4 * ds**2 * (1 + 3 * a2 / 32))
+
+
+def nu_kappa_star(alpha, ds, a2):
+    """Reduced collision frequency of the heat flux."""
+    return (SQ2PI * ((1 + alpha) * (19 - 15 * alpha) / 16 + (1 + alpha) * (7 - 3 * alpha) * a2 / 512)
+            + math.pi / 4 * (1 - 5 * alpha) * ds - 5 * SQ2PI / 8 * ds**2 * (1 - 3 * a2 / 160))
+
+
+def _d(f, x, h=1e-6):
+    return (f(x + h) - f(x - h)) / (2 * h)
+
+
+@dataclass(frozen=True)
+class SteadyState:
+    delta_star: float
+    a2: float
+    X: float
+
+
+def _solve_steady(alpha: float, approximation: str, a2_fixed: float | None) -> SteadyState:
+    """Delta* and a2 of the homogeneous steady state, and X = T da2/dT there."""
+    if a2_fixed is not None or approximation == "maxwellian":
+        a2 = 0.0 if a2_fixed is None else a2_fixed
+        # zeta* = 0 is a quadratic in Delta*: c2 D^2 + c1 D - c0 = 0, positive root
+        c2, c1, c0 = 2 * (1 - a2 / 16), SQ2PI * alpha, (1 - alpha**2) * (1 + 3 * a2 / 16)
+        if c2 <= 0 or c0 <= 0:
+            raise GrainflowInputError(f"no homogeneous steady state for alpha={alpha}, a2={a2}")
+        ds = (-c1 + math.sqrt(c1 * c1 + 4 * c2 * c0)) / (2 * c2)
+        return SteadyState(ds, a2, 0.0)
+
+    def a2_of(ds):  # mu4 = 0 is linear in a2
+        A0 = mu4_star(alpha, ds, 0.0)
+        return -A0 / (mu4_star(alpha, ds, 1.0) - A0)
+
+    # zeta* decreases with Delta*; bracket the root starting from the Maxwellian one
+    ds_max = _solve_steady(alpha, "maxwellian", None).delta_star
+    f = lambda ds: zeta_star(alpha, ds, a2_of(ds))  # noqa: E731
+    lo, hi = 0.5 * ds_max, 1.5 * ds_max
+    if not f(lo) > 0 > f(hi):
+        raise GrainflowInputError(f"could not bracket the Sonine steady state for alpha={alpha}")
+    ds = brentq(f, lo, hi, xtol=1e-15, rtol=1e-15)
+    a2 = a2_of(ds)
+    # Regularity of mu4 = zeta*(4(1+a2) - Delta* a2') at zeta* = 0: a quadratic in y = da2/dDelta*.
+    za, zd = zeta_star(alpha, ds, 1.0) - zeta_star(alpha, ds, 0.0), _d(lambda x: zeta_star(alpha, x, a2), ds)
+    ma, md = mu4_star(alpha, ds, 1.0) - mu4_star(alpha, ds, 0.0), _d(lambda x: mu4_star(alpha, x, a2), ds)
+    qa, qb, qc = -za * ds, 4 * (1 + a2) * za - zd * ds - ma, 4 * (1 + a2) * zd - md
+    disc = qb * qb - 4 * qa * qc
+    if disc < 0:
+        raise GrainflowInputError(f"no regular normal solution through the steady state (alpha={alpha})")
+    roots = [(-qb + sgn * math.sqrt(disc)) / (2 * qa) for sgn in (1, -1)] if qa != 0 else [-qc / qb]
+    y = min(roots, key=abs)  # the root that tends to -qc/qb as za -> 0
+    return SteadyState(ds, a2, -0.5 * ds * y)
+
+
+@dataclass(frozen=True)
+class DeltaModel:
+    """Dilute gas of driven inelastic hard disks (Brito-Risso-Soto Delta model).
+
+    Parameters: restitution `alpha` in (0, 1], kick `delta` > 0, number
+    density `density`; `approximation` "sonine" (first Sonine a2) or
+    "maxwellian" (a2 = 0); `a2` overrides the Sonine value (e.g. measured).
+    All quantities are in the units of m, sigma and energy of the inputs.
+    """
+
+    alpha: float
+    delta: float
+    density: float
+    dim: int = 2
+    mass: float = 1.0
+    diameter: float = 1.0
+    approximation: str = "sonine"
+    a2_override: float | None = None
+    _steady: SteadyState = field(init=False, repr=False, compare=False)
+
+    def __init__(self, alpha, delta, density, *, dim=2, mass=1.0, diameter=1.0, approximation="sonine",
+                 a2=None):
+        alpha = finite("alpha", alpha)
+        if not 0.0 < alpha <= 1.0:
+            raise GrainflowInputError(f"alpha must lie in (0, 1], got {alpha}")
+        delta = finite("delta", delta)
+        if delta < 0:
+            raise GrainflowInputError(f"delta must be >= 0, got {delta}")
+        density = positive("density", density)
+        mass, diameter = positive("mass", mass), positive("diameter", diameter)
+        if dim != 2:
+            raise GrainflowInputError(f"the Delta-model coefficients are derived for hard disks (dim=2), got dim={dim}")
+        phi = math.pi * density * diameter**2 / 4
+        if phi >= PHI_CLOSE_PACKING:
+            raise GrainflowInputError(f"density {density} is beyond close packing (area fraction {phi:.3f})")
+        if approximation not in ("sonine", "maxwellian"):
+            raise GrainflowInputError(f"approximation must be 'sonine' or 'maxwellian', got {approximation!r}")
+        if alpha == 1.0 or delta == 0.0:
+            raise GrainflowInputError(
+                f"no homogeneous steady state for alpha={alpha}, delta={delta}: it needs alpha < 1 "
+                "(dissipation) and delta > 0 (injection)")
+        if a2 is not None:
+            a2 = finite("a2", a2)
+        for name, value in (("alpha", alpha), ("delta", delta), ("density", density), ("dim", dim),
+                            ("mass", mass), ("diameter", diameter), ("approximation", approximation),
+                            ("a2_override", a2)):
+            object.__setattr__(self, name, value)
+        object.__setattr__(self, "_steady", _solve_steady(alpha, approximation, a2))
+
+    # --- steady state -------------------------------------------------------------
+    @property
+    def delta_star(self) -> float:
+        return self._steady.delta_star
+
+    @property
+    def steady_temperature(self) -> float:
+        """T_st from Delta* = Delta / sqrt(2 T/m)."""
+        return self.mass * self.delta**2 / (2 * self.delta_star**2)
+
+    @property
+    def a2(self) -> float:
+        return self._steady.a2
+
+    @property
+    def X(self) -> float:
+        """T da2/dT of the homogeneous normal solution at T_st."""
+        return self._steady.X
+
+    @property
+    def v0(self) -> float:
+        return math.sqrt(2 * self.steady_temperature / self.mass)
+
+    def _rate(self, n, T):
+        return n * self.diameter * math.sqrt(2 * T / self.mass)
+
+    def _a2_at(self, T):
+        # first order in ln(T/T_st) along the normal solution (exact slope X at T_st)
+        return self.a2 + self.X * math.log(T / self.steady_temperature)
+
+    # --- energy source, pressure ---------------------------------------------------
+    def zeta(self, n, T) -> float:
+        """Cooling rate (dissipation minus injection) at (n, T), with a2(T) = a2 + X ln(T/T_st)."""
+        n, T = positive("n", n), positive("T", T)
+        ds = self.delta / math.sqrt(2 * T / self.mass)
+        return self._rate(n, T) * zeta_star(self.alpha, ds, self._a2_at(T))
+
+    def G(self, n, T) -> float:
+        """Energy source term G = zeta T (Eq. Gfull with the injection inside zeta)."""
+        return self.zeta(n, T) * T
+
+    @property
+    def G_n(self) -> float:
+        """dG/dn at the steady state: G = n sigma v0 T zeta*(T) is proportional to n and
+        vanishes at T_st, so G_n = G/n = 0 exactly (the solver's residual, ~1e-17, is dropped)."""
+        return 0.0
+
+    @property
+    def G_T(self) -> float:
+        """dG/dT at the steady state (closed form; the tests compare a numerical derivative)."""
+        ds, a2, a = self.delta_star, self.a2, self.alpha
+        return self._rate(self.density, self.steady_temperature) * (
+            math.pi / 2 * a * ds + SQ2PI * ds**2 * (1 - a2 / 16)
+            + SQPI2 * (3 * (1 - a * a) / 16 + ds**2 / 8) * self.X)
+
+    def p(self, n, T) -> float:
+        """Ideal-gas pressure of the dilute gas."""
+        return n * T
+
+    @property
+    def p_n(self) -> float:
+        return self.steady_temperature
+
+    @property
+    def p_T(self) -> float:
+        return self.density
+
+    # --- transport ----------------------------------------------------------------
+    @property
+    def eta0(self) -> float:
+        T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
+        return T / (self.diameter * self.v0 * nu_eta_star(self.alpha, ds, a2))
+
+    @property
+    def kappa0(self) -> float:
+        T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
+        G_T_star = self.G_T / self._rate(self.density, T)
+        return (2 * T / self.mass) * (1 + 2 * a2 + self.X) / (
+            self.diameter * self.v0 * (nu_kappa_star(self.alpha, ds, a2) - G_T_star))
+
+    @property
+    def mu0(self) -> float:
+        T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
+        return (2 * T**2 / self.mass) * a2 / (self.density * self.diameter * self.v0
+                                              * nu_kappa_star(self.alpha, ds, a2))
+
+    @property
+    def collision_frequency(self) -> float:
+        """Collisions per particle per unit time: sqrt(2 pi) n sigma v0 (1 - a2/16)."""
+        return SQ2PI * self._rate(self.density, self.steady_temperature) * (1 - self.a2 / 16)
+
+    @property
+    def mean_free_path(self) -> float:
+        """<|v|> / collision frequency, <|v|> = v0 sqrt(pi)/2 (1 - a2/8)."""
+        return self.v0 * math.sqrt(math.pi) / 2 * (1 - self.a2 / 8) / self.collision_frequency
+
+    # --- the perturbative theory's numbers ------------------------------------------
+    def reference_state(self) -> HomogeneousState:
+        return HomogeneousState(n0=self.density, T0=self.steady_temperature, p_n=self.p_n, p_T=self.p_T,
+                                G_n=self.G_n, G_T=self.G_T, eta0=self.eta0, kappa0=self.kappa0,
+                                mu0=self.mu0, m=self.mass, dim=self.dim)
+
+    @property
+    def xi(self) -> float:
+        return self.reference_state().xi
+
+    @property
+    def gamma(self) -> float:
+        return self.reference_state().gamma
+
+    def growth_rates(self, k) -> np.ndarray:
+        """Largest real part of the eigenvalues of the hydrodynamic matrix (Eq. M) at wavenumbers k."""
+        n0, D, m = self.density, self.dim, self.mass
+        eta, kap, mu, p0 = self.eta0, self.kappa0, self.mu0, self.p(self.density, self.steady_temperature)
+        out = []
+        for kk in np.atleast_1d(np.asarray(k, dtype=float)):
+            M = np.array([
+                [0, -1j * n0 * kk, 0],
+                [-1j * kk * self.p_n / (m * n0), -2 * (1 - 1 / D) * eta * kk**2 / (m * n0), -1j * kk * self.p_T / (m * n0)],
+                [-self.G_n - 2 * mu * kk**2 / (D * n0), -1j * kk * 2 * p0 / (D * n0), -self.G_T - 2 * kap * kk**2 / (D * n0)],
+            ])
+            shear = -eta * kk**2 / (m * n0)
+            out.append(max(np.linalg.eigvals(M).real.max(), shear))
+        return np.array(out)
+
+    @property
+    def is_linearly_stable(self) -> bool:
+        """All hydrodynamic modes decay, checked for wavelengths from the mean free path to 10^6 of it."""
+        k = np.geomspace(1e-6, 1.0, 200) / self.mean_free_path
+        return bool(self.G_T > 0 and self.reference_state().heat_modulus > 0
+                    and np.all(self.growth_rates(k) < 0))
+
+    def as_dict(self) -> dict:
+        s = self.reference_state()
+        return {"alpha": self.alpha, "delta": self.delta, "density": self.density,
+                "approximation": self.approximation if self.a2_override is None else "a2 given",
+                "T_st": self.steady_temperature, "a2": self.a2, "X": self.X, "delta_star": self.delta_star,
+                "eta0": self.eta0, "kappa0": self.kappa0, "mu0": self.mu0, "G_T": self.G_T, "G_n": self.G_n,
+                "p_n": self.p_n, "p_T": self.p_T, "xi": s.xi, "gamma": s.gamma,
+                "mean_free_path": self.mean_free_path, "collision_frequency": self.collision_frequency,
+                "is_linearly_stable": self.is_linearly_stable}
+
+
+@dataclass(frozen=True)
+class ReferenceState:
+    """Reference state of a user's own injection model from callables
+    p(n, T), G(n, T), eta(n, T), kappa(n, T), mu(n, T); T0 solves G(n0, T0) = 0
+    if not given; derivatives by central differences (relative step 1e-5)."""
+
+    p: Callable
+    G: Callable
+    eta: Callable
+    kappa: Callable
+    mu: Callable
+    n0: float
+    T0: float | None = None
+    m: float = 1.0
+    dim: int = 2
+    T_bracket: tuple[float, float] = (1e-6, 1e6)
+
+    def homogeneous(self) -> HomogeneousState:
+        n0 = positive("n0", self.n0)
+        T0 = self.T0
+        if T0 is None:
+            lo, hi = self.T_bracket
+            g = lambda T: self.G(n0, T)  # noqa: E731
+            if not g(lo) * g(hi) < 0:
+                raise GrainflowInputError(f"G(n0, T) does not change sign on T in {self.T_bracket}: give T0")
+            T0 = brentq(g, lo, hi, xtol=1e-14, rtol=1e-14)
+        T0 = positive("T0", T0)
+        hn, hT = 1e-5 * n0, 1e-5 * T0
+        dn = lambda f: (f(n0 + hn, T0) - f(n0 - hn, T0)) / (2 * hn)  # noqa: E731
+        dT = lambda f: (f(n0, T0 + hT) - f(n0, T0 - hT)) / (2 * hT)  # noqa: E731
+        return HomogeneousState(n0=n0, T0=T0, p_n=dn(self.p), p_T=dT(self.p), G_n=dn(self.G), G_T=dT(self.G),
+                                eta0=self.eta(n0, T0), kappa0=self.kappa(n0, T0), mu0=self.mu(n0, T0),
+                                m=self.m, dim=self.dim)
+
+    # the attributes solve(state=...) reads
+    def __getattr__(self, name):
+        if name in ("p_n", "p_T", "G_n", "G_T", "eta0", "kappa0", "mu0"):
+            return getattr(self.homogeneous(), name)
+        raise AttributeError(name)
