@@ -91,3 +91,30 @@ def test_console_script_is_installed():
     out = subprocess.run([sys.executable, "-m", "grainflow.cli", "periodic", "--nx", "8", "--ny", "8", "--json"],
                          capture_output=True, text=True, check=True)
     assert json.loads(out.stdout)["u_kin"] > 0
+
+
+def test_kinetics_cli_and_alpha_scan(tmp_path):
+    d = run_json("kinetics", "--alpha", "0.85", "--delta", "0.1643", "--density", "0.028")
+    for key in ("T_st", "a2", "eta0", "kappa0", "mu0", "G_T", "p_n", "p_T", "xi", "gamma",
+                "mean_free_path", "collision_frequency", "is_linearly_stable"):
+        assert key in d
+    assert d["T_st"] == pytest.approx(1.0, abs=2e-3) and d["is_linearly_stable"] is True
+    m = run_json("kinetics", "--approximation", "maxwellian")
+    assert m["a2"] == 0.0 and m["mu0"] == 0.0
+    s = run_json("kinetics", "--alpha-scan", "0.5:0.95:4", "--plot", str(tmp_path / "k.png"),
+                 "--out", str(tmp_path / "k.nc"))
+    assert len(s["alpha"]) == len(s["xi"]) == 4 and (tmp_path / "k.png").exists()
+    result = runner.invoke(app, ["kinetics", "--delta", "0"])
+    assert result.exit_code == 2 and "no homogeneous steady state" in result.stderr
+
+
+def test_periodic_with_kinetic_coefficients():
+    from grainflow.kinetics import DeltaModel
+    d = run_json("periodic", "--alpha", "0.85", "--delta", "0.1643", "--density", "0.028", "--w0", "2",
+                 "--nx", "32", "--ny", "16")
+    model = DeltaModel(0.85, 0.1643, 0.028)
+    expected = two_mode_ukin(120, 30, model.xi, model.gamma, model.eta0, 2.0)
+    assert d["u_kin"] == pytest.approx(expected, rel=1e-12)
+    assert d["u_kin_over_sqrt_T0"] == pytest.approx(expected / model.steady_temperature**0.5, rel=1e-12)
+    result = runner.invoke(app, ["periodic", "--alpha", "0.85"])
+    assert result.exit_code == 2 and "--density" in result.stderr

@@ -128,11 +128,17 @@ def periodic(
     potential: Annotated[PotentialName, typer.Option(help="named potential")] = PotentialName.two_mode,
     potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc (variable W)")] = None,
     no_dealias: Annotated[bool, typer.Option("--no-dealias", help="form the baroclinic product on the input grid")] = False,
+    alpha: Annotated[Optional[float], typer.Option(help="restitution: take xi, gamma, eta0 from the Delta model")] = None,
+    delta: Annotated[Optional[float], typer.Option(help="Delta-model kick (with --alpha, --density)")] = None,
+    density: Annotated[Optional[float], typer.Option(help="number density n0 (with --alpha, --delta)")] = None,
     plot: PLOT = None,
     out: OUT = None,
     as_json: JSON = False,
 ):
-    """Solve Eqs. (heatlin)-(flowlin) on a periodic box; print u_kin and K/(m n0)."""
+    """Solve Eqs. (heatlin)-(flowlin) on a periodic box; print u_kin and K/(m n0).
+
+    With --alpha --delta --density the coefficients come from the kinetic
+    theory of the Delta model (absolute units: sigma, sqrt(T0/m))."""
     if ctx.invoked_subcommand is not None:
         return
     from .theory.periodic import solve, two_mode_ukin
@@ -142,10 +148,24 @@ def periodic(
         if lengths is None and potential_file is None:
             lengths = (120.0, 30.0)
         W, L, two_mode = _potential_values(potential, potential_file, lengths, (nx, ny), w0)
-        ds = solve(W, L, xi=xi, gamma=gamma, eta0=eta0, dealias=not no_dealias)
+        kinetic = [v is not None for v in (alpha, delta, density)]
+        if any(kinetic):
+            if not all(kinetic):
+                raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
+            from .kinetics import DeltaModel
+            state = DeltaModel(alpha, delta, density).reference_state()
+            ds = solve(W, L, state=state, dealias=not no_dealias)
+            c_xi, c_gamma, c_eta0 = state.xi, state.gamma, state.eta0
+        else:
+            state = None
+            ds = solve(W, L, xi=xi, gamma=gamma, eta0=eta0, dealias=not no_dealias)
+            c_xi, c_gamma, c_eta0 = xi, gamma, eta0
         result = {"u_kin": ds.attrs["u_kin"], "K_over_m_n0": ds.attrs["K_over_m_n0"]}
+        if state is not None:
+            result.update(u_kin_over_sqrt_T0=ds.attrs["u_kin"] / math.sqrt(state.T0 / state.m),
+                          T0=state.T0, xi=c_xi, gamma=c_gamma, eta0=c_eta0)
         if two_mode:
-            result["u_kin_closed_form"] = two_mode_ukin(L[0], L[1], xi, gamma, eta0, w0)
+            result["u_kin_closed_form"] = two_mode_ukin(L[0], L[1], c_xi, c_gamma, c_eta0, w0)
             ds.attrs["u_kin_closed_form"] = result["u_kin_closed_form"]
             ds.attrs["potential"] = "two-mode"
             ds.attrs["W0"] = w0
@@ -268,6 +288,57 @@ def quiescent(
         return assess(W, spacing, periodic=not bounded, xi=xi, tol=tol).as_dict()
 
     _emit(_run(work), as_json, "quiescent-state test")
+
+
+def _parse_range(text: str) -> np.ndarray:
+    try:
+        lo, hi, n = text.split(":")
+        values = np.linspace(float(lo), float(hi), int(n))
+    except ValueError:
+        raise GrainflowInputError(f"--alpha-scan must be START:STOP:COUNT, got {text!r}") from None
+    if values.size < 2:
+        raise GrainflowInputError("--alpha-scan needs COUNT >= 2")
+    return values
+
+
+@app.command()
+def kinetics(
+    alpha: Annotated[float, typer.Option(help="coefficient of normal restitution")] = 0.85,
+    delta: Annotated[float, typer.Option(help="energy kick Delta per collision")] = 0.1643,
+    density: Annotated[float, typer.Option(help="number density n (sigma^-2)")] = 0.028,
+    approximation: Annotated[str, typer.Option(help="sonine (first Sonine a2) or maxwellian (a2 = 0)")] = "sonine",
+    a2: Annotated[Optional[float], typer.Option(help="override the kurtosis a2 (e.g. measured in MD)")] = None,
+    alpha_scan: Annotated[Optional[str], typer.Option(help="tabulate versus alpha: START:STOP:COUNT")] = None,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """Reference state and transport coefficients of the Delta model (absolute units)."""
+    from .kinetics import DeltaModel
+
+    def work():
+        if alpha_scan is None:
+            return DeltaModel(alpha, delta, density, approximation=approximation, a2=a2).as_dict()
+        alphas = _parse_range(alpha_scan)
+        rows = [DeltaModel(a, delta, density, approximation=approximation, a2=a2).as_dict() for a in alphas]
+        table = {k: [r[k] for r in rows] for k in rows[0] if isinstance(rows[0][k], float | bool | int)}
+        if out is not None:
+            import xarray as xr
+
+            from .io import write_netcdf
+            ds = xr.Dataset({k: ("alpha", np.asarray(v, dtype=float)) for k, v in table.items() if k != "alpha"},
+                            coords={"alpha": ("alpha", alphas)},
+                            attrs={"delta": delta, "density": density, "approximation": approximation,
+                                   "grainflow_version": __version__})
+            write_netcdf(ds, out)
+            table["out"] = str(out)
+        if plot is not None:
+            from .plotting import plot_kinetics_scan
+            plot_kinetics_scan(alphas, table, plot, title=f"Delta = {delta:g}, n = {density:g}")
+            table["plot"] = str(plot)
+        return table
+
+    _emit(_run(work), as_json, "Delta-model kinetic theory")
 
 
 @app.command()

@@ -89,3 +89,20 @@ def plot_aspect_scan(ds: xr.Dataset, path) -> Path:
     ax.set_title(f"two-mode potential, Ly = {ds.attrs['ly']:g}, xi = {ds.attrs['xi']:g}")
     ax.legend()
     return _save(fig, path)
+
+
+def plot_kinetics_scan(alphas, table: dict, path, *, title: str = "") -> Path:
+    """T_st, a2, xi and gamma of the Delta model versus alpha."""
+    fig, axes = plt.subplots(2, 2, figsize=(8, 6), sharex=True)
+    for ax, (key, label) in zip(axes.flat, (("T_st", r"$T_\mathrm{st}$"), ("a2", r"$a_2$"),
+                                            ("xi", r"$\xi/\sigma$"), ("gamma", r"$\gamma$"))):
+        ax.plot(alphas, table[key], "o-", ms=3)
+        ax.set_ylabel(label)
+        if key in ("xi", "T_st"):
+            ax.set_yscale("log")
+        ax.axhline(0.0, color="0.7", lw=0.5) if key in ("a2", "gamma") else None
+    for ax in axes[1]:
+        ax.set_xlabel(r"$\alpha$")
+    fig.suptitle(title)
+    fig.tight_layout()
+    return _save(fig, path)
