@@ -2,9 +2,10 @@
 paper on periodic boxes, every number and figure written under one folder.
 
 Parameters are the paper's: Ly = 30 and Lx/Ly in {1.6, 2, 3, 4} (Figs. 1, B),
-the two-mode potential Eq. (Wpart). xi, gamma, eta0 are in the paper's
-"arbitrary units" (xi = 3 sigma, gamma = eta0 = W0 = 1) until the kinetic
-theory supplies them in absolute units.
+the two-mode potential Eq. (Wpart). xi, gamma, eta0 are first in the paper's
+"arbitrary units" (xi = 3 sigma, gamma = eta0 = W0 = 1); then the kinetic
+theory of the Delta model gives u_kin in absolute units (sqrt(T0/m)) for the
+simulated gas (alpha = 0.85, Delta = 0.1643, n = 0.028, W0 = 2).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ import numpy as np
 from . import __version__
 from .asymptotics import asymptotes
 from .io import write_json, write_netcdf
+from .kinetics import DeltaModel
 from .plotting import plot_aspect_scan, plot_flow, plot_scan
 from .theory.periodic import (scan_aspect_ratio, scan_xi, solve, two_mode_potential,
                               two_mode_ukin)
@@ -84,6 +86,19 @@ def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
     plot_aspect_scan(aspect, out / "fig1_theory_ukin_vs_aspect.png")
     summary["fig1_theory"] = {"aspect_ratios": aspect["aspect_ratio"].values.tolist(),
                               "u_kin_theory": aspect["u_kin"].values.tolist()}
+
+    # Absolute units: the paper's simulated gas (alpha = 0.85, Delta = 0.1643, n = 0.028, W0 = 2).
+    model = DeltaModel(alpha=0.85, delta=0.1643, density=0.028)
+    state = model.reference_state()
+    absolute = {}
+    for r in ASPECT_RATIOS:
+        lx = r * LY
+        ds = solve(two_mode_potential((lx, LY), 2.0), (lx, LY), shape=(int(16 * r), 16), state=state)
+        absolute[f"{r:g}"] = ds.attrs["u_kin"] / (state.T0 / state.m) ** 0.5
+    summary["kinetics"] = model.as_dict()
+    summary["u_kin_over_sqrt_T0_paper_gas"] = absolute
+    say(f"Delta model: T_st = {model.steady_temperature:.6f}, a2 = {model.a2:.5f}, xi = {model.xi:.3f}, "
+        f"gamma = {model.gamma:.3e}; u_kin/sqrt(T0/m) at Lx/Ly = 4: {absolute['4']:.3e}")
 
     summary["quiescent"] = _quiescent_examples()
     for name, v in summary["quiescent"].items():
