@@ -111,6 +111,12 @@ LZ = Annotated[Optional[float], typer.Option("--lz", help="box length Lz (3D pot
 JSON = Annotated[bool, typer.Option("--json", help="print one JSON object on stdout")]
 OUT = Annotated[Optional[Path], typer.Option("--out", help="write the result as NetCDF")]
 PLOT = Annotated[Optional[Path], typer.Option("--plot", help="write a figure (PNG or PDF)")]
+NX = Annotated[int, typer.Option(help="grid points along x")]
+NY = Annotated[int, typer.Option(help="grid points along y")]
+GAMMA = Annotated[float, typer.Option(help="factor gamma, Eq. (gamma)")]
+ETA0 = Annotated[float, typer.Option(help="shear viscosity eta0")]
+W0 = Annotated[float, typer.Option(help="potential amplitude W0 (scales a potential file too)")]
+POTENTIAL_FILE = Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc (variable W)")]
 
 
 @periodic_app.callback()
@@ -119,14 +125,14 @@ def periodic(
     lx: Annotated[Optional[float], typer.Option("--lx", help="box length Lx (sigma) [two-mode default: 120]")] = None,
     ly: Annotated[Optional[float], typer.Option("--ly", help="box length Ly (sigma) [two-mode default: 30]")] = None,
     lz: LZ = None,
-    nx: Annotated[int, typer.Option(help="grid points along x")] = 128,
-    ny: Annotated[int, typer.Option(help="grid points along y")] = 64,
+    nx: NX = 128,
+    ny: NY = 64,
     xi: Annotated[float, typer.Option(help="screening length xi, Eq. (corr)")] = 3.0,
-    gamma: Annotated[float, typer.Option(help="factor gamma, Eq. (gamma)")] = 1.0,
-    eta0: Annotated[float, typer.Option(help="shear viscosity eta0")] = 1.0,
-    w0: Annotated[float, typer.Option(help="potential amplitude W0 (scales a potential file too)")] = 1.0,
+    gamma: GAMMA = 1.0,
+    eta0: ETA0 = 1.0,
+    w0: W0 = 1.0,
     potential: Annotated[PotentialName, typer.Option(help="named potential")] = PotentialName.two_mode,
-    potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc (variable W)")] = None,
+    potential_file: POTENTIAL_FILE = None,
     no_dealias: Annotated[bool, typer.Option("--no-dealias", help="form the baroclinic product on the input grid")] = False,
     alpha: Annotated[Optional[float], typer.Option(help="restitution: take xi, gamma, eta0 from the Delta model")] = None,
     delta: Annotated[Optional[float], typer.Option(help="Delta-model kick (with --alpha, --density)")] = None,
@@ -192,13 +198,13 @@ def periodic_scan(
     points: Annotated[int, typer.Option(help="number of values (log-spaced for xi)")] = 41,
     lx: LX = 120.0,
     ly: LY = 30.0,
-    nx: Annotated[int, typer.Option(help="grid points along x")] = 32,
-    ny: Annotated[int, typer.Option(help="grid points along y")] = 16,
+    nx: NX = 32,
+    ny: NY = 16,
     xi: Annotated[float, typer.Option(help="xi for the aspect-ratio scan")] = 3.0,
-    gamma: Annotated[float, typer.Option(help="factor gamma")] = 1.0,
-    eta0: Annotated[float, typer.Option(help="shear viscosity eta0")] = 1.0,
-    w0: Annotated[float, typer.Option(help="potential amplitude W0")] = 1.0,
-    potential_file: Annotated[Optional[Path], typer.Option(help="potential W from .npy or .nc")] = None,
+    gamma: GAMMA = 1.0,
+    eta0: ETA0 = 1.0,
+    w0: W0 = 1.0,
+    potential_file: POTENTIAL_FILE = None,
     plot: PLOT = None,
     out: OUT = None,
     as_json: JSON = False,
