@@ -188,3 +188,19 @@ def test_generic_reference_state_from_callables():
 def test_bad_input(kwargs, match):
     with pytest.raises(GrainflowInputError, match=match):
         DeltaModel(**{**PAPER, **kwargs})
+
+
+def test_enskog_pressure_option():
+    dilute = DeltaModel(0.85, 0.1643, 1e-5, pressure="enskog")
+    assert dilute.p_n == pytest.approx(dilute.steady_temperature, rel=1e-4)
+    assert dilute.p_T == pytest.approx(dilute.density, rel=1e-4)
+    dense = DeltaModel(0.85, 0.1643, 0.5, pressure="enskog")
+    n, T, phi = 0.5, dense.steady_temperature, math.pi * 0.5 / 4
+    chi = (1 - 7 * phi / 16) / (1 - phi) ** 2
+    assert dense.p(n, T) == pytest.approx(n * T * (1 + 1.85 * phi * chi)
+                                          + 2 * n * phi * chi * 0.1643 * math.sqrt(T / math.pi), rel=1e-14)
+    # the ideal-gas limit of the Enskog derivatives at the paper's density: a few per cent
+    paper = DeltaModel(**PAPER, pressure="enskog")
+    assert 1.0 < paper.p_n / paper.steady_temperature < 1.2
+    with pytest.raises(GrainflowInputError, match="pressure"):
+        DeltaModel(**PAPER, pressure="virial")

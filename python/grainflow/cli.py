@@ -314,6 +314,7 @@ def kinetics(
     density: Annotated[float, typer.Option(help="number density n (sigma^-2)")] = 0.028,
     approximation: Annotated[str, typer.Option(help="sonine (first Sonine a2) or maxwellian (a2 = 0)")] = "sonine",
     a2: Annotated[Optional[float], typer.Option(help="override the kurtosis a2 (e.g. measured in MD)")] = None,
+    pressure: Annotated[str, typer.Option(help="ideal (dilute) or enskog (Henderson contact value)")] = "ideal",
     alpha_scan: Annotated[Optional[str], typer.Option(help="tabulate versus alpha: START:STOP:COUNT")] = None,
     plot: PLOT = None,
     out: OUT = None,
@@ -324,10 +325,13 @@ def kinetics(
 
     def work():
         if alpha_scan is None:
-            return DeltaModel(alpha, delta, density, approximation=approximation, a2=a2).as_dict()
+            return DeltaModel(alpha, delta, density, approximation=approximation, a2=a2,
+                              pressure=pressure).as_dict()
         alphas = _parse_range(alpha_scan)
-        rows = [DeltaModel(a, delta, density, approximation=approximation, a2=a2).as_dict() for a in alphas]
-        table = {k: [r[k] for r in rows] for k in rows[0] if isinstance(rows[0][k], float | bool | int)}
+        rows = [DeltaModel(a, delta, density, approximation=approximation, a2=a2, pressure=pressure).as_dict()
+                for a in alphas]
+        table = {k: [r[k] for r in rows] for k in rows[0]
+                 if isinstance(rows[0][k], float | bool | int) and k not in ("delta", "density")}
         if out is not None:
             import xarray as xr
 

@@ -148,10 +148,11 @@ class DeltaModel:
     diameter: float = 1.0
     approximation: str = "sonine"
     a2_override: float | None = None
+    pressure: str = "ideal"
     _steady: SteadyState = field(init=False, repr=False, compare=False)
 
     def __init__(self, alpha, delta, density, *, dim=2, mass=1.0, diameter=1.0, approximation="sonine",
-                 a2=None):
+                 a2=None, pressure="ideal"):
         alpha = finite("alpha", alpha)
         if not 0.0 < alpha <= 1.0:
             raise GrainflowInputError(f"alpha must lie in (0, 1], got {alpha}")
@@ -173,9 +174,11 @@ class DeltaModel:
                 "(dissipation) and delta > 0 (injection)")
         if a2 is not None:
             a2 = finite("a2", a2)
+        if pressure not in ("ideal", "enskog"):
+            raise GrainflowInputError(f"pressure must be 'ideal' or 'enskog', got {pressure!r}")
         for name, value in (("alpha", alpha), ("delta", delta), ("density", density), ("dim", dim),
                             ("mass", mass), ("diameter", diameter), ("approximation", approximation),
-                            ("a2_override", a2)):
+                            ("a2_override", a2), ("pressure", pressure)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_steady", _solve_steady(alpha, approximation, a2))
 
@@ -235,16 +238,30 @@ class DeltaModel:
             + SQPI2 * (3 * (1 - a * a) / 16 + ds**2 / 8) * self.X)
 
     def p(self, n, T) -> float:
-        """Ideal-gas pressure of the dilute gas."""
-        return n * T
+        """Pressure: ideal gas n T (dilute, default) or, with pressure="enskog", the
+        Enskog hard-disk form n T [1 + (1+alpha) phi chi] + 2 n phi chi Delta sqrt(m T/pi),
+        phi = pi n sigma^2/4, chi = (1 - 7 phi/16)/(1 - phi)^2 (Henderson). The option
+        changes p, p_n, p_T only; the transport coefficients stay dilute (Boltzmann)."""
+        if self.pressure == "ideal":
+            return n * T
+        phi = math.pi * n * self.diameter**2 / 4
+        chi = (1 - 7 * phi / 16) / (1 - phi) ** 2
+        return (n * T * (1 + (1 + self.alpha) * phi * chi)
+                + 2 * n * phi * chi * self.delta * math.sqrt(self.mass * T / math.pi))
 
     @property
     def p_n(self) -> float:
-        return self.steady_temperature
+        if self.pressure == "ideal":
+            return self.steady_temperature
+        n, T = self.density, self.steady_temperature
+        return (self.p(n * (1 + 1e-6), T) - self.p(n * (1 - 1e-6), T)) / (2e-6 * n)
 
     @property
     def p_T(self) -> float:
-        return self.density
+        if self.pressure == "ideal":
+            return self.density
+        n, T = self.density, self.steady_temperature
+        return (self.p(n, T * (1 + 1e-6)) - self.p(n, T * (1 - 1e-6))) / (2e-6 * T)
 
     # --- transport ----------------------------------------------------------------
     @property
@@ -313,7 +330,7 @@ class DeltaModel:
 
     def as_dict(self) -> dict:
         s = self.reference_state()
-        return {"alpha": self.alpha, "delta": self.delta, "density": self.density,
+        return {"alpha": self.alpha, "delta": self.delta, "density": self.density, "pressure": self.pressure,
                 "approximation": self.approximation if self.a2_override is None else "a2 given",
                 "T_st": self.steady_temperature, "a2": self.a2, "X": self.X, "delta_star": self.delta_star,
                 "eta0": self.eta0, "kappa0": self.kappa0, "mu0": self.mu0, "G_T": self.G_T, "G_n": self.G_n,
