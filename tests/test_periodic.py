@@ -238,7 +238,7 @@ def test_state_gives_xi_gamma_and_consistent_first_order_fields():
     s = STATE
     H, S = s.heat_modulus, s.source_modulus
     # Eq. (gammaSM), first form: an independent expression for gamma
-    xi2 = s.dim * 0 + 2.0 / (s.dim * s.n0) * H / S
+    xi2 = 2.0 / (s.dim * s.n0) * H / S  # Eq. (corrSM)
     gamma_first = s.dim * s.n0 * xi2 / (2 * H) * (s.n0 * s.G_T - s.n0 * s.kappa0 * S / H)
     assert ds.attrs["gamma"] == pytest.approx(gamma_first, rel=1e-12)
     assert ds.attrs["xi"] == pytest.approx(math.sqrt(xi2), rel=1e-14)
