@@ -62,6 +62,84 @@ def test_collision_integrals_against_monte_carlo(collision_sample, alpha, ds):
         assert abs(m1 - f1) < 4 * e1 + 1e-12, (formula.__name__, m1, f1, e1)
 
 
+def pair_quadrature(nG=6, nphi=16, nr=48, nth=24, rmax=12.0):
+    """Deterministic nodes/weights for < F(c1, c2, s) >: c1, c2 Maxwellian (v0 = 1)
+    and the contact-angle integral of Theta(g.s) (g.s). In G = (c1+c2)/2 the rule is
+    Gauss-Hermite (exact for the polynomials here), in the direction of g uniform
+    (exact for trigonometric polynomials), in |g| and the contact angle
+    Gauss-Legendre (spectrally accurate). Shares nothing with grainflow.kinetics."""
+    xh, wh = np.polynomial.hermite_e.hermegauss(nG)
+    xh, wh = 0.5 * xh, wh / math.sqrt(2 * math.pi)  # each G component ~ N(0, 1/4)
+    Gx, Gy = np.meshgrid(xh, xh, indexing="ij")
+    WG = np.outer(wh, wh).ravel()
+    phi = 2 * np.pi * np.arange(nphi) / nphi
+    xr, wr = np.polynomial.legendre.leggauss(nr)
+    r, wr = (xr + 1) * rmax / 2, wr * rmax / 2
+    wr = wr * r * np.exp(-r * r / 2)  # density of |g| in 2D (unit variance per component)
+    xt, wt = np.polynomial.legendre.leggauss(nth)
+    th, wt = xt * np.pi / 2, wt * np.pi / 2
+    G = np.stack([Gx.ravel(), Gy.ravel()], 1)[:, None, None, None, :]
+    gh = np.stack([np.cos(phi), np.sin(phi)], 1)[None, :, None, None, :]
+    gp = np.stack([-np.sin(phi), np.cos(phi)], 1)[None, :, None, None, :]
+    g = r[None, None, :, None, None] * gh
+    s = np.cos(th)[None, None, None, :, None] * gh + np.sin(th)[None, None, None, :, None] * gp
+    gn = r[None, None, :, None] * np.cos(th)[None, None, None, :]
+    W = WG[:, None, None, None] / nphi * wr[None, None, :, None] * wt[None, None, None, :] * gn
+    shape = np.broadcast_shapes((G + g).shape, s.shape)
+    flat = lambda a: np.broadcast_to(a, shape).reshape(-1, 2)  # noqa: E731
+    return (flat(G + g / 2), flat(G - g / 2), flat(s), np.broadcast_to(gn, shape[:-1]).ravel(),
+            np.broadcast_to(W, shape[:-1]).ravel())
+
+
+@pytest.mark.parametrize("alpha,ds", [(1.0, 0.0), (0.85, 0.12), (0.6, 0.35)])
+def test_all_collision_integrals_by_exact_quadrature(alpha, ds):
+    """zeta*, mu4*, nu_eta*, nu_kappa* to both orders in a2, to 1e-8. The transport
+    frequencies are the first-Sonine Chapman-Enskog ones: f1 = f_M psi with
+    psi = c_x c_y (shear) or c_x (c^2 - 2) (heat), the reference f0 = f_M (1 + a2 S2)
+    in the other slot of the linearised operator."""
+    c1, c2, s, gn, W = pair_quadrature()
+    assert W.sum() == pytest.approx(SQ2PI, rel=1e-12)  # <2|g|> = sqrt(2 pi)
+    sq = lambda c: (c**2).sum(1)  # noqa: E731
+    s1, s2 = S2(sq(c1)), S2(sq(c2))
+    v1, v2 = collide(c1, c2, s, gn, alpha, ds)
+    dE = 0.5 * (sq(v1) + sq(v2) - sq(c1) - sq(c2))
+    d4 = sq(v1) ** 2 + sq(v2) ** 2 - sq(c1) ** 2 - sq(c2) ** 2
+
+    def check(formula, order0, order1):
+        f0 = formula(alpha, ds, 0.0)
+        assert order0 == pytest.approx(f0, rel=1e-8, abs=1e-10), formula.__name__
+        assert order1 == pytest.approx(formula(alpha, ds, 1.0) - f0, rel=1e-8, abs=1e-10), formula.__name__
+
+    check(zeta_star, -(W * dE).sum(), -(W * dE * (s1 + s2)).sum())
+    check(mu4_star, -0.5 * (W * d4).sum(), -0.5 * (W * d4 * (s1 + s2)).sum())
+    for psi, norm, formula in ((lambda c: c[:, 0] * c[:, 1], 0.25, nu_eta_star),
+                               (lambda c: c[:, 0] * (sq(c) - 2), 1.0, nu_kappa_star)):
+        dpsi = W * (psi(v1) - psi(c1))  # <psi^2>_Maxwell = norm
+        check(formula, -((psi(c1) + psi(c2)) * dpsi).sum() / norm,
+              -((s1 * psi(c2) + psi(c1) * s2) * dpsi).sum() / norm)
+
+
+def test_X_is_the_slow_manifold_of_the_homogeneous_moment_dynamics():
+    """The normal solution a2(T) is the slow eigen-direction of the homogeneous
+    moment equations dT/dt = -zeta T, d a2/dt = n sigma v0 [4 zeta*(1 + a2) - mu4]/2
+    linearised at the steady state: its slope d a2/d ln T must equal X."""
+    for alpha in (0.3, 0.6, 0.85, 0.95):
+        model = DeltaModel(alpha, 0.1643, 0.028)
+
+        def rhs(y):
+            v0 = math.sqrt(2 * math.exp(y[0]))
+            z, mu = zeta_star(alpha, model.delta / v0, y[1]), mu4_star(alpha, model.delta / v0, y[1])
+            return np.array([-v0 * z, v0 * (4 * z * (1 + y[1]) - mu) / 2])
+
+        y0 = np.array([math.log(model.steady_temperature), model.a2])
+        assert np.abs(rhs(y0)).max() < 1e-14  # a fixed point
+        J = np.column_stack([(rhs(y0 + 1e-6 * e) - rhs(y0 - 1e-6 * e)) / 2e-6 for e in np.eye(2)])
+        lam, V = np.linalg.eig(J)
+        assert np.all(lam.real < 0)  # the homogeneous state attracts
+        slow = int(np.argmin(np.abs(lam)))
+        assert model.X == pytest.approx(V[1, slow] / V[0, slow], rel=1e-6)
+
+
 def test_zeta_from_exact_relative_speed_moments():
     """dE depends on g_n only: integrate the contact angle and the Gaussian
     (with its first-Sonine correction) exactly, with Gamma functions."""
