@@ -1,0 +1,583 @@
+"""Self-phoresis of a spherical intruder that sources the potential W
+(Supplemental Material, section "Self-phoresis").
+
+The intruder (radius R, no-slip surface, unbounded 3D granular bath) feels
+the reaction of the force it exerts on the grains; the bath's heat potential
+rho solves (Eq. rhobvp)
+
+    xi^2 lap rho - rho = gamma W,   d rho/dn = 0 on the sphere,   rho -> 0 at infinity,
+
+and the flow it drives (Eq. flowlin) makes the intruder translate and rotate:
+
+    V     = (1/(6 pi eta R))   int_{r>R} A(r) e_r x (grad W x grad rho) d^3r      # Eq. (Vspher)
+    Omega = (1/(8 pi eta R^3)) int_{r>R} Phi(r)     (grad W x grad rho) d^3r      # Eq. (Omgeneral)
+
+with A(r) = (3R/4)[1 - 2r/(3R) - (R/r)^2/3], Phi(r) = (3R^2/2)[(r/R)^2/3 + 2R/(3r) - 1].
+
+The rotation prefactor. The paper's Eq. (MOmspher) prints 1/(2 pi eta R^3).
+The Lorentz reciprocal theorem with the flow of a sphere rotating at Omega',
+u' = Omega' x r R^3/r^3 and torque -8 pi eta R^3 Omega', gives
+Omega = (1/(8 pi eta R^3)) int (R^3/r^3 - 1) r x f d^3r, and since
+(R^3/r^3 - 1) Omega' x r = -curl(Phi Omega') with the paper's Phi, this is the
+kernel Phi/(8 pi eta R^3): the paper's value is 4 times too large. grainflow
+uses 1/(8 pi eta R^3); `tests/test_phoresis.py` checks it against a direct
+volume integral of the reciprocal-theorem form that shares no code with the
+harmonic expansion. (The translation kernel, 1/(6 pi eta R), checks out.)
+
+Spherical harmonics (Eq. expansionlm): complex, orthonormal, Condon-Shortley
+phase (scipy.special.sph_harm_y), w_lm(r) = int W Y*_lm dOmega, theta from
++z. Eq. (Vspher3) V = sum h^par G^par with h^par of Eq. (hV) (the term with
+dw/dr integrated by parts, so only W itself is needed) and G^par of Eq. (Gpar);
+Eq. (Omspher3) Omega = sum h^tau G^tau, Eqs. (hOm), (Gtau) with the corrected
+prefactor. rho_lm comes from the Green function of Eq. (rhobvp2) built from
+exponentially scaled modified spherical Bessel functions (Eq. rholm), stable
+for xi/R from 1e-3 to 1e3. G^par and G^tau are evaluated in closed form from
+the ladder coefficients of the angular momentum and Gaunt integrals (Wigner 3j).
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, field
+from functools import lru_cache
+
+import numpy as np
+from scipy.sparse import csr_matrix
+from scipy.special import ive, kve, sph_harm_y
+
+from ..errors import GrainflowInputError, GrainflowWarning
+from ..validation import finite, positive
+
+
+class TruncationWarning(GrainflowWarning):
+    """The spherical-harmonic truncation misses more than the requested tolerance."""
+
+
+# --- kernels of the reciprocal theorem --------------------------------------------
+
+def kernel_A(r, R):
+    """A(r) of the translation kernel, Eq. (MVspher)."""
+    r = np.asarray(r, dtype=float)
+    return 0.75 * R * (1.0 - 2.0 * r / (3.0 * R) - (R / r) ** 2 / 3.0)
+
+
+def kernel_Phi_prime(r, R):
+    """dPhi/dr of the rotation kernel, Eq. (MOmspher): Phi' = r - R^3/r^2."""
+    r = np.asarray(r, dtype=float)
+    return r - R**3 / r**2
+
+
+# --- angular algebra: Wigner 3j, Gaunt, ladder operators ----------------------------
+
+def lm_index(lmax: int) -> list[tuple[int, int]]:
+    return [(l, m) for l in range(lmax + 1) for m in range(-l, l + 1)]
+
+
+@lru_cache(maxsize=None)
+def wigner_3j(j1: int, j2: int, j3: int, m1: int, m2: int, m3: int) -> float:
+    """Wigner 3j symbol (integer arguments) by Racah's formula."""
+    if m1 + m2 + m3 != 0 or not abs(j1 - j2) <= j3 <= j1 + j2:
+        return 0.0
+    if abs(m1) > j1 or abs(m2) > j2 or abs(m3) > j3:
+        return 0.0
+    f = math.factorial
+    tri = f(j1 + j2 - j3) * f(j1 - j2 + j3) * f(-j1 + j2 + j3) / f(j1 + j2 + j3 + 1)
+    pref = math.sqrt(tri * f(j1 + m1) * f(j1 - m1) * f(j2 + m2) * f(j2 - m2) * f(j3 + m3) * f(j3 - m3))
+    total = 0.0
+    for k in range(max(0, j2 - j3 - m1, j1 - j3 + m2), min(j1 + j2 - j3, j1 - m1, j2 + m2) + 1):
+        total += (-1) ** k / (f(k) * f(j1 + j2 - j3 - k) * f(j1 - m1 - k) * f(j2 + m2 - k)
+                              * f(j3 - j2 + m1 + k) * f(j3 - j1 - m2 + k))
+    return (-1) ** (j1 - j2 - m3) * pref * total
+
+
+@lru_cache(maxsize=None)
+def gaunt(l1: int, m1: int, l2: int, m2: int, l3: int, m3: int) -> float:
+    """int Y_l1m1 Y_l2m2 Y_l3m3 dOmega (no conjugates)."""
+    return (math.sqrt((2 * l1 + 1) * (2 * l2 + 1) * (2 * l3 + 1) / (4 * math.pi))
+            * wigner_3j(l1, l2, l3, 0, 0, 0) * wigner_3j(l1, l2, l3, m1, m2, m3))
+
+
+def _ladder(l: int, m: int) -> list[tuple[np.ndarray, int]]:
+    """L Y_lm = sum_k c_k Y_{l, m_k}: list of (complex 3-vector c_k, m_k)."""
+    out = [(np.array([0, 0, m], dtype=complex), m)]
+    up = math.sqrt(l * (l + 1) - m * (m + 1))
+    down = math.sqrt(l * (l + 1) - m * (m - 1))
+    if up:   # L+ Y_lm = up Y_{l,m+1}; L_x = (L+ + L-)/2, L_y = (L+ - L-)/(2i)
+        out.append((np.array([up / 2, up / 2j, 0]), m + 1))
+    if down:
+        out.append((np.array([down / 2, -down / 2j, 0]), m - 1))
+    return out
+
+
+# e_r = sum_mu E[mu] Y_1mu, Cartesian components (x, y, z)
+_ER = {-1: math.sqrt(2 * math.pi / 3) * np.array([1, 1j, 0]),
+       0: math.sqrt(4 * math.pi / 3) * np.array([0, 0, 1], dtype=complex),
+       1: math.sqrt(2 * math.pi / 3) * np.array([-1, 1j, 0])}
+
+
+def _int_YY(l1, m1, l2, m2) -> float:
+    """int Y_l1m1 Y_l2m2 dOmega = (-1)^m1 delta_l1l2 delta_m1,-m2."""
+    return float((-1) ** m1) if (l1 == l2 and m1 == -m2) else 0.0
+
+
+@lru_cache(maxsize=None)
+def G_par(l: int, m: int, lp: int, mp: int) -> np.ndarray:
+    """G^par_{lm;l'm'} = -1/(l'+1) int Y_lm grad_par Y_l'm' dOmega, Eq. (Gpar), closed form.
+
+    grad_par Y = -e_r x (i L Y): ladder coefficients of L and Gaunt integrals of e_r."""
+    acc = np.zeros(3, dtype=complex)
+    for c, m2 in _ladder(lp, mp):
+        for mu, e in _ER.items():
+            g = gaunt(l, m, 1, mu, lp, m2)
+            if g:
+                acc += g * np.cross(e, c)   # int Y_lm (e_r x c Y_l'm2)
+    return (1j / (lp + 1)) * acc           # -1/(l'+1) * (-i) * acc
+
+
+@lru_cache(maxsize=None)
+def G_tau(l: int, m: int, lp: int, mp: int) -> np.ndarray:
+    """G^tau_{lm;l'm'} = -1/(l'+1) int Y_lm e_r x grad_par Y_l'm' dOmega, Eq. (Gtau), closed form.
+
+    e_r x grad_par Y = r x grad Y = i L Y (ladder coefficients)."""
+    acc = np.zeros(3, dtype=complex)
+    for c, m2 in _ladder(lp, mp):
+        acc += _int_YY(l, m, lp, m2) * c
+    return (-1j / (lp + 1)) * acc
+
+
+def allowed_par(l, m, lp, mp) -> bool:
+    """Selection rule Eq. (selectionPar): l - l' = +-1 and m + m' in {0, +-1}."""
+    return abs(l - lp) == 1 and abs(m + mp) <= 1
+
+
+def allowed_tau(l, m, lp, mp) -> bool:
+    """Selection rule Eq. (selectionTau): l = l', m != m', m + m' in {0, +-1}."""
+    return l == lp and m != mp and abs(m + mp) <= 1
+
+
+# --- spherical-harmonic analysis ----------------------------------------------------
+
+def sphere_quadrature(L: int):
+    """Gauss-Legendre in cos(theta) (L+1 nodes) x uniform phi (2L+1 points):
+    exact for the product of two band-limited functions of degree <= L."""
+    mu, wmu = np.polynomial.legendre.leggauss(L + 1)
+    nphi = 2 * L + 1
+    phi = 2 * np.pi * np.arange(nphi) / nphi
+    theta = np.arccos(mu)
+    T, P = np.meshgrid(theta, phi, indexing="ij")
+    weights = np.outer(wmu, np.full(nphi, 2 * np.pi / nphi))
+    return T, P, weights
+
+
+def _Y_table(lm, T, P) -> np.ndarray:
+    return np.stack([sph_harm_y(l, m, T, P) for l, m in lm])  # (n_lm, ntheta, nphi)
+
+
+@dataclass
+class Multipoles:
+    """w_lm(r) of a potential (complex, orthonormal, Condon-Shortley):
+    `evaluate(r)` returns an array (n_lm, len(r)) in the order of `lm`."""
+
+    lm: list[tuple[int, int]]
+    evaluate: Callable[[np.ndarray], np.ndarray]
+    truncation: float = 0.0
+    source: str = "mapping"
+
+    @property
+    def lmax(self) -> int:
+        return max(l for l, _ in self.lm)
+
+    @classmethod
+    def from_mapping(cls, coefficients: Mapping) -> "Multipoles":
+        if not coefficients:
+            raise GrainflowInputError("the multipole mapping is empty")
+        for key in coefficients:
+            if not (isinstance(key, tuple) and len(key) == 2 and abs(key[1]) <= key[0]):
+                raise GrainflowInputError(f"multipole keys must be (l, m) with |m| <= l, got {key!r}")
+        lm = sorted(coefficients, key=lambda k: (k[0], k[1]))
+        funcs = [coefficients[k] for k in lm]
+
+        def evaluate(r):
+            r = np.asarray(r, dtype=float)
+            return np.stack([np.broadcast_to(np.asarray(f(r), dtype=complex), r.shape) for f in funcs])
+
+        return cls(list(lm), evaluate)
+
+    @classmethod
+    def from_function(cls, W: Callable, *, radius: float, lmax: int | None = None, tol: float = 1e-8,
+                      probe_lmax: int = 24) -> "Multipoles":
+        """Spherical-harmonic analysis of a callable W(r, theta, phi) on radial shells."""
+        L = probe_lmax if lmax is None else int(lmax)
+        if L < 1:
+            raise GrainflowInputError(f"lmax must be >= 1, got {lmax}")
+        Lq = max(L, probe_lmax) + 4  # quadrature finer than the kept degrees: small aliasing
+        T, P, wq = sphere_quadrature(Lq)
+        lm_all = lm_index(Lq)
+        Yc = np.conj(_Y_table(lm_all, T, P)) * wq  # (n_lm, nt, np)
+
+        def analyse(r):
+            r = np.asarray(r, dtype=float)
+            vals = np.asarray(W(r[:, None, None], T[None], P[None]), dtype=float)
+            vals = np.broadcast_to(vals, (r.size,) + T.shape)
+            if not np.all(np.isfinite(vals)):
+                raise GrainflowInputError("W returned non-finite values")
+            return np.einsum("kij,rij->kr", Yc, vals)
+
+        # choose lmax from the decay of the power per degree on a few shells
+        probe_r = radius * np.array([1.0, 1.1, 1.5, 2.0, 3.0])
+        coef = analyse(probe_r)
+        deg = np.array([l for l, _ in lm_all])
+        power = np.array([np.sum(np.abs(coef[deg == l]) ** 2) for l in range(Lq + 1)])
+        total = power.sum()
+        if total == 0:
+            raise GrainflowInputError("W vanishes on the shells around the intruder")
+        if lmax is None:
+            tail = np.sqrt(np.cumsum(power[::-1])[::-1] / total)  # tail[l] = rel. norm of degrees >= l
+            keep = [l for l in range(1, Lq + 1) if tail[l] <= tol]
+            L = (keep[0] - 1) if keep else probe_lmax
+            L = max(L, 1)
+            if not keep:
+                warnings.warn(f"W is not resolved by degree {probe_lmax}: relative tail {tail[probe_lmax]:.1e} "
+                              f"> tol {tol:g}; pass a larger lmax", TruncationWarning, stacklevel=3)
+        truncation = float(np.sqrt(power[L + 1:].sum() / total))
+        if lmax is not None and truncation > tol:
+            warnings.warn(f"lmax = {L} leaves a relative truncation {truncation:.1e} > tol = {tol:g}",
+                          TruncationWarning, stacklevel=3)
+        keep_idx = [i for i, (l, m) in enumerate(lm_all) if l <= L]
+        lm = [lm_all[i] for i in keep_idx]
+        Yc = Yc[keep_idx]  # analyse only the kept degrees from now on
+
+        def evaluate(r):
+            return analyse(np.atleast_1d(r))
+
+        return cls(lm, evaluate, truncation, "function")
+
+
+# --- radial problem: Green function of Eq. (rhobvp2) --------------------------------
+
+def _scaled_bessel(l: int, x: np.ndarray):
+    """(i_l e^-x, i_l' e^-x, k_l e^x, k_l' e^x) with scipy's k_l = sqrt(pi/2x) K_{l+1/2}."""
+    s = np.sqrt(np.pi / (2 * x))
+    i0, i1 = s * ive(l + 0.5, x), s * ive(l + 1.5, x)
+    k0, k1 = s * kve(l + 0.5, x), s * kve(l + 1.5, x)
+    return i0, i1 + l / x * i0, k0, -k1 + l / x * k0
+
+
+@lru_cache(maxsize=None)
+def _leggauss(n: int):
+    return np.polynomial.legendre.leggauss(n)
+
+
+def _gl_panels(edges: np.ndarray, n: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = _leggauss(n)
+    a, b = edges[:-1, None], edges[1:, None]
+    return ((b - a) / 2 * x + (a + b) / 2).ravel(), ((b - a) / 2 * w).ravel()
+
+
+@dataclass
+class RadialGrid:
+    """Composite Gauss-Legendre grid on [R, r_max]: geometric panels from the surface
+    (first width min(xi, R)/16, resolving the Neumann boundary layer) growing to the
+    bulk width R/2, on which a degree-9 interpolant of an O(R)-scale profile is
+    accurate to ~1e-13."""
+
+    R: float
+    r_max: float
+    xi: float
+    order: int = 10
+    refine: float = 1.0
+    nodes: np.ndarray = field(init=False)
+    weights: np.ndarray = field(init=False)
+    edges: np.ndarray = field(init=False)
+
+    def __post_init__(self):
+        h0 = min(self.xi, self.R) / 16 * self.refine
+        bulk = self.R / 2 * self.refine
+        edges = [self.R]
+        width = h0
+        while edges[-1] < self.r_max:
+            edges.append(min(edges[-1] + width, self.r_max))
+            width = min(2 * width, bulk)
+        self.edges = np.array(edges)
+        self.nodes, self.weights = _gl_panels(self.edges, self.order)
+
+    def interpolation_matrix(self, r: np.ndarray, derivative: int = 0) -> csr_matrix:
+        """Sparse matrix mapping values at `nodes` to the d-th derivative, at r, of the
+        panel-wise interpolating polynomial (Legendre basis on each panel)."""
+        r = np.asarray(r, dtype=float)
+        n = self.order
+        x, _ = _leggauss(n)
+        panel = np.clip(np.searchsorted(self.edges, r, side="right") - 1, 0, len(self.edges) - 2)
+        a, b = self.edges[panel], self.edges[panel + 1]
+        t = (2 * r - a - b) / (b - a)
+        coeffs = np.eye(n)
+        for _ in range(derivative):
+            coeffs = np.vstack([np.polynomial.legendre.legder(c, 1).tolist() + [0.0] for c in coeffs.T]).T
+        basis = np.polynomial.legendre.legvander(t, n - 1) @ coeffs @ _legendre_vinv(n)
+        basis *= ((2.0 / (b - a)) ** derivative)[:, None]
+        cols = panel[:, None] * n + np.arange(n)[None, :]
+        rows = np.repeat(np.arange(r.size), n)
+        return csr_matrix((basis.ravel(), (rows, cols.ravel())), shape=(r.size, self.nodes.size))
+
+
+@lru_cache(maxsize=None)
+def _legendre_vinv(n: int) -> np.ndarray:
+    x, _ = _leggauss(n)
+    return np.linalg.inv(np.polynomial.legendre.legvander(x, n - 1))
+
+
+def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: RadialGrid,
+              sub_order: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Heat potential on the grid nodes by the Green function of Eq. (rhobvp2) (Eq. rholm).
+
+    Returns (rho_lm, d rho_lm/dr, w_lm) at the nodes. For xi < R the function returned is
+    rho_hat = rho + gamma w (Eq. rhohatbvp), which drives the same flow (grad W x grad
+    rho = grad W x grad rho_hat) but is computed without the cancellation rho = -gamma w
+    + O(xi^2); for xi >= R it is rho itself.
+
+    rho(r) = -(2 gamma/(pi xi^3)) int_R^inf u<(r<) k_l(r>) r'^2 w(r') dr',
+    u< = i_l - (i_l'(R)/k_l'(R)) k_l; with x = r/xi it is evaluated as
+    -(2 gamma/(pi xi^3)) [k~(x) P~(x) + u~(x) Q~(x)] where k~ = k_l e^x, u~ = u< e^-x and
+    P~(x) = int_R^r e^-(x - x') u~(x') r'^2 w dr',  Q~(x) = int_r^inf e^-(x' - x) k~(x') r'^2 w dr'
+    are accumulated node to node with decaying weights only: no overflow for any xi/R.
+    rho_hat uses the source r'^2 lap_l w and the surface term R^2 G(r, R) w'(R) instead
+    (Green's identity with the Neumann Green function)."""
+    R, nodes = radius, grid.nodes
+    use_hat = xi < R
+    w_nodes = mp.evaluate(nodes)                           # (n_lm, n_r)
+    # sub-intervals between consecutive nodes (and R, r_max); on each, the forward weight
+    # e^-(x_end - x') and the backward weight e^-(x' - x_start) vary on the scale xi, so each
+    # gets its own pieces graded geometrically (first width xi/4) from the end it favours.
+    breaks = np.concatenate([[R], nodes, [grid.r_max]])
+    n_int = breaks.size - 1
+    quad = {}
+    for direction in ("fwd", "bwd"):
+        qs, ws, os_ = [], [], []
+        for k in range(n_int):
+            a, b = breaks[k], breaks[k + 1]
+            d = xi / 4 * (2.0 ** np.arange(60) - 1)
+            d = np.concatenate([d[d < b - a], [b - a]])
+            e = (b - d[::-1]) if direction == "fwd" else (a + d)
+            qk, wk = _gl_panels(np.sort(e), sub_order)
+            qs.append(qk), ws.append(wk), os_.append(np.full(qk.size, k))
+        quad[direction] = (np.concatenate(qs), np.concatenate(ws), np.concatenate(os_))
+    degrees = np.array([l for l, _ in mp.lm])
+    x_b, xR = breaks / xi, R / xi
+    if use_hat:
+        dw_R = (grid.interpolation_matrix(np.array([R]), 1) @ w_nodes.T).T[:, 0]
+    # per direction: interpolation to the quadrature points and the source r'^2 w or r'^2 lap_l w
+    prepared = {}
+    for direction, (q, qw, owner) in quad.items():
+        interp = grid.interpolation_matrix(q)
+        w_q = (interp @ w_nodes.T).T
+        if use_hat:
+            dw_q = (grid.interpolation_matrix(q, 1) @ w_nodes.T).T
+            d2w_q = (grid.interpolation_matrix(q, 2) @ w_nodes.T).T
+        else:
+            dw_q = d2w_q = None
+        prepared[direction] = (q, qw, owner, interp, w_q, dw_q, d2w_q)
+    rho = np.zeros_like(w_nodes)
+    drho = np.zeros_like(w_nodes)
+    pref = -2.0 * gamma / (np.pi * xi) if use_hat else -2.0 * gamma / (np.pi * xi**3)
+    decay = np.exp(-np.diff(x_b))                              # e^-(x_{k+1} - x_k) per sub-interval
+    for l in np.unique(degrees):
+        sel = np.nonzero(degrees == l)[0]
+        iR, diR, kR, dkR = _scaled_bessel(l, np.array([xR]))
+        c_hat = (diR / dkR)[0]                                 # i_l'(R)/k_l'(R) = c_hat e^{2 xR}
+        i_n, di_n, k_n, dk_n = _scaled_bessel(l, nodes / xi)
+        damp_n = np.exp(-2 * (nodes / xi - xR))
+        u_n, du_n = i_n - c_hat * damp_n * k_n, di_n - c_hat * damp_n * dk_n
+        sums = {}
+        for direction, (q, qw, owner, interp, w_q, dw_q, d2w_q) in prepared.items():
+            x_q = q / xi
+            if use_hat:
+                src = (q**2) * (d2w_q[sel] + 2 / q * dw_q[sel] - l * (l + 1) / q**2 * w_q[sel])
+            else:
+                src = (q**2) * w_q[sel]
+            # the scaled Bessel functions are smooth on r >= R: interpolate them like w
+            if direction == "fwd":
+                kern = (interp @ i_n - c_hat * np.exp(-2 * (x_q - xR)) * (interp @ k_n)) \
+                    * np.exp(-(x_b[1:][owner] - x_q))
+            else:
+                kern = (interp @ k_n) * np.exp(-(x_q - x_b[:-1][owner]))
+            f = src * (qw * kern)[None, :]
+            sums[direction] = np.stack([np.bincount(owner, weights=row.real, minlength=n_int)
+                                        + 1j * np.bincount(owner, weights=row.imag, minlength=n_int) for row in f])
+        P = np.zeros((len(sel), n_int + 1), dtype=complex)     # at the breaks
+        Q = np.zeros((len(sel), n_int + 1), dtype=complex)
+        F, B = sums["fwd"], sums["bwd"]
+        for k in range(n_int):
+            P[:, k + 1] = decay[k] * P[:, k] + F[:, k]
+        for k in range(n_int - 1, -1, -1):
+            Q[:, k] = decay[k] * Q[:, k + 1] + B[:, k]
+        Pn, Qn = P[:, 1:-1], Q[:, 1:-1]                        # at the nodes (breaks 1..N)
+        rho[sel] = pref * (k_n * Pn + u_n * Qn)
+        drho[sel] = pref / xi * (dk_n * Pn + du_n * Qn)
+        if use_hat:
+            # + gamma R^2 G(r, R) w'(R), G = -(2/(pi xi)) u<(R) k_l(r), scaled
+            surf = np.exp(-(nodes / xi - xR))
+            u_R = iR[0] - c_hat * kR[0]
+            rho[sel] += pref * R**2 * u_R * (surf * k_n)[None, :] * dw_R[sel, None]
+            drho[sel] += pref * R**2 * u_R * (surf * dk_n / xi)[None, :] * dw_R[sel, None]
+    return rho, drho, w_nodes
+
+
+# --- the phoretic velocities ----------------------------------------------------------
+
+@dataclass
+class PhoreticResult:
+    """Translational velocity V and angular velocity Omega (real 3-vectors) with the
+    contributing pairs (l, m; l', m') -> (h, G) and error estimates."""
+
+    V: np.ndarray
+    Omega: np.ndarray
+    pairs_V: dict = field(repr=False)
+    pairs_Omega: dict = field(repr=False)
+    truncation: float
+    imaginary_residual: float
+    lmax: int
+    r_max: float
+
+    @property
+    def speed(self) -> float:
+        return float(np.linalg.norm(self.V))
+
+    def as_dict(self) -> dict:
+        return {"V": self.V.tolist(), "Omega": self.Omega.tolist(), "speed": self.speed,
+                "angular_speed": float(np.linalg.norm(self.Omega)), "lmax": self.lmax,
+                "truncation": self.truncation, "imaginary_residual": self.imaginary_residual,
+                "r_max": self.r_max}
+
+
+def _radial_extent(mp: Multipoles, R: float, tol: float) -> float:
+    """r_max where |w_lm| has fallen below tol (relative); error if W does not decay."""
+    r = R * np.geomspace(1.0, 1e4, 57)
+    amp = np.abs(mp.evaluate(r)).max(0)
+    peak = amp.max()
+    if not np.isfinite(peak) or peak == 0:
+        raise GrainflowInputError("W is zero or not finite around the intruder")
+    # the integrands carry up to r^3 (kernels, volume element): require decay beyond that
+    weighted = amp * (r / R) ** 3
+    small = np.nonzero(weighted < 1e-3 * tol * weighted.max())[0]
+    small = small[small > np.argmax(weighted)]
+    if small.size == 0:
+        raise GrainflowInputError(
+            "W does not decay fast enough away from the intruder (|W| r^3 does not vanish by r = 1e4 R): "
+            "the phoretic integrals do not converge")
+    return float(r[small[0]])
+
+
+def _as_multipoles(W, radius, lmax, tol) -> Multipoles:
+    if isinstance(W, Multipoles):
+        return W
+    if isinstance(W, Mapping):
+        return Multipoles.from_mapping(W)
+    if callable(W):
+        return Multipoles.from_function(W, radius=radius, lmax=lmax, tol=tol)
+    raise GrainflowInputError("W must be a callable W(r, theta, phi), a {(l, m): w_lm(r)} mapping or Multipoles")
+
+
+def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: int | None = None,
+               tol: float = 1e-8, r_max: float | None = None) -> PhoreticResult:
+    """Phoretic translation V and rotation Omega of a spherical intruder.
+
+    Eqs. (rholm), (Vspher3), (hV), (Gpar), (Omspher3), (hOm), (Gtau); rotation with
+    the corrected prefactor 1/(8 pi eta R^3) (see the module docstring)."""
+    R = positive("radius", radius)
+    xi, eta = positive("xi", xi), positive("eta", eta)
+    gamma = finite("gamma", gamma)
+    tol = positive("tol", tol)
+    mp = _as_multipoles(W, R, lmax, tol)
+    rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
+    grid = RadialGrid(R, rmax, xi)
+    rho, drho, w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
+    return _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax)
+
+
+def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax) -> PhoreticResult:
+    """V = sum h^par G^par (Eqs. Vspher3, hV) and Omega = sum h^tau G^tau (Eqs. Omspher3, hOm)."""
+    r, wr = grid.nodes, grid.weights
+    A = kernel_A(r, R)
+    rA = r * A
+    drA = 0.75 * R * (1.0 - 4.0 * r / (3.0 * R) + (R / r) ** 2 / 3.0)  # d(r A)/dr
+    rPhi = r * kernel_Phi_prime(r, R)
+    index = {key: i for i, key in enumerate(lm)}
+    V = np.zeros(3, dtype=complex)
+    Om = np.zeros(3, dtype=complex)
+    pairs_V, pairs_O = {}, {}
+    for (l, m), i in index.items():
+        for (lp, mp_), j in index.items():
+            if allowed_par(l, m, lp, mp_):
+                # Eq. (hV), the dw/dr term integrated by parts (r A vanishes at R)
+                integrand = rA * drho[i] * w[j] + w[i] * (drA * rho[j] + rA * drho[j])
+                h = -(lp + 1) / (6 * np.pi * eta * R) * np.sum(wr * integrand)
+                G = G_par(l, m, lp, mp_)
+                V += h * G
+                pairs_V[(l, m, lp, mp_)] = (complex(h), G)
+            if allowed_tau(l, m, lp, mp_):
+                h = (lp + 1) / (8 * np.pi * eta * R**3) * np.sum(wr * rPhi * w[i] * rho[j])  # Eq. (hOm), corrected
+                G = G_tau(l, m, lp, mp_)
+                Om += h * G
+                pairs_O[(l, m, lp, mp_)] = (complex(h), G)
+    scale = max(np.abs(V).max(), np.abs(Om).max(), 1e-300)
+    imag = float(max(np.abs(V.imag).max(), np.abs(Om.imag).max()) / scale)
+    if imag > 1e-6:
+        warnings.warn(f"the velocities have a relative imaginary part {imag:.1e}: is W real "
+                      "(w_l,-m = (-1)^m conj(w_lm))?", GrainflowWarning, stacklevel=3)
+    return PhoreticResult(V.real, Om.real, pairs_V, pairs_O, truncation, imag, max(l for l, _ in lm), rmax)
+
+
+# --- the paper's examples -------------------------------------------------------------
+
+def janus_multipoles(*, radius: float = 1.0, W0: float = 1.0, p: float = 1.0) -> Multipoles:
+    """W = W0 e^{-r/R}(1 + p cos theta), Eqs. (partW), (partw)."""
+    R = positive("radius", radius)
+    return Multipoles.from_mapping({
+        (0, 0): lambda r: math.sqrt(4 * math.pi) * W0 * np.exp(-r / R),
+        (1, 0): lambda r: math.sqrt(4 * math.pi / 3) * p * W0 * np.exp(-r / R),
+    })
+
+
+def janus_potential(r, theta, phi, *, radius=1.0, W0=1.0, p=1.0):
+    return W0 * np.exp(-r / radius) * (1 + p * np.cos(theta))
+
+
+def janus_velocity(xi, *, radius=1.0, W0=1.0, p=1.0, gamma=1.0, eta=1.0) -> PhoreticResult:
+    """Velocity of the Janus intruder, Eqs. (partW)-(partV): V along e_z, Omega = 0."""
+    return velocities(janus_multipoles(radius=radius, W0=W0, p=p), radius=radius, xi=xi, gamma=gamma, eta=eta)
+
+
+def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.0, Gamma=1.0, c0=1.0,
+                             kT=1.0, eta=1.0) -> PhoreticResult:
+    """Correlation-induced self-phoresis of an active particle (Fig. E), Eqs. (partA), (hVact),
+    (mulm), (mubvp), (cbvp): delta mu_lm = a_lm R^{l+2}/((l+1) Gamma c0 r^{l+1}) (harmonic),
+    delta c from xi^2 lap c - c = -delta mu/kT with a no-flux surface, i.e. the granular
+    machinery with W -> delta mu, rho -> delta c, gamma -> -1/kT."""
+    R = positive("radius", radius)
+    a00 = math.sqrt(4 * math.pi) * A0 if a00 is None else a00
+    a10 = math.sqrt(4 * math.pi / 3) * p * A0 if a10 is None else a10
+    mu = {0: a00 * R**2 / (Gamma * c0), 1: a10 * R**3 / (2 * Gamma * c0)}  # delta mu_l0 = C_l / r^{l+1}
+    # delta c = delta mu/kT + c_hat with xi^2 lap c_hat - c_hat = 0 (delta mu is harmonic) and
+    # d c_hat/dr = -d(delta mu)/dr /kT at R: c_hat_l = -(mu_l'(R)/kT) k_l(r/xi) / (k_l'(R/xi)/xi).
+    # The flow source grad(delta mu) x grad(delta c) only sees c_hat, which is screened: the
+    # integrals converge within a few xi of the surface.
+    xi = positive("xi", xi)
+    rmax = R + 60.0 * xi
+    grid = RadialGrid(R, rmax, xi)
+    r = grid.nodes
+    w = np.zeros((2, r.size), dtype=complex)
+    rho = np.zeros_like(w)
+    drho = np.zeros_like(w)
+    for row, l in enumerate((0, 1)):
+        C = mu[l]
+        w[row] = C / r ** (l + 1)
+        dmu_R = -(l + 1) * C / R ** (l + 2)
+        _, _, kR, dkR = _scaled_bessel(l, np.array([R / xi]))
+        _, _, k, dk = _scaled_bessel(l, r / xi)
+        decay = np.exp(-(r - R) / xi)
+        c_hat = -(dmu_R / kT) * xi * k * decay / dkR[0]
+        dc_hat = -(dmu_R / kT) * dk * decay / dkR[0]
+        rho[row], drho[row] = c_hat, dc_hat  # only c_hat enters the source (see above)
+    return _assemble([(0, 0), (1, 0)], w, rho, drho, grid, R, positive("eta", eta), 0.0, rmax)
