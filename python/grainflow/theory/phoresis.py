@@ -212,7 +212,8 @@ class Multipoles:
         L = probe_lmax if lmax is None else int(lmax)
         if L < 1:
             raise GrainflowInputError(f"lmax must be >= 1, got {lmax}")
-        Lq = max(L, probe_lmax) + 4  # quadrature finer than the kept degrees: small aliasing
+        # analyse beyond the kept degrees (for the truncation estimate and to keep aliasing small)
+        Lq = probe_lmax + 4 if lmax is None else max(2 * L, L + 8)
         T, P, wq = sphere_quadrature(Lq)
         lm_all = lm_index(Lq)
         Yc = np.conj(_Y_table(lm_all, T, P)) * wq  # (n_lm, nt, np)
@@ -223,7 +224,7 @@ class Multipoles:
             vals = np.broadcast_to(vals, (r.size,) + T.shape)
             if not np.all(np.isfinite(vals)):
                 raise GrainflowInputError("W returned non-finite values")
-            return np.einsum("kij,rij->kr", Yc, vals)
+            return Yc.reshape(Yc.shape[0], -1) @ vals.reshape(r.size, -1).T
 
         # choose lmax from the decay of the power per degree on a few shells
         probe_r = radius * np.array([1.0, 1.1, 1.5, 2.0, 3.0])
@@ -234,6 +235,7 @@ class Multipoles:
         if total == 0:
             raise GrainflowInputError("W vanishes on the shells around the intruder")
         if lmax is None:
+            L = min(L, Lq)
             tail = np.sqrt(np.cumsum(power[::-1])[::-1] / total)  # tail[l] = rel. norm of degrees >= l
             keep = [l for l in range(1, Lq + 1) if tail[l] <= tol]
             L = (keep[0] - 1) if keep else probe_lmax
@@ -281,13 +283,15 @@ class RadialGrid:
     """Composite Gauss-Legendre grid on [R, r_max]: geometric panels from the surface
     (first width min(xi, R)/16, resolving the Neumann boundary layer) growing to the
     bulk width R/2, on which a degree-9 interpolant of an O(R)-scale profile is
-    accurate to ~1e-13."""
+    accurate to ~1e-13. `relative_width` > 0 lets panels grow as that fraction of
+    r - R (at most xi/2), for profiles that decay as powers of r."""
 
     R: float
     r_max: float
     xi: float
     order: int = 10
     refine: float = 1.0
+    relative_width: float = 0.0
     nodes: np.ndarray = field(init=False)
     weights: np.ndarray = field(init=False)
     edges: np.ndarray = field(init=False)
@@ -299,7 +303,11 @@ class RadialGrid:
         width = h0
         while edges[-1] < self.r_max:
             edges.append(min(edges[-1] + width, self.r_max))
-            width = min(2 * width, bulk)
+            # power-law profiles (relative_width > 0) allow panels growing with r
+            cap = max(bulk, self.relative_width * (edges[-1] - self.R))
+            if self.relative_width:
+                cap = min(cap, self.xi / 2)
+            width = min(2 * width, max(cap, bulk))
         self.edges = np.array(edges)
         self.nodes, self.weights = _gl_panels(self.edges, self.order)
 
@@ -353,16 +361,25 @@ def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: R
     breaks = np.concatenate([[R], nodes, [grid.r_max]])
     n_int = breaks.size - 1
     quad = {}
+    a, b = breaks[:-1], breaks[1:]
+    length = b - a
+    # offsets d_j = (xi/4)(2^j - 1) < length, then the interval end: graded pieces per interval
+    count = np.floor(np.log2(4 * length / xi + 1)).astype(int) + 1
+    count = np.where(xi / 4 * (2.0 ** (count - 1) - 1) >= length, count - 1, count)
+    count = np.maximum(count, 1)
+    interval = np.repeat(np.arange(n_int), count)
+    j = np.arange(interval.size) - np.repeat(np.cumsum(count) - count, count)
+    lo = xi / 4 * (2.0 ** j - 1)
+    hi = np.where(j + 1 < count[interval], xi / 4 * (2.0 ** (j + 1) - 1), length[interval])
+    x, wgl = _leggauss(sub_order)
     for direction in ("fwd", "bwd"):
-        qs, ws, os_ = [], [], []
-        for k in range(n_int):
-            a, b = breaks[k], breaks[k + 1]
-            d = xi / 4 * (2.0 ** np.arange(60) - 1)
-            d = np.concatenate([d[d < b - a], [b - a]])
-            e = (b - d[::-1]) if direction == "fwd" else (a + d)
-            qk, wk = _gl_panels(np.sort(e), sub_order)
-            qs.append(qk), ws.append(wk), os_.append(np.full(qk.size, k))
-        quad[direction] = (np.concatenate(qs), np.concatenate(ws), np.concatenate(os_))
+        if direction == "fwd":   # pieces measured back from the interval end
+            p0, p1 = b[interval] - hi, b[interval] - lo
+        else:                    # pieces measured forward from the interval start
+            p0, p1 = a[interval] + lo, a[interval] + hi
+        q = ((p1 - p0)[:, None] / 2 * x + (p1 + p0)[:, None] / 2).ravel()
+        qw = ((p1 - p0)[:, None] / 2 * wgl).ravel()
+        quad[direction] = (q, qw, np.repeat(interval, sub_order))
     degrees = np.array([l for l, _ in mp.lm])
     x_b, xR = breaks / xi, R / xi
     if use_hat:
@@ -565,7 +582,7 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
     # integrals converge within a few xi of the surface.
     xi = positive("xi", xi)
     rmax = R + 60.0 * xi
-    grid = RadialGrid(R, rmax, xi)
+    grid = RadialGrid(R, rmax, xi, relative_width=0.2)
     r = grid.nodes
     w = np.zeros((2, r.size), dtype=complex)
     rho = np.zeros_like(w)
