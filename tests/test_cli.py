@@ -118,3 +118,26 @@ def test_periodic_with_kinetic_coefficients():
     assert d["u_kin_over_sqrt_T0"] == pytest.approx(expected / model.steady_temperature**0.5, rel=1e-12)
     result = runner.invoke(app, ["periodic", "--alpha", "0.85"])
     assert result.exit_code == 2 and "--density" in result.stderr
+
+
+def test_phoresis_cli(tmp_path):
+    d = run_json("phoresis", "janus", "--xi", "0.85")
+    assert {"V", "Omega", "speed"} <= d.keys()
+    assert d["V"][0] == 0.0 and d["V"][2] > 0 and d["speed"] == pytest.approx(d["V"][2])
+    assert d["quadrature_error"] < 1e-8
+    s = run_json("phoresis", "scan", "--example", "janus", "--xi-min", "1e-2", "--xi-max", "1e2", "--points", "9",
+                 "--plot", str(tmp_path / "fig2.png"), "--out", str(tmp_path / "fig2.nc"))
+    assert len(s["speed"]) == 9 and 0.3 < s["xi_at_max"] < 3 and s["slope_large_xi"] < -1.8
+    assert (tmp_path / "fig2.png").stat().st_size > 10_000 and (tmp_path / "fig2.nc").exists()
+    a = run_json("phoresis", "scan", "--example", "active", "--points", "5")
+    assert a["example"] == "active" and len(a["speed"]) == 5
+    # a user potential in a Python file (executed as user code)
+    (tmp_path / "pot.py").write_text(
+        "import numpy as np\n"
+        "def W(r, theta, phi):\n"
+        "    return np.exp(-r) * (1 + np.cos(theta))\n")
+    u = run_json("phoresis", "velocities", "--potential-file", f"{tmp_path / 'pot.py'}:W", "--xi", "0.85")
+    assert u["V"][2] == pytest.approx(d["V"][2], rel=1e-9)
+    assert any(pair[0] == [0, 0, 1, 0] for pair in u["pairs_V"])
+    result = runner.invoke(app, ["phoresis", "velocities", "--potential-file", f"{tmp_path / 'pot.py'}:nope"])
+    assert result.exit_code == 2 and "defines no function" in result.stderr

@@ -217,3 +217,15 @@ def test_non_decaying_and_non_finite_potentials_are_rejected():
 def test_too_small_lmax_warns():
     with pytest.warns(ph.TruncationWarning, match="truncation"):
         ph.velocities(spherical(chiral_c), radius=1.0, xi=1.0, gamma=1.0, eta=1.0, lmax=1, tol=1e-6)
+
+
+def test_generic_radial_profile_restores_the_xi_squared_law():
+    """The xi^2 coefficient int r A [(lap_0 w)' w - w' lap_1 w] vanishes only for exponential
+    profiles (f f''' - f' f'' + 2 (f f'' - f'^2)/r = 0 for f = e^{-r/a}); a Gaussian
+    monopole + dipole shows the paper's generic xi^2 law."""
+    g = lambda r: np.exp(-(r - 1.0) ** 2)  # noqa: E731
+    mp = ph.Multipoles.from_mapping({(0, 0): lambda r: math.sqrt(4 * math.pi) * g(r),
+                                     (1, 0): lambda r: math.sqrt(4 * math.pi / 3) * g(r)})
+    small = np.geomspace(1e-3, 1e-2, 5)
+    V = [ph.velocities(mp, radius=1.0, xi=x, gamma=1.0, eta=1.0).V[2] for x in small]
+    assert fit_power_law(small, V).exponent == pytest.approx(2.0, abs=0.01)

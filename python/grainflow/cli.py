@@ -34,6 +34,9 @@ app = typer.Typer(
 periodic_app = typer.Typer(help="Perturbative flow on a periodic box (Supplemental Material, bounded domain).",
                            invoke_without_command=True)
 app.add_typer(periodic_app, name="periodic")
+phoresis_app = typer.Typer(help="Self-phoresis of a spherical intruder (Supplemental Material, Self-phoresis).",
+                           no_args_is_help=True)
+app.add_typer(phoresis_app, name="phoresis")
 
 console = Console(stderr=True)
 
@@ -42,13 +45,18 @@ class PotentialName(str, Enum):
     two_mode = "two-mode"
 
 
+class PhoresisExample(str, Enum):
+    janus = "janus"
+    active = "active"
+
+
 class ScanParameter(str, Enum):
     xi = "xi"
     aspect = "aspect"
 
 
 def _fail(message: str) -> None:
-    console.print(f"[bold red]error:[/] {message}")
+    console.print(f"[bold red]error:[/] {message}", soft_wrap=True)
     raise typer.Exit(code=2)
 
 
@@ -73,7 +81,7 @@ def _run(func):
             warnings.simplefilter("always", GrainflowWarning)
             out = func()
         for w in caught:
-            console.print(f"[yellow]warning:[/] {w.message}")
+            console.print(f"[yellow]warning:[/] {w.message}", soft_wrap=True)
         return out
     except GrainflowInputError as exc:
         _fail(str(exc))
@@ -349,6 +357,140 @@ def kinetics(
         return table
 
     _emit(_run(work), as_json, "Delta-model kinetic theory")
+
+
+RADIUS = Annotated[float, typer.Option(help="intruder radius R")]
+ETA = Annotated[float, typer.Option(help="shear viscosity eta of the bath")]
+
+
+def _load_user_function(spec: str):
+    """`path/to/file.py:func` -> the function. The file is executed as ordinary Python code."""
+    import importlib.util
+
+    path, _, name = spec.rpartition(":")
+    if not path or not name:
+        raise GrainflowInputError(f"--potential-file must be FILE.py:FUNCTION, got {spec!r}")
+    if not Path(path).is_file():
+        raise GrainflowInputError(f"potential file {path!r} does not exist")
+    module_spec = importlib.util.spec_from_file_location("grainflow_user_potential", path)
+    module = importlib.util.module_from_spec(module_spec)
+    try:
+        module_spec.loader.exec_module(module)
+    except Exception as exc:
+        raise GrainflowInputError(f"executing {path!r} failed: {exc!r}") from None
+    func = getattr(module, name, None)
+    if not callable(func):
+        raise GrainflowInputError(f"{path!r} defines no function {name!r}")
+    return func
+
+
+@phoresis_app.command("janus")
+def phoresis_janus(
+    xi: Annotated[float, typer.Option(help="screening length xi")] = 0.85,
+    radius: RADIUS = 1.0,
+    w0: Annotated[float, typer.Option(help="potential amplitude W0")] = 1.0,
+    p: Annotated[float, typer.Option(help="dipole strength p of W = W0 e^{-r/R}(1 + p cos theta)")] = 1.0,
+    gamma: GAMMA = 1.0,
+    eta: ETA = 1.0,
+    as_json: JSON = False,
+):
+    """Velocity of the Janus intruder, Eqs. (partW)-(partV)."""
+    from .theory.phoresis import velocities, janus_multipoles
+
+    def work():
+        res = velocities(janus_multipoles(radius=radius, W0=w0, p=p), radius=radius, xi=xi, gamma=gamma,
+                         eta=eta, estimate_error=True)
+        return res.as_dict()
+
+    _emit(_run(work), as_json, "Janus intruder")
+
+
+@phoresis_app.command("velocities")
+def phoresis_velocities(
+    potential_file: Annotated[str, typer.Option(help="FILE.py:FUNCTION defining W(r, theta, phi); executed as user code")],
+    xi: Annotated[float, typer.Option(help="screening length xi")] = 1.0,
+    radius: RADIUS = 1.0,
+    gamma: GAMMA = 1.0,
+    eta: ETA = 1.0,
+    lmax: Annotated[Optional[int], typer.Option(help="harmonic degree (default: from the decay of the coefficients)")] = None,
+    tol: Annotated[float, typer.Option(help="relative truncation tolerance")] = 1e-8,
+    as_json: JSON = False,
+):
+    """V and Omega of an intruder with any potential W(r, theta, phi) given in a Python file."""
+    from .theory.phoresis import velocities
+
+    def work():
+        W = _load_user_function(potential_file)
+        res = velocities(W, radius=radius, xi=xi, gamma=gamma, eta=eta, lmax=lmax, tol=tol, estimate_error=True)
+        out = res.as_dict()
+        out["pairs_V"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_V.items() if abs(h) > 0]
+        out["pairs_Omega"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_Omega.items() if abs(h) > 0]
+        return out
+
+    _emit(_run(work), as_json, "phoretic velocities")
+
+
+@phoresis_app.command("scan")
+def phoresis_scan(
+    example: Annotated[PhoresisExample, typer.Option(help="janus (Fig. 2) or active (Fig. E)")] = PhoresisExample.janus,
+    xi_min: Annotated[float, typer.Option(help="smallest xi/R")] = 1e-2,
+    xi_max: Annotated[float, typer.Option(help="largest xi/R")] = 1e2,
+    points: Annotated[int, typer.Option(help="number of log-spaced xi values")] = 41,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """|V| versus xi/R with fitted asymptotes and the maximum (Figs. 2, E)."""
+    from rich.progress import Progress
+
+    from .asymptotics import asymptotes, local_slopes
+    from .theory.phoresis import active_particle_velocity, janus_velocity
+
+    def work():
+        if points < 3 or not 0 < xi_min < xi_max:
+            raise GrainflowInputError("need --points >= 3 and 0 < --xi-min < --xi-max")
+        t0 = time.perf_counter()
+        xis = np.geomspace(xi_min, xi_max, points)
+        fn = janus_velocity if example is PhoresisExample.janus else active_particle_velocity
+        speeds = []
+        with Progress(console=console, transient=True, disable=as_json) as bar:
+            task = bar.add_task(f"{example.value} scan", total=points)
+            for x in xis:
+                speeds.append(fn(x).speed)
+                bar.advance(task)
+        speeds = np.array(speeds)
+        i = int(np.argmax(speeds))
+        result = {"example": example.value, "xi_over_R": xis.tolist(), "speed": speeds.tolist(),
+                  "xi_at_max": float(xis[i]), "speed_max": float(speeds[i])}
+        fit = math.log10(xi_max / xi_min) >= 2
+        if fit:
+            lo, hi = asymptotes(xis, speeds)
+            result.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+        slopes = local_slopes(xis, speeds)
+        result.update(local_slope_at_xi_min=float(slopes[0]), local_slope_at_xi_max=float(slopes[-1]))
+        result["wall_seconds"] = time.perf_counter() - t0
+        if out is not None:
+            import xarray as xr
+
+            from .io import write_netcdf
+            ds = xr.Dataset({"speed": ("xi", speeds, {"long_name": "|V| (units of W0^2 gamma/(eta) with R = 1)"})},
+                            coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
+                            attrs={k: v for k, v in result.items() if not isinstance(v, list)}
+                            | {"grainflow_version": __version__})
+            write_netcdf(ds, out)
+            result["out"] = str(out)
+        if plot is not None:
+            from .plotting import plot_scan
+            surface = (lambda t, p: 1 + np.cos(t))
+            title = ("Janus intruder W = e^{-r/R}(1 + cos theta)" if example is PhoresisExample.janus
+                     else "active particle, activity A0 (1 + cos theta)")
+            from .demo import PHORESIS_NOTE
+            plot_scan(xis, speeds, plot, xlabel=r"$\xi/R$", ylabel=r"$|V|$", fit_asymptotes=fit,
+                      title=title, surface=surface, data_label="harmonic expansion", note=PHORESIS_NOTE)
+            result["plot"] = str(plot)
+        return result
+
+    _emit(_run(work), as_json, f"{example.value} phoresis scan")
 
 
 @app.command()

@@ -46,6 +46,38 @@ def _quiescent_examples() -> dict:
     return out
 
 
+PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi^2 term\n"
+                 "vanishes for the radial profile e^{-r/R} (Janus) and for a harmonic\n"
+                 "delta mu (active): only the surface-layer xi^3 term remains")
+
+
+def _phoresis_figures(out: Path, say) -> dict:
+    """Figs. 2 and E: |V| versus xi/R for the Janus intruder and the active particle."""
+    import xarray as xr
+
+    from .asymptotics import local_slopes
+    from .theory.phoresis import active_particle_velocity, janus_velocity
+
+    xis = np.geomspace(1e-2, 1e2, 41)
+    result = {}
+    for name, fn, fig in (("janus", janus_velocity, "fig2"), ("active", active_particle_velocity, "figE")):
+        speed = np.array([fn(x).speed for x in xis])
+        lo, hi = asymptotes(xis, speed)
+        slopes = local_slopes(xis, speed)
+        i = int(np.argmax(speed))
+        result[name] = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
+                        "slope_first_decade": lo.exponent, "slope_last_decade": hi.exponent,
+                        "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
+        write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
+                                attrs=result[name]), out / f"{fig}_phoresis_{name}.nc")
+        plot_scan(xis, speed, out / f"{fig}_phoresis_{name}.png", xlabel=r"$\xi/R$", ylabel=r"$|V|$",
+                  surface=lambda t, p: 1 + np.cos(t), data_label="harmonic expansion",
+                  title=f"{name}: maximum at xi/R = {xis[i]:.3g}", note=PHORESIS_NOTE)
+        say(f"phoresis {name}: max |V| = {speed[i]:.4g} at xi/R = {xis[i]:.3g}; "
+            f"local slopes {slopes[0]:+.2f} (xi/R = 0.01), {slopes[-1]:+.2f} (xi/R = 100)")
+    return result
+
+
 def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
     out = Path(out)
     t0 = time.perf_counter()
@@ -99,6 +131,8 @@ def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
     summary["u_kin_over_sqrt_T0_paper_gas"] = absolute
     say(f"Delta model: T_st = {model.steady_temperature:.6f}, a2 = {model.a2:.5f}, xi = {model.xi:.3f}, "
         f"gamma = {model.gamma:.3e}; u_kin/sqrt(T0/m) at Lx/Ly = 4: {absolute['4']:.3e}")
+
+    summary["phoresis"] = _phoresis_figures(out, say)
 
     summary["quiescent"] = _quiescent_examples()
     for name, v in summary["quiescent"].items():

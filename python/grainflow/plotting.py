@@ -57,24 +57,45 @@ def plot_flow(ds: xr.Dataset, path, *, center_well: bool = True, title: str | No
 
 
 def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", closed_form=None,
-              fit_asymptotes: bool = True, title: str | None = None) -> Path:
-    """Log-log plot of a scan with the fitted asymptotic power laws (dashed)."""
+              fit_asymptotes: bool = True, title: str | None = None, surface=None,
+              data_label: str = "spectral solver", note: str | None = None) -> Path:
+    """Log-log plot of a scan with the fitted asymptotic power laws (dashed).
+
+    `surface`: optional callable W(theta, phi) drawn as an inset heat map on the
+    sphere (orthographic side view, z up), as in the paper's Figs. 2 and E."""
     x, y = np.asarray(x), np.asarray(y)
     fig, ax = plt.subplots(figsize=(6, 4.5))
-    ax.loglog(x, y, "o", ms=4, label="spectral solver")
+    ax.loglog(x, np.abs(y), "o", ms=4, label=data_label)
+    y = np.abs(y)
     if closed_form is not None:
         ax.loglog(x, closed_form, "-", lw=1, label="closed form")
     if fit_asymptotes:
         lo, hi = asymptotes(x, y)
-        for law, name in ((lo, "small"), (hi, "large")):
+        for law, name in ((lo, "first"), (hi, "last")):
             xs = np.geomspace(x.min(), x.max(), 50)
-            ax.loglog(xs, law(xs), "--", lw=1, label=f"{name}-{xlabel.strip('$')} slope {law.exponent:+.3f}")
+            ax.loglog(xs, law(xs), "--", lw=1, label=f"power law fitted on the {name} decade: slope {law.exponent:+.3f}")
         ax.set_ylim(y[y > 0].min() / 3, y.max() * 3)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.legend(fontsize=8)
+    ax.legend(fontsize=8, loc="lower center")
     if title:
         ax.set_title(title)
+    if note:
+        ax.text(0.02, 0.02, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="left",
+                bbox=dict(boxstyle="round", fc="white", ec="0.8"))
+    if surface is not None:
+        inset = ax.inset_axes([0.70, 0.62, 0.28, 0.36])
+        u = np.linspace(-1, 1, 201)
+        X, Z = np.meshgrid(u, u)
+        inside = X**2 + Z**2 <= 1
+        Yv = -np.sqrt(np.clip(1 - X**2 - Z**2, 0, None))  # front hemisphere, seen from -y
+        theta = np.arccos(np.clip(Z, -1, 1))
+        phi = np.arctan2(Yv, X)
+        values = np.where(inside, surface(theta, phi), np.nan)
+        im = inset.imshow(values, origin="lower", extent=(-1, 1, -1, 1), cmap="coolwarm")
+        inset.set_axis_off()
+        inset.set_title("W on the surface", fontsize=7)
+        fig.colorbar(im, ax=inset, fraction=0.046, pad=0.02).ax.tick_params(labelsize=6)
     return _save(fig, path)
 
 

@@ -456,6 +456,7 @@ class PhoreticResult:
     imaginary_residual: float
     lmax: int
     r_max: float
+    quadrature_error: float | None = None
 
     @property
     def speed(self) -> float:
@@ -465,7 +466,7 @@ class PhoreticResult:
         return {"V": self.V.tolist(), "Omega": self.Omega.tolist(), "speed": self.speed,
                 "angular_speed": float(np.linalg.norm(self.Omega)), "lmax": self.lmax,
                 "truncation": self.truncation, "imaginary_residual": self.imaginary_residual,
-                "r_max": self.r_max}
+                "quadrature_error": self.quadrature_error, "r_max": self.r_max}
 
 
 def _radial_extent(mp: Multipoles, R: float, tol: float) -> float:
@@ -497,11 +498,16 @@ def _as_multipoles(W, radius, lmax, tol) -> Multipoles:
 
 
 def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: int | None = None,
-               tol: float = 1e-8, r_max: float | None = None) -> PhoreticResult:
+               tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = False) -> PhoreticResult:
     """Phoretic translation V and rotation Omega of a spherical intruder.
 
     Eqs. (rholm), (Vspher3), (hV), (Gpar), (Omspher3), (hOm), (Gtau); rotation with
-    the corrected prefactor 1/(8 pi eta R^3) (see the module docstring)."""
+    the corrected prefactor 1/(8 pi eta R^3) (see the module docstring).
+
+    W: callable W(r, theta, phi) (analysed on radial shells, lmax from the decay of the
+    coefficients unless given), a mapping {(l, m): w_lm(r)} or `Multipoles`.
+    `estimate_error` repeats the radial quadrature on a grid refined by 2 and reports
+    the relative change as `quadrature_error`."""
     R = positive("radius", radius)
     xi, eta = positive("xi", xi), positive("eta", eta)
     gamma = finite("gamma", gamma)
@@ -510,7 +516,15 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
     rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
     grid = RadialGrid(R, rmax, xi)
     rho, drho, w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
-    return _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax)
+    result = _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax)
+    if estimate_error:
+        fine = RadialGrid(R, rmax, xi, refine=0.5)
+        rho2, drho2, w2 = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=fine, sub_order=12)
+        other = _assemble(mp.lm, w2, rho2, drho2, fine, R, eta, mp.truncation, rmax)
+        scale = max(np.abs(other.V).max(), np.abs(other.Omega).max(), 1e-300)
+        result.quadrature_error = float(max(np.abs(result.V - other.V).max(),
+                                            np.abs(result.Omega - other.Omega).max()) / scale)
+    return result
 
 
 def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax) -> PhoreticResult:
