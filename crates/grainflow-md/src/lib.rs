@@ -8,8 +8,10 @@
 //! reaches a cell face either crosses the potential step or is reflected,
 //! conserving mechanical energy exactly.
 
+pub mod engine;
 pub mod grid;
 
+pub use engine::{Params, Rng, SetupError, Simulation};
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 
 /// Version of the engine (the Cargo package version).

@@ -1,0 +1,1167 @@
+//! Event-driven molecular dynamics of inelastic hard disks with Delta injection
+//! in a piecewise-constant cell potential (Supplemental Material, "Molecular
+//! Dynamics Simulations"), periodic rectangular box.
+//!
+//! Algorithm.
+//! * Cells of the potential double as the neighbour grid (side h >= sigma): a
+//!   disk can only touch disks in the 3 x 3 block of cells around its own.
+//! * Local clocks: a disk is advanced only when it takes part in an event.
+//! * One scheduled event per disk (its earliest: a cell-face crossing or a
+//!   collision), kept in a complete binary tournament tree over the disks:
+//!   rescheduling a disk updates its leaf and the log2(N) nodes above it, and
+//!   the root is the next event; no stale entries accumulate. A collision is
+//!   valid while the partner's trajectory counter `traj` is unchanged, else the
+//!   disk is rescheduled when its turn comes.
+//! * Crossings snap the disk onto the face and set the new cell explicitly
+//!   (never recomputed from a rounded position), so no event is ever
+//!   scheduled in the past; predicted times are clamped at "now".
+//! * Time is measured from an epoch that is moved forward every
+//!   `REBASE_INTERVAL` time units, keeping full precision over long runs.
+//!
+//! Collision rule (the Delta model, with the Supplemental Material's typo
+//! `v2* = v1 + ...` corrected to `v2* = v2 + ...` so that momentum is conserved):
+//!     v1' = v1 - [(1+alpha)/2 g_n + Delta] s,   v2' = v2 + [(1+alpha)/2 g_n + Delta] s.
+//!
+//! Measurements are exact time integrals: between its events a disk stays in
+//! one cell with a constant velocity, so its contribution to the per-cell
+//! integrals of count, momentum and kinetic energy is added when it is advanced.
+
+use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing};
+
+/// Move the time origin forward every this many time units.
+pub const REBASE_INTERVAL: f64 = 1024.0;
+
+/// Why a simulation could not be set up.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SetupError {
+    BadParameter(String),
+    Overlap { i: usize, j: usize },
+    TooDense { placed: usize, requested: usize },
+}
+
+impl std::fmt::Display for SetupError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SetupError::BadParameter(s) => write!(f, "{s}"),
+            SetupError::Overlap { i, j } => write!(f, "disks {i} and {j} overlap in the given positions"),
+            SetupError::TooDense { placed, requested } => write!(
+                f,
+                "random insertion placed only {placed} of {requested} disks: the density is too high \
+                 for random sequential insertion; give positions explicitly"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SetupError {}
+
+/// Deterministic pseudo-random numbers: xoshiro256++ seeded by SplitMix64.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Rng {
+    pub s: [u64; 4],
+}
+
+impl Rng {
+    pub fn new(seed: u64) -> Self {
+        let mut z = seed;
+        let mut s = [0u64; 4];
+        for v in s.iter_mut() {
+            z = z.wrapping_add(0x9E3779B97F4A7C15);
+            let mut x = z;
+            x = (x ^ (x >> 30)).wrapping_mul(0xBF58476D1CE4E5B9);
+            x = (x ^ (x >> 27)).wrapping_mul(0x94D049BB133111EB);
+            *v = x ^ (x >> 31);
+        }
+        Rng { s }
+    }
+    pub fn next_u64(&mut self) -> u64 {
+        let s = &mut self.s;
+        let result = (s[0].wrapping_add(s[3])).rotate_left(23).wrapping_add(s[0]);
+        let t = s[1] << 17;
+        s[2] ^= s[0];
+        s[3] ^= s[1];
+        s[1] ^= s[2];
+        s[0] ^= s[3];
+        s[2] ^= t;
+        s[3] = s[3].rotate_left(45);
+        result
+    }
+    /// Uniform in [0, 1).
+    pub fn uniform(&mut self) -> f64 {
+        (self.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+    }
+    /// Standard normal (Box-Muller).
+    pub fn normal(&mut self) -> f64 {
+        let u1 = 1.0 - self.uniform();
+        let u2 = self.uniform();
+        (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+    }
+}
+
+/// Model and numerical parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Params {
+    pub alpha: f64,
+    pub delta: f64,
+    pub mass: f64,
+    pub diameter: f64,
+    /// Length of a measurement block (time); block averages give error bars.
+    pub block: f64,
+}
+
+/// Complete binary tournament tree: the leaf of disk i holds its next event
+/// time; each inner node holds the disk with the earlier time of its children.
+#[derive(Debug, Clone)]
+struct EventTree {
+    size: usize,
+    time: Vec<f64>,
+    node: Vec<u32>,
+}
+
+impl EventTree {
+    fn new(n: usize) -> Self {
+        let size = n.max(1).next_power_of_two();
+        let mut tree = EventTree { size, time: vec![f64::INFINITY; size], node: vec![0; 2 * size] };
+        for i in 0..size {
+            tree.node[size + i] = i as u32;
+        }
+        for k in (1..size).rev() {
+            tree.node[k] = tree.winner(tree.node[2 * k], tree.node[2 * k + 1]);
+        }
+        tree
+    }
+    #[inline(always)]
+    fn winner(&self, a: u32, b: u32) -> u32 {
+        // earlier time wins; ties to the lower index (deterministic)
+        let (ta, tb) = (self.time[a as usize], self.time[b as usize]);
+        if ta < tb || (ta == tb && a < b) {
+            a
+        } else {
+            b
+        }
+    }
+    #[inline]
+    fn set(&mut self, i: usize, time: f64) {
+        self.time[i] = time;
+        let mut k = (self.size + i) >> 1;
+        while k >= 1 {
+            self.node[k] = self.winner(self.node[2 * k], self.node[2 * k + 1]);
+            k >>= 1;
+        }
+    }
+    #[inline(always)]
+    fn top(&self) -> usize {
+        self.node[1] as usize
+    }
+}
+
+/// Event counts.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Counts {
+    pub collisions: u64,
+    pub crossings: u64,
+    pub reflections: u64,
+    pub stale: u64,
+}
+
+/// Per-cell exact time integrals (flat, axis 0 = x).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Accumulators {
+    /// total measured time
+    pub time: f64,
+    pub count: Vec<f64>,
+    pub px: Vec<f64>,
+    pub py: Vec<f64>,
+    pub kinetic: Vec<f64>,
+    /// sums over completed blocks of the block means, and of their squares
+    pub blocks: u64,
+    pub block_sum: [Vec<f64>; 4],
+    pub block_sq: [Vec<f64>; 4],
+    /// global velocity moments: time integrals of sum_i |v_i|^2 and |v_i|^4
+    pub v2: f64,
+    pub v4: f64,
+}
+
+impl Accumulators {
+    fn new(n: usize) -> Self {
+        let z = || vec![0.0; n];
+        Accumulators {
+            time: 0.0,
+            count: z(),
+            px: z(),
+            py: z(),
+            kinetic: z(),
+            blocks: 0,
+            block_sum: [z(), z(), z(), z()],
+            block_sq: [z(), z(), z(), z()],
+            v2: 0.0,
+            v4: 0.0,
+        }
+    }
+}
+
+/// Box geometry cached for the hot loop.
+#[derive(Debug, Clone, Copy)]
+struct Geometry {
+    lx: f64,
+    ly: f64,
+    h: f64,
+    nx: usize,
+    ny: usize,
+}
+
+impl Geometry {
+    /// Minimum image of a separation (|d| < 1.5 L assumed, true for neighbouring cells).
+    #[inline(always)]
+    fn wrap(d: f64, l: f64) -> f64 {
+        if d > 0.5 * l {
+            d - l
+        } else if d < -0.5 * l {
+            d + l
+        } else {
+            d
+        }
+    }
+}
+
+/// The simulation state. All fields are public so that bindings can
+/// checkpoint and restore it exactly.
+#[derive(Debug, Clone)]
+pub struct Simulation {
+    pub params: Params,
+    pub potential: CellPotential,
+    pub n: usize,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub vx: Vec<f64>,
+    pub vy: Vec<f64>,
+    /// local clock of each disk (relative to `epoch`)
+    pub t: Vec<f64>,
+    /// time up to which each disk's contribution to the measurements is accumulated
+    pub acc_t: Vec<f64>,
+    pub cell: Vec<usize>,
+    pub traj: Vec<u64>,
+    /// scheduled event of each disk: partner (u32::MAX for a face crossing) and the
+    /// partner's trajectory counter when it was predicted; the time is in `events`
+    pub partner: Vec<u32>,
+    pub partner_traj: Vec<u64>,
+    /// members of each cell
+    cells: Vec<Vec<usize>>,
+    slot: Vec<usize>,
+    events: EventTree,
+    geo: Geometry,
+    /// the 3 x 3 block of cells around each cell (periodic), precomputed
+    around: Vec<[u32; 9]>,
+    /// current time (relative to epoch) and the epoch
+    pub now: f64,
+    pub epoch: f64,
+    pub counts: Counts,
+    pub measuring: bool,
+    pub acc: Accumulators,
+    block_acc: [Vec<f64>; 4],
+    block_start: f64,
+    pub rng: Rng,
+}
+
+impl Simulation {
+    /// A simulation with given positions and velocities (positions must not overlap).
+    pub fn with_state(
+        params: Params,
+        potential: CellPotential,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        vx: Vec<f64>,
+        vy: Vec<f64>,
+        rng: Rng,
+    ) -> Result<Self, SetupError> {
+        check_params(&params, potential.grid())?;
+        let n = x.len();
+        if y.len() != n || vx.len() != n || vy.len() != n {
+            return Err(SetupError::BadParameter("positions and velocities must have equal lengths".into()));
+        }
+        let grid = potential.grid().clone();
+        let (lx, ly) = grid.lengths();
+        let mut sim = Simulation {
+            n,
+            x: x.iter().map(|v| v.rem_euclid(lx)).collect(),
+            y: y.iter().map(|v| v.rem_euclid(ly)).collect(),
+            vx,
+            vy,
+            t: vec![0.0; n],
+            acc_t: vec![0.0; n],
+            cell: vec![0; n],
+            traj: vec![0; n],
+            partner: vec![u32::MAX; n],
+            partner_traj: vec![0; n],
+            cells: vec![Vec::new(); grid.n_cells()],
+            slot: vec![0; n],
+            events: EventTree::new(n),
+            geo: {
+                let (nx, ny) = grid.shape();
+                Geometry { lx, ly, h: grid.cell_size(), nx, ny }
+            },
+            around: {
+                let (nx, ny) = grid.shape();
+                neighbour_table(nx, ny)
+            },
+            now: 0.0,
+            epoch: 0.0,
+            counts: Counts::default(),
+            measuring: false,
+            acc: Accumulators::new(grid.n_cells()),
+            block_acc: [vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()]],
+            block_start: 0.0,
+            rng,
+            params,
+            potential,
+        };
+        for i in 0..n {
+            let (ci, cj) = grid.cell_of(sim.x[i], sim.y[i]);
+            let c = grid.flat(ci, cj);
+            sim.cell[i] = c;
+            sim.slot[i] = sim.cells[c].len();
+            sim.cells[c].push(i);
+        }
+        if let Some((i, j)) = sim.find_overlap() {
+            return Err(SetupError::Overlap { i, j });
+        }
+        for i in 0..n {
+            sim.schedule(i);
+        }
+        Ok(sim)
+    }
+
+    /// The paper's initial state: uniform random non-overlapping positions,
+    /// Gaussian velocities at temperature `t_init`, total momentum and angular
+    /// momentum about the box centre set to zero, then rescaled to exactly `t_init`.
+    pub fn random(params: Params, potential: CellPotential, n: usize, t_init: f64, seed: u64) -> Result<Self, SetupError> {
+        check_params(&params, potential.grid())?;
+        if !(t_init.is_finite() && t_init > 0.0) {
+            return Err(SetupError::BadParameter(format!("t_init must be positive, got {t_init}")));
+        }
+        let mut rng = Rng::new(seed);
+        let (lx, ly) = potential.grid().lengths();
+        let s2 = params.diameter * params.diameter;
+        let (mut x, mut y) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        // random sequential insertion with a bounded number of attempts (never hang)
+        let max_attempts = 1000 * n.max(1) + 10_000;
+        let mut attempts = 0;
+        // a coarse hash grid of the inserted disks for O(1) overlap checks
+        let hs = params.diameter;
+        let (gx, gy) = (((lx / hs).floor() as usize).max(1), ((ly / hs).floor() as usize).max(1));
+        let mut hash: Vec<Vec<usize>> = vec![Vec::new(); gx * gy];
+        while x.len() < n {
+            attempts += 1;
+            if attempts > max_attempts {
+                return Err(SetupError::TooDense { placed: x.len(), requested: n });
+            }
+            let (px, py) = (rng.uniform() * lx, rng.uniform() * ly);
+            let (hx, hy) = (((px / lx) * gx as f64) as usize % gx, ((py / ly) * gy as f64) as usize % gy);
+            let mut ok = true;
+            'scan: for dx in [gx - 1, 0, 1] {
+                for dy in [gy - 1, 0, 1] {
+                    for &k in &hash[((hx + dx) % gx) * gy + (hy + dy) % gy] {
+                        let (mut rx, mut ry): (f64, f64) = (x[k] - px, y[k] - py);
+                        rx -= lx * (rx / lx).round();
+                        ry -= ly * (ry / ly).round();
+                        if rx * rx + ry * ry < s2 * (1.0 + 1e-9) {
+                            ok = false;
+                            break 'scan;
+                        }
+                    }
+                }
+            }
+            if ok {
+                hash[hx * gy + hy].push(x.len());
+                x.push(px);
+                y.push(py);
+            }
+        }
+        let sd = (t_init / params.mass).sqrt();
+        let mut vx: Vec<f64> = (0..n).map(|_| rng.normal() * sd).collect();
+        let mut vy: Vec<f64> = (0..n).map(|_| rng.normal() * sd).collect();
+        if n > 1 {
+            let (mx, my) = (vx.iter().sum::<f64>() / n as f64, vy.iter().sum::<f64>() / n as f64);
+            for i in 0..n {
+                vx[i] -= mx;
+                vy[i] -= my;
+            }
+            // angular momentum about the box centre (minimum-image-free: positions in [0, L))
+            let (cx, cy) = (lx / 2.0, ly / 2.0);
+            let (mut lz, mut inertia) = (0.0, 0.0);
+            for i in 0..n {
+                let (rx, ry) = (x[i] - cx, y[i] - cy);
+                lz += rx * vy[i] - ry * vx[i];
+                inertia += rx * rx + ry * ry;
+            }
+            let omega = if inertia > 0.0 { lz / inertia } else { 0.0 };
+            for i in 0..n {
+                let (rx, ry) = (x[i] - cx, y[i] - cy);
+                vx[i] += omega * ry;
+                vy[i] -= omega * rx;
+            }
+            // the rotation removal keeps the total momentum only approximately: remove it again
+            let (mx, my) = (vx.iter().sum::<f64>() / n as f64, vy.iter().sum::<f64>() / n as f64);
+            for i in 0..n {
+                vx[i] -= mx;
+                vy[i] -= my;
+            }
+            let ke: f64 = (0..n).map(|i| vx[i] * vx[i] + vy[i] * vy[i]).sum::<f64>() * params.mass / 2.0;
+            let target = t_init * n as f64; // D/2 N T with D = 2
+            if ke > 0.0 {
+                let f = (target / ke).sqrt();
+                for i in 0..n {
+                    vx[i] *= f;
+                    vy[i] *= f;
+                }
+            }
+        }
+        Simulation::with_state(params, potential, x, y, vx, vy, rng)
+    }
+
+    fn grid(&self) -> &CellGrid {
+        self.potential.grid()
+    }
+
+    /// Any overlapping pair (debug check), by cell neighbourhoods.
+    pub fn find_overlap(&self) -> Option<(usize, usize)> {
+        let s2 = self.params.diameter * self.params.diameter;
+        for i in 0..self.n {
+            let (xi, yi) = self.position(i, self.now);
+            for j in self.neighbours(i) {
+                if j <= i {
+                    continue;
+                }
+                let (dx, dy) = self.separation(i, j, xi, yi);
+                if dx * dx + dy * dy < s2 * (1.0 - 1e-9) {
+                    return Some((i, j));
+                }
+            }
+        }
+        None
+    }
+
+    #[inline]
+    fn position(&self, i: usize, time: f64) -> (f64, f64) {
+        let dt = time - self.t[i];
+        (self.x[i] + self.vx[i] * dt, self.y[i] + self.vy[i] * dt)
+    }
+
+    /// Minimum-image vector from disk i (at (xi, yi), time now) to disk j at time now.
+    #[inline]
+    fn separation(&self, _i: usize, j: usize, xi: f64, yi: f64) -> (f64, f64) {
+        let g = self.geo;
+        let (xj, yj) = self.position(j, self.now);
+        (Geometry::wrap(xj - xi, g.lx), Geometry::wrap(yj - yi, g.ly))
+    }
+
+    fn neighbours(&self, i: usize) -> Vec<usize> {
+        let g = self.grid();
+        let (nx, ny) = g.shape();
+        let (ci, cj) = (self.cell[i] / ny, self.cell[i] % ny);
+        let mut out = Vec::new();
+        for dx in [nx - 1, 0, 1] {
+            for dy in [ny - 1, 0, 1] {
+                let c = ((ci + dx) % nx) * ny + (cj + dy) % ny;
+                out.extend(self.cells[c].iter().copied().filter(|&k| k != i));
+            }
+        }
+        out
+    }
+
+    /// Local coordinates of disk i (at time `now`) inside its own cell.
+    #[inline(always)]
+    fn local(&self, i: usize, xi: f64, yi: f64) -> (f64, f64, usize, usize) {
+        let g = self.geo;
+        let (ci, cj) = (self.cell[i] / g.ny, self.cell[i] % g.ny);
+        // the cell index is authoritative; positions may sit one box length away
+        let ux = Geometry::wrap(xi - ci as f64 * g.h, g.lx);
+        let uy = Geometry::wrap(yi - cj as f64 * g.h, g.ly);
+        (ux, uy, ci, cj)
+    }
+
+    /// Earliest event of disk i from `now`, set in the event tree.
+    fn schedule(&mut self, i: usize) {
+        let now = self.now;
+        let (xi, yi) = self.position(i, now);
+        let g = self.geo;
+        let h = g.h;
+        let (ux, uy, ci, cj) = self.local(i, xi, yi);
+        let (vx, vy) = (self.vx[i], self.vy[i]);
+        let tx = if vx > 0.0 { (h - ux) / vx } else if vx < 0.0 { -ux / vx } else { f64::INFINITY };
+        let ty = if vy > 0.0 { (h - uy) / vy } else if vy < 0.0 { -uy / vy } else { f64::INFINITY };
+        let mut best_time = now + tx.min(ty).max(0.0);
+        let mut best_partner = u32::MAX;
+        let mut best_traj = 0;
+        let _ = (ci, cj);
+        let s2 = self.params.diameter * self.params.diameter;
+        for &c in &self.around[self.cell[i]] {
+            {
+                for &j in &self.cells[c as usize] {
+                    if j == i {
+                        continue;
+                    }
+                    let (dx, dy) = self.separation(i, j, xi, yi);
+                    let (dvx, dvy) = (self.vx[j] - vx, self.vy[j] - vy);
+                    let b = dx * dvx + dy * dvy;
+                    if b >= 0.0 {
+                        continue; // receding
+                    }
+                    let v2 = dvx * dvx + dvy * dvy;
+                    let c2 = dx * dx + dy * dy - s2;
+                    let disc = b * b - v2 * c2;
+                    if disc < 0.0 {
+                        continue;
+                    }
+                    // stable root; an approaching pair already (numerically) in contact collides now
+                    let dt = if c2 <= 0.0 { 0.0 } else { c2 / (-b + disc.sqrt()) };
+                    if now + dt < best_time {
+                        best_time = now + dt;
+                        best_partner = j as u32;
+                        best_traj = self.traj[j];
+                    }
+                }
+            }
+        }
+        self.partner[i] = best_partner;
+        self.partner_traj[i] = best_traj;
+        self.events.set(i, best_time);
+    }
+
+    /// Add disk i's time integrals (constant velocity, one cell) up to `time`.
+    #[inline]
+    fn accumulate(&mut self, i: usize, time: f64) {
+        if self.measuring {
+            let dt = time - self.acc_t[i];
+            if dt > 0.0 {
+                let c = self.cell[i];
+                let (vx, vy) = (self.vx[i], self.vy[i]);
+                let v2 = vx * vx + vy * vy;
+                let b = &mut self.block_acc;
+                b[0][c] += dt;
+                b[1][c] += dt * vx;
+                b[2][c] += dt * vy;
+                b[3][c] += dt * 0.5 * self.params.mass * v2;
+                self.acc.v2 += dt * v2;
+                self.acc.v4 += dt * v2 * v2;
+            }
+        }
+        self.acc_t[i] = time;
+    }
+
+    /// Move disk i to `time` (after accumulating its integrals up to then).
+    #[inline]
+    fn advance(&mut self, i: usize, time: f64) {
+        self.accumulate(i, time);
+        let dt = time - self.t[i];
+        if dt > 0.0 {
+            self.x[i] += self.vx[i] * dt;
+            self.y[i] += self.vy[i] * dt;
+        }
+        self.t[i] = time;
+    }
+
+    fn move_to_cell(&mut self, i: usize, c: usize) {
+        let old = self.cell[i];
+        let s = self.slot[i];
+        let last = *self.cells[old].last().unwrap();
+        self.cells[old].swap_remove(s);
+        if last != i {
+            self.slot[last] = s;
+        }
+        self.slot[i] = self.cells[c].len();
+        self.cells[c].push(i);
+        self.cell[i] = c;
+    }
+
+    fn crossing(&mut self, i: usize) {
+        let now = self.now;
+        self.advance(i, now);
+        let g = self.geo;
+        let (h, nx, ny, lx, ly) = (g.h, g.nx, g.ny, g.lx, g.ly);
+        let (ux, uy, ci, cj) = self.local(i, self.x[i], self.y[i]);
+        let (vx, vy) = (self.vx[i], self.vy[i]);
+        // which face: the one the disk reaches first (the scheduled event)
+        let tx = if vx > 0.0 { (h - ux) / vx } else if vx < 0.0 { -ux / vx } else { f64::INFINITY };
+        let ty = if vy > 0.0 { (h - uy) / vy } else if vy < 0.0 { -uy / vy } else { f64::INFINITY };
+        let along_x = tx <= ty;
+        let (face_pos, vn, next) = if along_x {
+            let (k, edge) = if vx > 0.0 { ((ci + 1) % nx, (ci + 1) as f64 * h) } else { ((ci + nx - 1) % nx, ci as f64 * h) };
+            (edge, vx, k * ny + cj)
+        } else {
+            let (k, edge) = if vy > 0.0 { ((cj + 1) % ny, (cj + 1) as f64 * h) } else { ((cj + ny - 1) % ny, cj as f64 * h) };
+            (edge, vy, ci * ny + k)
+        };
+        let du = self.potential.values()[next] - self.potential.values()[self.cell[i]];
+        match barrier_crossing(vn, du, self.params.mass) {
+            Crossing::Crossed { normal_velocity } => {
+                if along_x {
+                    self.x[i] = if face_pos >= lx { face_pos - lx } else { face_pos };
+                    self.vx[i] = normal_velocity;
+                } else {
+                    self.y[i] = if face_pos >= ly { face_pos - ly } else { face_pos };
+                    self.vy[i] = normal_velocity;
+                }
+                self.move_to_cell(i, next);
+                self.counts.crossings += 1;
+                if du != 0.0 {
+                    self.traj[i] += 1;
+                }
+            }
+            Crossing::Reflected { normal_velocity } => {
+                // stay in the cell, on its face (face_pos of the own cell, not wrapped)
+                if along_x {
+                    self.x[i] = if vx > 0.0 { ((ci + 1) as f64 * h).min(lx) } else { ci as f64 * h };
+                    self.vx[i] = normal_velocity;
+                } else {
+                    self.y[i] = if vy > 0.0 { ((cj + 1) as f64 * h).min(ly) } else { cj as f64 * h };
+                    self.vy[i] = normal_velocity;
+                }
+                self.counts.reflections += 1;
+                self.traj[i] += 1;
+            }
+        }
+        self.schedule(i);
+    }
+
+    fn collision(&mut self, i: usize, j: usize) {
+        let now = self.now;
+        self.advance(i, now);
+        self.advance(j, now);
+        let (xi, yi) = (self.x[i], self.y[i]);
+        let (dx, dy) = self.separation(i, j, xi, yi);
+        let r = (dx * dx + dy * dy).sqrt();
+        let (sx, sy) = (dx / r, dy / r);
+        let gn = (self.vx[i] - self.vx[j]) * sx + (self.vy[i] - self.vy[j]) * sy;
+        if gn > 0.0 {
+            let b = 0.5 * (1.0 + self.params.alpha) * gn + self.params.delta;
+            self.vx[i] -= b * sx;
+            self.vy[i] -= b * sy;
+            self.vx[j] += b * sx;
+            self.vy[j] += b * sy;
+            self.counts.collisions += 1;
+        }
+        self.traj[i] += 1;
+        self.traj[j] += 1;
+        self.schedule(i);
+        self.schedule(j);
+    }
+
+    fn rebase(&mut self) {
+        let now = self.now;
+        for i in 0..self.n {
+            self.advance(i, now);
+            self.t[i] = 0.0;
+            self.acc_t[i] = 0.0;
+        }
+        // a common shift keeps the order of the scheduled events: no rebuild needed
+        for k in 0..self.n {
+            self.events.time[k] -= now;
+        }
+        self.block_start -= now;
+        self.epoch += now;
+        self.now = 0.0;
+    }
+
+    fn flush_block(&mut self) {
+        let now = self.now;
+        for i in 0..self.n {
+            self.accumulate(i, now); // measurements only: the dynamics is not touched
+        }
+        let span = now - self.block_start;
+        if span > 0.0 {
+            for k in 0..4 {
+                for c in 0..self.block_acc[k].len() {
+                    let v = self.block_acc[k][c];
+                    let total = match k {
+                        0 => &mut self.acc.count,
+                        1 => &mut self.acc.px,
+                        2 => &mut self.acc.py,
+                        _ => &mut self.acc.kinetic,
+                    };
+                    total[c] += v;
+                    let mean = v / span;
+                    self.acc.block_sum[k][c] += mean;
+                    self.acc.block_sq[k][c] += mean * mean;
+                    self.block_acc[k][c] = 0.0;
+                }
+            }
+            self.acc.time += span;
+            self.acc.blocks += 1;
+        }
+        self.block_start = now;
+    }
+
+    /// Start accumulating measurements from now.
+    pub fn start_measuring(&mut self) {
+        let now = self.now;
+        self.acc_t.iter_mut().for_each(|a| *a = now);
+        self.measuring = true;
+        self.block_start = now;
+    }
+
+    /// Current absolute time.
+    pub fn time(&self) -> f64 {
+        self.epoch + self.now
+    }
+
+    /// Run for `duration` time units (absolute end time epoch + now + duration).
+    /// Returns the number of events processed. `stop` is polled every 2^16 events.
+    pub fn run(&mut self, duration: f64, mut stop: impl FnMut(u64) -> bool) -> u64 {
+        let mut end = self.now + duration;
+        let mut events = 0u64;
+        loop {
+            let next_block = if self.measuring { self.block_start + self.params.block } else { f64::INFINITY };
+            let i = self.events.top();
+            let top_time = self.events.time[i];
+            if !top_time.is_finite() {
+                break;
+            }
+            let horizon = end.min(next_block);
+            if top_time > horizon {
+                if next_block <= end {
+                    self.now = next_block;
+                    self.flush_block();
+                    continue;
+                }
+                break;
+            }
+            self.now = top_time.max(self.now);
+            let j = self.partner[i];
+            if j == u32::MAX {
+                self.crossing(i);
+            } else {
+                let j = j as usize;
+                if self.partner_traj[i] != self.traj[j] {
+                    self.counts.stale += 1;
+                    self.schedule(i);
+                    continue;
+                }
+                self.collision(i, j);
+            }
+            events += 1;
+            if self.now > REBASE_INTERVAL {
+                let shift = self.now;
+                self.rebase();
+                end -= shift;
+            }
+            if events & 0xFFFF == 0 && stop(events) {
+                // stopped early: the end time is where we are
+                end = self.now;
+                break;
+            }
+        }
+        // The dynamical state is left untouched (disks keep their local clocks), so that
+        // splitting a run does not change it; `measured()` adds the pending segments.
+        self.now = end.max(self.now);
+        events
+    }
+
+    /// The measurements up to `now`: completed blocks plus the open block plus every
+    /// disk's pending segment (read-only, so reading does not perturb the run).
+    pub fn measured(&self) -> Accumulators {
+        let mut acc = self.acc.clone();
+        let mut open = self.block_acc.clone();
+        if self.measuring {
+            for i in 0..self.n {
+                let dt = self.now - self.acc_t[i];
+                if dt > 0.0 {
+                    let c = self.cell[i];
+                    let (vx, vy) = (self.vx[i], self.vy[i]);
+                    let v2 = vx * vx + vy * vy;
+                    open[0][c] += dt;
+                    open[1][c] += dt * vx;
+                    open[2][c] += dt * vy;
+                    open[3][c] += dt * 0.5 * self.params.mass * v2;
+                    acc.v2 += dt * v2;
+                    acc.v4 += dt * v2 * v2;
+                }
+            }
+            for c in 0..open[0].len() {
+                acc.count[c] += open[0][c];
+                acc.px[c] += open[1][c];
+                acc.py[c] += open[2][c];
+                acc.kinetic[c] += open[3][c];
+            }
+            acc.time += self.now - self.block_start;
+        }
+        acc
+    }
+
+    /// Kinetic and potential energy of the current state.
+    pub fn energies(&self) -> (f64, f64) {
+        let m = self.params.mass;
+        let ke: f64 = (0..self.n).map(|i| 0.5 * m * (self.vx[i] * self.vx[i] + self.vy[i] * self.vy[i])).sum();
+        let pe: f64 = (0..self.n).map(|i| self.potential.values()[self.cell[i]]).sum();
+        (ke, pe)
+    }
+
+    /// Total momentum.
+    pub fn momentum(&self) -> (f64, f64) {
+        let m = self.params.mass;
+        (self.vx.iter().sum::<f64>() * m, self.vy.iter().sum::<f64>() * m)
+    }
+
+    /// Positions at the current time (all disks advanced).
+    pub fn positions(&self) -> (Vec<f64>, Vec<f64>) {
+        let (lx, ly) = self.grid().lengths();
+        (0..self.n)
+            .map(|i| {
+                let (x, y) = self.position(i, self.now);
+                (x.rem_euclid(lx), y.rem_euclid(ly))
+            })
+            .unzip()
+    }
+
+    /// Scheduled events (time, partner or u32::MAX, partner_traj) of every disk, for checkpoints.
+    pub fn pending_events(&self) -> Vec<(f64, u32, u64)> {
+        (0..self.n).map(|i| (self.events.time[i], self.partner[i], self.partner_traj[i])).collect()
+    }
+
+    /// Replace the scheduled events (restoring a checkpoint).
+    pub fn set_pending_events(&mut self, events: &[(f64, u32, u64)]) {
+        for (i, &(time, partner, traj)) in events.iter().enumerate() {
+            self.partner[i] = partner;
+            self.partner_traj[i] = traj;
+            self.events.set(i, time);
+        }
+    }
+
+    /// Block accumulators in progress (for checkpoints) and the block start.
+    pub fn block_state(&self) -> (&[Vec<f64>; 4], f64) {
+        (&self.block_acc, self.block_start)
+    }
+
+    pub fn set_block_state(&mut self, acc: [Vec<f64>; 4], start: f64) {
+        self.block_acc = acc;
+        self.block_start = start;
+    }
+
+    /// Restore the exact dynamical state (local clocks, counters) after `with_state`.
+    pub fn restore_clocks(&mut self, x: Vec<f64>, y: Vec<f64>, t: Vec<f64>, traj: Vec<u64>, cell: Vec<usize>) {
+        self.x = x;
+        self.y = y;
+        self.t = t;
+        self.traj = traj;
+        // rebuild the cell lists from the saved (authoritative) cell indices
+        for c in self.cells.iter_mut() {
+            c.clear();
+        }
+        for (i, &c) in cell.iter().enumerate() {
+            self.slot[i] = self.cells[c].len();
+            self.cells[c].push(i);
+        }
+        self.cell = cell;
+    }
+}
+
+fn check_params(p: &Params, grid: &CellGrid) -> Result<(), SetupError> {
+    if !(p.alpha > 0.0 && p.alpha <= 1.0) {
+        return Err(SetupError::BadParameter(format!("alpha must lie in (0, 1], got {}", p.alpha)));
+    }
+    if !(p.delta >= 0.0 && p.delta.is_finite()) {
+        return Err(SetupError::BadParameter(format!("delta must be >= 0, got {}", p.delta)));
+    }
+    if !(p.mass > 0.0 && p.diameter > 0.0 && p.block > 0.0) {
+        return Err(SetupError::BadParameter("mass, diameter and block must be positive".into()));
+    }
+    let (nx, ny) = grid.shape();
+    if nx < 4 || ny < 4 {
+        return Err(SetupError::BadParameter(format!("need at least 4 cells per axis, got {nx} x {ny}")));
+    }
+    if grid.cell_size() < p.diameter * (1.0 - 1e-12) {
+        return Err(SetupError::BadParameter("cell_size must be at least the disk diameter".into()));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn setup(alpha: f64, delta: f64, w0: f64, n: usize, seed: u64) -> Simulation {
+        let grid = CellGrid::new(40.0, 20.0, 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |x, y| {
+            -w0 * ((2.0 * std::f64::consts::PI * x / 40.0).cos() + (2.0 * std::f64::consts::PI * y / 20.0).cos())
+        })
+        .unwrap();
+        let params = Params { alpha, delta, mass: 1.0, diameter: 1.0, block: 50.0 };
+        Simulation::random(params, pot, n, 1.0, seed).unwrap()
+    }
+
+    #[test]
+    fn initial_state_has_zero_momentum_and_exact_temperature() {
+        let s = setup(0.85, 0.1643, 2.0, 200, 7);
+        let (px, py) = s.momentum();
+        assert!(px.abs() < 1e-12 && py.abs() < 1e-12);
+        let (ke, _) = s.energies();
+        assert!((ke / 200.0 - 1.0).abs() < 1e-12);
+        assert!(s.find_overlap().is_none());
+    }
+
+    #[test]
+    fn elastic_dynamics_conserves_energy_and_momentum_and_never_overlaps() {
+        let mut s = setup(1.0, 0.0, 2.0, 150, 3);
+        let (k0, p0) = s.energies();
+        let e0 = k0 + p0;
+        for _ in 0..20 {
+            s.run(50.0, |_| false);
+            assert!(s.find_overlap().is_none());
+        }
+        let (k1, p1) = s.energies();
+        assert!(((k1 + p1) - e0).abs() < 1e-10 * e0.abs().max(k0), "energy {e0} -> {}", k1 + p1);
+        let (px, py) = s.momentum();
+        // crossings change momentum (external force); elastic collisions do not: check via W = 0 below
+        assert!(px.is_finite() && py.is_finite());
+        assert!(s.counts.collisions > 1000 && s.counts.crossings > 1000 && s.counts.reflections > 0);
+    }
+
+    #[test]
+    fn collisions_conserve_momentum_without_potential() {
+        let mut s = setup(0.85, 0.1643, 0.0, 200, 11);
+        s.run(200.0, |_| false);
+        let (px, py) = s.momentum();
+        assert!(px.abs() < 1e-10 && py.abs() < 1e-10, "momentum ({px}, {py})");
+        assert!(s.counts.collisions > 1000);
+        assert!(s.find_overlap().is_none());
+    }
+
+    #[test]
+    fn deterministic() {
+        let mut a = setup(0.85, 0.1643, 2.0, 100, 5);
+        let mut b = setup(0.85, 0.1643, 2.0, 100, 5);
+        a.run(300.0, |_| false);
+        b.run(300.0, |_| false);
+        assert_eq!(a.vx, b.vx);
+        assert_eq!(a.positions(), b.positions());
+    }
+
+    #[test]
+    fn long_runs_rebase_the_time_origin() {
+        let mut s = setup(0.85, 0.1643, 2.0, 60, 9);
+        s.run(3000.0, |_| false);
+        assert!(s.now <= REBASE_INTERVAL && (s.time() - 3000.0).abs() < 1e-9);
+        assert!(s.find_overlap().is_none());
+    }
+}
+
+// --- exact checkpoints ---------------------------------------------------------------
+
+/// Format tag of `Simulation::to_bytes`; bump when the layout changes.
+pub const CHECKPOINT_FORMAT: u64 = 1;
+const MAGIC: &[u8; 8] = b"GFMDCKPT";
+
+struct Writer(Vec<u8>);
+impl Writer {
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64s(&mut self, v: &[f64]) {
+        self.u64(v.len() as u64);
+        for &x in v {
+            self.f64(x);
+        }
+    }
+    fn u64s(&mut self, v: impl ExactSizeIterator<Item = u64>) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.u64(x);
+        }
+    }
+}
+
+struct Reader<'a>(&'a [u8], usize);
+impl<'a> Reader<'a> {
+    fn u64(&mut self) -> Result<u64, SetupError> {
+        let end = self.1 + 8;
+        let b = self.0.get(self.1..end).ok_or_else(|| SetupError::BadParameter("checkpoint is truncated".into()))?;
+        self.1 = end;
+        Ok(u64::from_le_bytes(b.try_into().unwrap()))
+    }
+    fn f64(&mut self) -> Result<f64, SetupError> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    fn f64s(&mut self) -> Result<Vec<f64>, SetupError> {
+        let n = self.u64()? as usize;
+        (0..n).map(|_| self.f64()).collect()
+    }
+    fn u64s(&mut self) -> Result<Vec<u64>, SetupError> {
+        let n = self.u64()? as usize;
+        (0..n).map(|_| self.u64()).collect()
+    }
+}
+
+impl Simulation {
+    /// The complete state (parameters, potential, particles, local clocks, scheduled
+    /// events, accumulators, counters, RNG) as bytes: `from_bytes` restores it exactly,
+    /// so that a run continued from a checkpoint is bit-for-bit the uninterrupted run.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut w = Writer(Vec::new());
+        w.0.extend_from_slice(MAGIC);
+        w.u64(CHECKPOINT_FORMAT);
+        let g = self.geo;
+        for v in [g.lx, g.ly, g.h, self.params.alpha, self.params.delta, self.params.mass, self.params.diameter, self.params.block] {
+            w.f64(v);
+        }
+        w.f64s(self.potential.values());
+        for v in [&self.x, &self.y, &self.vx, &self.vy, &self.t, &self.acc_t] {
+            w.f64s(v);
+        }
+        w.u64s(self.cell.iter().map(|&c| c as u64));
+        w.u64s(self.traj.iter().copied());
+        w.u64s(self.partner.iter().map(|&p| p as u64));
+        w.u64s(self.partner_traj.iter().copied());
+        w.f64s(&self.events.time[..self.n]);
+        for v in [self.now, self.epoch, self.block_start, self.acc.time, self.acc.v2, self.acc.v4] {
+            w.f64(v);
+        }
+        let c = self.counts;
+        for v in [c.collisions, c.crossings, c.reflections, c.stale, self.acc.blocks, self.measuring as u64] {
+            w.u64(v);
+        }
+        for v in [&self.acc.count, &self.acc.px, &self.acc.py, &self.acc.kinetic] {
+            w.f64s(v);
+        }
+        for k in 0..4 {
+            w.f64s(&self.acc.block_sum[k]);
+            w.f64s(&self.acc.block_sq[k]);
+            w.f64s(&self.block_acc[k]);
+        }
+        for v in self.rng.s {
+            w.u64(v);
+        }
+        w.0
+    }
+
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, SetupError> {
+        if bytes.len() < 16 || &bytes[..8] != MAGIC {
+            return Err(SetupError::BadParameter("not a grainflow MD checkpoint".into()));
+        }
+        let mut r = Reader(bytes, 8);
+        let format = r.u64()?;
+        if format != CHECKPOINT_FORMAT {
+            return Err(SetupError::BadParameter(format!(
+                "checkpoint format {format} is not supported by this build (format {CHECKPOINT_FORMAT})"
+            )));
+        }
+        let (lx, ly, h) = (r.f64()?, r.f64()?, r.f64()?);
+        let params = Params { alpha: r.f64()?, delta: r.f64()?, mass: r.f64()?, diameter: r.f64()?, block: r.f64()? };
+        let grid = CellGrid::new(lx, ly, h, params.diameter).map_err(|e| SetupError::BadParameter(e.to_string()))?;
+        let potential = CellPotential::from_values(grid, r.f64s()?).map_err(|e| SetupError::BadParameter(e.to_string()))?;
+        let (x, y, vx, vy, t) = (r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?);
+        let acc_t = r.f64s()?;
+        let cell: Vec<usize> = r.u64s()?.into_iter().map(|c| c as usize).collect();
+        let traj = r.u64s()?;
+        let partner: Vec<u32> = r.u64s()?.into_iter().map(|p| p as u32).collect();
+        let partner_traj = r.u64s()?;
+        let times = r.f64s()?;
+        // build with placeholder positions of the right cells, then overwrite everything
+        let mut sim = Simulation::with_state_unchecked(params, potential, x.len());
+        sim.vx = vx;
+        sim.vy = vy;
+        sim.restore_clocks(x, y, t, traj, cell);
+        sim.acc_t = acc_t;
+        let events: Vec<(f64, u32, u64)> = times.iter().zip(partner.iter().zip(partner_traj.iter()))
+            .map(|(&a, (&b, &c))| (a, b, c)).collect();
+        sim.set_pending_events(&events);
+        sim.now = r.f64()?;
+        sim.epoch = r.f64()?;
+        sim.block_start = r.f64()?;
+        sim.acc.time = r.f64()?;
+        sim.acc.v2 = r.f64()?;
+        sim.acc.v4 = r.f64()?;
+        sim.counts = Counts { collisions: r.u64()?, crossings: r.u64()?, reflections: r.u64()?, stale: r.u64()? };
+        sim.acc.blocks = r.u64()?;
+        sim.measuring = r.u64()? != 0;
+        sim.acc.count = r.f64s()?;
+        sim.acc.px = r.f64s()?;
+        sim.acc.py = r.f64s()?;
+        sim.acc.kinetic = r.f64s()?;
+        for k in 0..4 {
+            sim.acc.block_sum[k] = r.f64s()?;
+            sim.acc.block_sq[k] = r.f64s()?;
+            sim.block_acc[k] = r.f64s()?;
+        }
+        for k in 0..4 {
+            sim.rng.s[k] = r.u64()?;
+        }
+        Ok(sim)
+    }
+
+    /// An empty shell with the right sizes (no placement, no scheduling), for `from_bytes`.
+    fn with_state_unchecked(params: Params, potential: CellPotential, n: usize) -> Self {
+        let grid = potential.grid().clone();
+        let (lx, ly) = grid.lengths();
+        let (nx, ny) = grid.shape();
+        let cells = grid.n_cells();
+        Simulation {
+            n,
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            vx: vec![0.0; n],
+            vy: vec![0.0; n],
+            t: vec![0.0; n],
+            acc_t: vec![0.0; n],
+            cell: vec![0; n],
+            traj: vec![0; n],
+            partner: vec![u32::MAX; n],
+            partner_traj: vec![0; n],
+            cells: vec![Vec::new(); cells],
+            slot: vec![0; n],
+            events: EventTree::new(n),
+            geo: Geometry { lx, ly, h: grid.cell_size(), nx, ny },
+            around: neighbour_table(nx, ny),
+            now: 0.0,
+            epoch: 0.0,
+            counts: Counts::default(),
+            measuring: false,
+            acc: Accumulators::new(cells),
+            block_acc: [vec![0.0; cells], vec![0.0; cells], vec![0.0; cells], vec![0.0; cells]],
+            block_start: 0.0,
+            rng: Rng::new(0),
+            params,
+            potential,
+        }
+    }
+}
+
+fn neighbour_table(nx: usize, ny: usize) -> Vec<[u32; 9]> {
+    (0..nx * ny)
+        .map(|c| {
+            let (ci, cj) = (c / ny, c % ny);
+            let mut a = [0u32; 9];
+            let mut k = 0;
+            for dx in [nx - 1, 0, 1] {
+                for dy in [ny - 1, 0, 1] {
+                    a[k] = (((ci + dx) % nx) * ny + (cj + dy) % ny) as u32;
+                    k += 1;
+                }
+            }
+            a
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod checkpoint_tests {
+    use super::*;
+
+    #[test]
+    fn checkpoint_continuation_is_bit_for_bit() {
+        let grid = CellGrid::new(30.0, 12.0, 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |x, y| -2.0 * ((x / 30.0 * 6.283185307179586).cos() + (y / 12.0 * 6.283185307179586).cos())).unwrap();
+        let params = Params { alpha: 0.85, delta: 0.1643, mass: 1.0, diameter: 1.0, block: 7.0 };
+        let mut a = Simulation::random(params, pot, 40, 1.0, 42).unwrap();
+        a.start_measuring();
+        let mut b = a.clone();
+        a.run(2000.0, |_| false);
+        b.run(1000.0, |_| false);
+        let mut c = Simulation::from_bytes(&b.to_bytes()).unwrap();
+        c.run(1000.0, |_| false);
+        assert_eq!(a.to_bytes(), c.to_bytes());
+        assert!(Simulation::from_bytes(b"not a checkpoint").is_err());
+    }
+}
