@@ -34,6 +34,8 @@ app = typer.Typer(
 periodic_app = typer.Typer(help="Perturbative flow on a periodic box (Supplemental Material, bounded domain).",
                            invoke_without_command=True)
 app.add_typer(periodic_app, name="periodic")
+md_app = typer.Typer(help="Event-driven molecular dynamics (Rust engine).", no_args_is_help=True)
+app.add_typer(md_app, name="md")
 phoresis_app = typer.Typer(help="Self-phoresis of a spherical intruder (Supplemental Material, Self-phoresis).",
                            no_args_is_help=True)
 app.add_typer(phoresis_app, name="phoresis")
@@ -491,6 +493,51 @@ def phoresis_scan(
         return result
 
     _emit(_run(work), as_json, f"{example.value} phoresis scan")
+
+
+@md_app.command("run")
+def md_run(
+    config_file: Annotated[Path, typer.Argument(help="TOML file with MDConfig keys (n_particles, lengths, alpha, ...)")],
+    duration: Annotated[float, typer.Option(help="measured time after equilibration")] = 1e4,
+    equilibrate: Annotated[float, typer.Option(help="time run before measuring starts")] = 1e3,
+    seed: Annotated[int, typer.Option(help="seed of the initial state (recorded)")] = 1,
+    out: OUT = None,
+    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint file (written atomically)")] = None,
+    checkpoint_every: Annotated[float, typer.Option(help="seconds between checkpoints")] = 600.0,
+    resume: Annotated[bool, typer.Option(help="continue from --checkpoint instead of starting anew")] = False,
+    as_json: JSON = False,
+):
+    """Run one realisation: equilibrate, measure exact per-cell time averages, report."""
+    from .md import MDConfig, Simulation
+
+    def work():
+        if resume:
+            if checkpoint is None or not checkpoint.exists():
+                raise GrainflowInputError("--resume needs an existing --checkpoint file")
+            sim = Simulation.load(checkpoint)
+        else:
+            sim = Simulation(MDConfig.from_toml(config_file), seed)
+            if equilibrate > 0:
+                sim.run(equilibrate, progress=not as_json, checkpoint=checkpoint, checkpoint_every=checkpoint_every)
+            sim.start_measuring()
+        t0 = time.perf_counter()
+        stats = sim.run(duration, progress=not as_json, checkpoint=checkpoint, checkpoint_every=checkpoint_every)
+        wall = time.perf_counter() - t0
+        if checkpoint is not None:
+            sim.save(checkpoint)
+        moments = sim.velocity_moments()
+        counts = sim.counts()
+        result = {"events_per_second": stats.events / wall if wall > 0 else None,
+                  "events": {k: counts[k] for k in ("collisions", "crossings", "reflections")},
+                  "temperature": moments["temperature"], "a2": moments["a2"],
+                  "energy_drift": sim.energy_drift(), "wall_seconds": wall, "time": sim.time, "seed": sim.seed}
+        if out is not None:
+            from .io import write_netcdf
+            write_netcdf(sim.fields(), out)
+            result["out"] = str(out)
+        return result
+
+    _emit(_run(work), as_json, "MD run")
 
 
 @app.command()

@@ -2,7 +2,8 @@
 //! function converts arguments, calls `grainflow_md`, and maps errors to
 //! Python `ValueError`s that name the offending argument.
 
-use grainflow_md::{barrier_crossing, CellGrid, CellPotential, Crossing, GridError};
+use grainflow_md::{barrier_crossing, CellGrid, CellPotential, Crossing, GridError, Params, SetupError, Simulation};
+use pyo3::types::{PyBytes, PyDict};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
@@ -83,6 +84,114 @@ fn cross_step(vn: f64, du: f64, mass: f64) -> PyResult<(bool, f64)> {
     })
 }
 
+fn setup_err(e: SetupError) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+/// The event-driven simulation (grainflow_md::Simulation). Thin wrapper: the
+/// Python class `grainflow.md.Simulation` validates inputs and builds outputs.
+#[pyclass(module = "grainflow._core")]
+struct MdEngine {
+    sim: Simulation,
+}
+
+#[pymethods]
+impl MdEngine {
+    #[new]
+    #[pyo3(signature = (values, lx, ly, cell_size, alpha, delta, n, t_init, seed, mass=1.0, diameter=1.0, block=100.0))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(values: PyReadonlyArray2<'_, f64>, lx: f64, ly: f64, cell_size: f64, alpha: f64, delta: f64, n: usize,
+           t_init: f64, seed: u64, mass: f64, diameter: f64, block: f64) -> PyResult<Self> {
+        let grid = CellGrid::new(lx, ly, cell_size, diameter).map_err(to_py_err)?;
+        let flat: Vec<f64> = values.as_array().iter().copied().collect();
+        let pot = CellPotential::from_values(grid, flat).map_err(to_py_err)?;
+        let params = Params { alpha, delta, mass, diameter, block };
+        Ok(MdEngine { sim: Simulation::random(params, pot, n, t_init, seed).map_err(setup_err)? })
+    }
+
+    /// Restore from `to_bytes()`.
+    #[staticmethod]
+    fn from_bytes(data: &[u8]) -> PyResult<Self> {
+        Ok(MdEngine { sim: Simulation::from_bytes(data).map_err(setup_err)? })
+    }
+
+    fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
+        PyBytes::new(py, &self.sim.to_bytes())
+    }
+
+    /// Advance by `duration`; the GIL is released while the engine runs.
+    fn run(&mut self, py: Python<'_>, duration: f64) -> PyResult<u64> {
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(PyValueError::new_err(format!("duration must be positive, got {duration}")));
+        }
+        let sim = &mut self.sim;
+        Ok(py.detach(|| sim.run(duration, |_| false)))
+    }
+
+    fn start_measuring(&mut self) {
+        self.sim.start_measuring();
+    }
+
+    #[getter]
+    fn time(&self) -> f64 {
+        self.sim.time()
+    }
+
+    #[getter]
+    fn n(&self) -> usize {
+        self.sim.n
+    }
+
+    fn counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        let c = self.sim.counts;
+        d.set_item("collisions", c.collisions)?;
+        d.set_item("crossings", c.crossings)?;
+        d.set_item("reflections", c.reflections)?;
+        d.set_item("stale", c.stale)?;
+        Ok(d)
+    }
+
+    fn energies(&self) -> (f64, f64) {
+        self.sim.energies()
+    }
+
+    fn momentum(&self) -> (f64, f64) {
+        self.sim.momentum()
+    }
+
+    fn has_overlap(&self) -> bool {
+        self.sim.find_overlap().is_some()
+    }
+
+    /// (x, y, vx, vy) at the current time.
+    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>,
+                                              Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+        let (x, y) = self.sim.positions();
+        (x.into_pyarray(py), y.into_pyarray(py), self.sim.vx.clone().into_pyarray(py), self.sim.vy.clone().into_pyarray(py))
+    }
+
+    /// Measurements up to now: dict of flat per-cell arrays and scalars.
+    fn measured<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let a = self.sim.measured();
+        let d = PyDict::new(py);
+        d.set_item("time", a.time)?;
+        d.set_item("blocks", a.blocks)?;
+        d.set_item("v2", a.v2)?;
+        d.set_item("v4", a.v4)?;
+        d.set_item("count", a.count.into_pyarray(py))?;
+        d.set_item("px", a.px.into_pyarray(py))?;
+        d.set_item("py", a.py.into_pyarray(py))?;
+        d.set_item("kinetic", a.kinetic.into_pyarray(py))?;
+        let names = ["count", "px", "py", "kinetic"];
+        for k in 0..4 {
+            d.set_item(format!("block_sum_{}", names[k]), a.block_sum[k].clone().into_pyarray(py))?;
+            d.set_item(format!("block_sq_{}", names[k]), a.block_sq[k].clone().into_pyarray(py))?;
+        }
+        Ok(d)
+    }
+}
+
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", grainflow_md::VERSION)?;
@@ -90,5 +199,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cell_centres, m)?)?;
     m.add_function(wrap_pyfunction!(potential_steps, m)?)?;
     m.add_function(wrap_pyfunction!(cross_step, m)?)?;
+    m.add_class::<MdEngine>()?;
+    m.add("CHECKPOINT_FORMAT", grainflow_md::engine::CHECKPOINT_FORMAT)?;
     Ok(())
 }
