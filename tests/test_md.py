@@ -1,0 +1,221 @@
+"""The event-driven MD (Rust engine through grainflow.md): conservation laws,
+equilibrium statistics, determinism, exact checkpoints, kinetic theory."""
+
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+
+from grainflow.errors import GrainflowInputError
+from grainflow.kinetics import DeltaModel
+from grainflow.md import MDConfig, Simulation
+
+PAPER = dict(alpha=0.85, delta=0.1643)
+
+
+def config(**kw):
+    base = dict(n_particles=60, lengths=(40.0, 20.0), potential="two-mode", w0=2.0, block=50.0) | PAPER
+    return MDConfig(**(base | kw))
+
+
+def test_elastic_dynamics_conserves_energy_in_a_strong_potential():
+    sim = Simulation(config(alpha=1.0, delta=0.0, w0=3.0), seed=2)
+    stats = sim.run(6000.0, progress=False)
+    assert stats.events > 1_000_000
+    assert abs(sim.energy_drift()) < 1e-9
+    assert not sim._engine.has_overlap()
+
+
+def test_momentum_is_conserved_without_potential():
+    sim = Simulation(config(potential="none"), seed=3)
+    sim.run(2000.0, progress=False)
+    px, py = sim._engine.momentum()
+    assert abs(px) < 1e-10 and abs(py) < 1e-10
+    assert sim.counts()["collisions"] > 10_000
+
+
+def test_same_seed_same_results_different_seed_different():
+    a, b, c = (Simulation(config(), seed=s) for s in (7, 7, 8))
+    for sim in (a, b, c):
+        sim.run(500.0, progress=False)
+    assert a.engine_bytes() == b.engine_bytes()
+    assert a.engine_bytes() != c.engine_bytes()
+
+
+def test_checkpoint_continuation_is_bit_for_bit(tmp_path):
+    a = Simulation(config(), seed=11)
+    a.start_measuring()
+    b = Simulation(config(), seed=11)
+    b.start_measuring()
+    a.run(1200.0, progress=False)
+    b.run(600.0, progress=False)
+    path = b.save(tmp_path / "ck.bin")
+    c = Simulation.load(path)
+    c.run(600.0, progress=False)
+    assert a.engine_bytes() == c.engine_bytes()
+    xa, xc = a.fields(), c.fields()
+    np.testing.assert_array_equal(xa.n.values, xc.n.values)
+
+
+def test_interrupted_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
+    sim = Simulation(config(), seed=1)
+    path = sim.save(tmp_path / "ck.bin")
+    before = path.read_bytes()
+    sim.run(100.0, progress=False)
+
+    def crash(*args, **kwargs):
+        raise KeyboardInterrupt("killed while writing")
+
+    monkeypatch.setattr(os, "replace", crash)
+    with pytest.raises(KeyboardInterrupt):
+        sim.save(path)
+    monkeypatch.undo()
+    assert path.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["ck.bin"]  # no temporary file left
+    Simulation.load(path)  # still a valid checkpoint
+
+
+def test_checkpoint_from_another_format_is_rejected(tmp_path):
+    sim = Simulation(config(), seed=1)
+    path = sim.save(tmp_path / "ck.bin")
+    head, _, body = path.read_bytes().partition(b"\n")
+    header = json.loads(head)
+    header["format"] = 999
+    (tmp_path / "old.bin").write_bytes(json.dumps(header).encode() + b"\n" + body)
+    with pytest.raises(GrainflowInputError, match="format 999"):
+        Simulation.load(tmp_path / "old.bin")
+    (tmp_path / "junk.bin").write_bytes(b"hello\nworld")
+    with pytest.raises(GrainflowInputError, match="not a grainflow MD checkpoint"):
+        Simulation.load(tmp_path / "junk.bin")
+
+
+def test_fields_are_exact_time_integrals():
+    sim = Simulation(config(), seed=4)
+    sim.run(200.0, progress=False)
+    sim.start_measuring()
+    sim.run(1000.0, progress=False)
+    ds = sim.fields()
+    # the time integral of the number of disks, summed over cells, is N times the measured time
+    assert float(ds.count_integral.sum()) == pytest.approx(60 * 1000.0, rel=1e-12)
+    assert float((ds.n * 1.0).sum()) == pytest.approx(60, rel=1e-12)
+    assert ds.attrs["blocks"] == 20 and np.all(np.isfinite(ds.n_err.values))
+    # the disks gather in the well of W = -w0 [cos + cos] (cell (0, 0) region)
+    assert float(ds.n[0, 0]) > 3 * float(ds.n[20, 10])
+
+
+def henderson_beta_mu_ex(n, sigma=1.0):
+    """Excess chemical potential (units of T) of hard disks from Henderson's equation
+    of state Z = (1 + phi^2/8)/(1 - phi)^2: beta mu_ex = int_0^n (Z - 1)/n' dn' + Z - 1."""
+    from scipy.integrate import quad
+
+    Z = lambda p: (1 + p * p / 8) / (1 - p) ** 2  # noqa: E731
+    phi = np.pi * np.asarray(n) * sigma**2 / 4
+    return np.array([quad(lambda q: (Z(q) - 1) / q, 0, f)[0] + Z(f) - 1 if f > 0 else 0.0
+                     for f in np.atleast_1d(phi)])
+
+
+def hydrostatic_profile(W, T, N, area):
+    """Local-density hydrostatics ln n + beta mu_ex(n) + W/T = C, C fixed by the number of disks."""
+    from scipy.optimize import brentq
+
+    grid_n = np.geomspace(1e-6, 0.6, 400)
+    f = np.log(grid_n) + henderson_beta_mu_ex(grid_n)  # monotonic in n
+
+    def profile(C):
+        return np.exp(np.interp(C - W / T, f, np.log(grid_n)))
+
+    C = brentq(lambda c: profile(c).sum() * area - N, -30, 5)
+    return profile(C)
+
+
+def test_elastic_gas_is_maxwellian_quiescent_and_hydrostatic():
+    """alpha = 1, Delta = 0 in a potential: Maxwellian velocities, no mean flow, and the
+    time-averaged density obeys hydrostatic equilibrium with the hard-disk equation of state
+    (Henderson, local density; no free parameter), chi-square over potential bins. The
+    ideal-gas law exp(-W/T) fails visibly already at packing 0.02 (excluded volume)."""
+    N, seeds = 40, 6
+    cfg = MDConfig(n_particles=N, lengths=(40.0, 40.0), alpha=1.0, delta=0.0, potential="two-mode", w0=0.5,
+                   block=200.0)
+    totals, temps, flows = [], [], []
+    for seed in range(seeds):  # independent realisations give honest error bars on binned totals
+        sim = Simulation(cfg, seed=seed)
+        sim.run(1000.0, progress=False)
+        sim.start_measuring()
+        sim.run(10000.0, progress=False)
+        ds = sim.fields()
+        moments = sim.velocity_moments()
+        temps.append(moments["temperature"])
+        # Maxwellian up to the microcanonical finite-N correction a2 = -2/(D N + 2) (fixed total energy)
+        assert moments["a2"] == pytest.approx(-2 / (2 * N + 2), abs=0.015)
+        W, n = ds.W.values.ravel(), ds.n.values.ravel()
+        bins = np.quantile(W, np.linspace(0, 1, 9))
+        which = np.clip(np.searchsorted(bins, W, side="right") - 1, 0, 7)
+        totals.append([n[which == b].sum() for b in range(8)])
+        flows.append(float((ds.n * ds.ux).sum() / ds.n.sum()))
+    totals = np.array(totals)
+    mean, err = totals.mean(0), totals.std(0, ddof=1) / math.sqrt(seeds)
+    T = float(np.mean(temps))
+    hydro = hydrostatic_profile(W, T, N, cfg.cell_size**2)
+    ideal = np.exp(-W / T) * N / np.exp(-W / T).sum()
+
+    def chi2(pred):
+        binned = np.array([pred[which == b].sum() for b in range(8)])
+        return float((((mean - binned) / err) ** 2).sum())
+
+    dof = 7  # 8 bins, the total is fixed
+    print(f"chi2 hydrostatic (Henderson) = {chi2(hydro):.1f}, ideal gas = {chi2(ideal):.1f}, dof = {dof}")
+    assert chi2(hydro) < dof + 4 * math.sqrt(2 * dof)
+    assert chi2(ideal) > 10 * chi2(hydro)
+    # no mean flow: the box-averaged velocity vanishes within the realisation-to-realisation errors
+    u, u_err = np.mean(flows), np.std(flows, ddof=1) / math.sqrt(seeds)
+    assert abs(u) < 4 * u_err
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(alpha=1.5), "alpha must lie in"),
+    (dict(delta=-1.0), "delta must be >= 0"),
+    (dict(cell_size=1.5), "does not divide"),
+    (dict(cell_size=0.5), "smaller than the disk diameter"),
+    (dict(lengths=(3.0, 20.0)), "at least 4 cells"),
+    (dict(n_particles=600), "too high for random insertion"),
+    (dict(potential="gravity"), "potential must be one of"),
+])
+def test_bad_configs(kwargs, match):
+    with pytest.raises(GrainflowInputError, match=match):
+        config(**kwargs)
+
+
+def test_toml_config_and_unknown_keys(tmp_path):
+    p = tmp_path / "run.toml"
+    p.write_text('n_particles = 50\nlengths = [30.0, 30.0]\nalpha = 0.9\ndelta = 0.1\npotential = "two-mode"\nw0 = 1.0\n')
+    cfg = MDConfig.from_toml(p)
+    assert cfg.lengths == (30.0, 30.0) and cfg.alpha == 0.9
+    (tmp_path / "bad.toml").write_text("n_particles = 50\nlengths = [30.0, 30.0]\ncolour = 'red'\n")
+    with pytest.raises(GrainflowInputError, match="unknown MD configuration keys: colour"):
+        MDConfig.from_toml(tmp_path / "bad.toml")
+    with pytest.raises(GrainflowInputError, match="duration"):
+        Simulation(cfg, 1).run(0.0, progress=False)
+
+
+@pytest.mark.slow
+def test_homogeneous_gas_reaches_the_kinetic_theory_temperature():
+    """W = 0 at the paper's parameters: T against the Sonine steady temperature, and the
+    measured a2 against the first-Sonine value (independent seeds give the error bar)."""
+    temps, a2s = [], []
+    for seed in range(4):
+        sim = Simulation(MDConfig(n_particles=100, lengths=(120.0, 30.0), potential="none", **PAPER), seed)
+        sim.run(2e3, progress=False)
+        sim.start_measuring()
+        sim.run(5e4, progress=False)
+        m = sim.velocity_moments()
+        temps.append(m["temperature"])
+        a2s.append(m["a2"])
+    theory = DeltaModel(density=100 / 3600, **PAPER)
+    T, T_err = np.mean(temps), np.std(temps, ddof=1) / 2
+    a2, a2_err = np.mean(a2s), np.std(a2s, ddof=1) / 2
+    print(f"MD: T = {T:.5f} +- {T_err:.5f} (theory {theory.steady_temperature:.5f}); "
+          f"a2 = {a2:.4f} +- {a2_err:.4f} (first Sonine {theory.a2:.4f})")
+    assert abs(T / theory.steady_temperature - 1) < 0.01
+    assert a2 < 0 and abs(a2 / theory.a2 - 1) < 0.5
