@@ -141,3 +141,22 @@ def test_phoresis_cli(tmp_path):
     assert any(pair[0] == [0, 0, 1, 0] for pair in u["pairs_V"])
     result = runner.invoke(app, ["phoresis", "velocities", "--potential-file", f"{tmp_path / 'pot.py'}:nope"])
     assert result.exit_code == 2 and "defines no function" in result.stderr
+
+
+def test_md_run_cli(tmp_path):
+    cfg = tmp_path / "run.toml"
+    cfg.write_text('n_particles = 40\nlengths = [40.0, 20.0]\nalpha = 0.85\ndelta = 0.1643\n'
+                   'potential = "two-mode"\nw0 = 2.0\nblock = 50.0\n')
+    ck, out = tmp_path / "ck.bin", tmp_path / "run.nc"
+    d = run_json("md", "run", str(cfg), "--duration", "500", "--equilibrate", "100", "--seed", "3",
+                 "--out", str(out), "--checkpoint", str(ck))
+    for key in ("events_per_second", "events", "temperature", "a2", "energy_drift", "wall_seconds"):
+        assert key in d
+    assert set(d["events"]) == {"collisions", "crossings", "reflections"} and d["events"]["collisions"] > 0
+    ds = xr.open_dataset(out)
+    assert {"n", "ux", "uy", "T", "n_err"} <= set(ds.data_vars) and ds.attrs["seed"] == 3
+    assert ck.exists()
+    again = run_json("md", "run", str(cfg), "--duration", "500", "--checkpoint", str(ck), "--resume")
+    assert again["time"] == pytest.approx(d["time"] + 500)
+    result = runner.invoke(app, ["md", "run", str(tmp_path / "missing.toml")])
+    assert result.exit_code == 2 and "does not exist" in result.stderr

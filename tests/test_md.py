@@ -201,21 +201,15 @@ def test_toml_config_and_unknown_keys(tmp_path):
 
 @pytest.mark.slow
 def test_homogeneous_gas_reaches_the_kinetic_theory_temperature():
-    """W = 0 at the paper's parameters: T against the Sonine steady temperature, and the
-    measured a2 against the first-Sonine value (independent seeds give the error bar)."""
-    temps, a2s = [], []
-    for seed in range(4):
-        sim = Simulation(MDConfig(n_particles=100, lengths=(120.0, 30.0), potential="none", **PAPER), seed)
-        sim.run(2e3, progress=False)
-        sim.start_measuring()
-        sim.run(5e4, progress=False)
-        m = sim.velocity_moments()
-        temps.append(m["temperature"])
-        a2s.append(m["a2"])
-    theory = DeltaModel(density=100 / 3600, **PAPER)
-    T, T_err = np.mean(temps), np.std(temps, ddof=1) / 2
-    a2, a2_err = np.mean(a2s), np.std(a2s, ddof=1) / 2
-    print(f"MD: T = {T:.5f} +- {T_err:.5f} (theory {theory.steady_temperature:.5f}); "
-          f"a2 = {a2:.4f} +- {a2_err:.4f} (first Sonine {theory.a2:.4f})")
-    assert abs(T / theory.steady_temperature - 1) < 0.01
-    assert a2 < 0 and abs(a2 / theory.a2 - 1) < 0.5
+    """W = 0 at the paper's parameters (4 seeds x 5e4): T against the Sonine steady
+    temperature, a2 against the first-Sonine value, the collision frequency against
+    Boltzmann x Enskog contact value. Tolerances from the measured statistics."""
+    from grainflow.analysis import homogeneous_comparison
+
+    r = homogeneous_comparison()
+    print(r)
+    assert abs(r["T_md"] / r["T_theory"] - 1) < 0.01            # a fraction of a percent (measured 0.3 %)
+    assert r["a2_md"] < 0 and abs(r["a2_md"] / r["a2_theory"] - 1) < 0.35  # Sonine misses by ~22 %
+    nu, err = r["collision_frequency_md"], r["collision_frequency_md_err"]
+    # within the Enskog correction: between the Boltzmann and the Enskog values (4 sigma)
+    assert r["collision_frequency_boltzmann"] - 4 * err < nu < r["collision_frequency_enskog"] * 1.01 + 4 * err
