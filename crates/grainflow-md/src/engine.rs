@@ -153,6 +153,12 @@ impl EventTree {
     fn top(&self) -> usize {
         self.node[1] as usize
     }
+    /// Shift every time by -dt: the order, hence the tree, is unchanged.
+    fn shift(&mut self, dt: f64) {
+        for t in self.time.iter_mut() {
+            *t -= dt;
+        }
+    }
 }
 
 /// Event counts.
@@ -245,13 +251,13 @@ pub struct Simulation {
     /// partner's trajectory counter when it was predicted; the time is in `events`
     pub partner: Vec<u32>,
     pub partner_traj: Vec<u64>,
-    /// members of each cell
-    cells: Vec<Vec<usize>>,
-    slot: Vec<usize>,
+    /// members of each cell: intrusive doubly linked lists (4 bytes per cell, so the
+    /// 3 x 3 neighbourhood of a dilute gas costs three cache lines, not nine)
+    head: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
     events: EventTree,
     geo: Geometry,
-    /// the 3 x 3 block of cells around each cell (periodic), precomputed
-    around: Vec<[u32; 9]>,
     /// current time (relative to epoch) and the epoch
     pub now: f64,
     pub epoch: f64,
@@ -277,7 +283,9 @@ impl Simulation {
         check_params(&params, potential.grid())?;
         let n = x.len();
         if y.len() != n || vx.len() != n || vy.len() != n {
-            return Err(SetupError::BadParameter("positions and velocities must have equal lengths".into()));
+            return Err(SetupError::BadParameter(
+                "positions and velocities must have equal lengths".into(),
+            ));
         }
         let grid = potential.grid().clone();
         let (lx, ly) = grid.lengths();
@@ -293,23 +301,31 @@ impl Simulation {
             traj: vec![0; n],
             partner: vec![u32::MAX; n],
             partner_traj: vec![0; n],
-            cells: vec![Vec::new(); grid.n_cells()],
-            slot: vec![0; n],
+            head: vec![NONE; grid.n_cells()],
+            next: vec![NONE; n],
+            prev: vec![NONE; n],
             events: EventTree::new(n),
             geo: {
                 let (nx, ny) = grid.shape();
-                Geometry { lx, ly, h: grid.cell_size(), nx, ny }
-            },
-            around: {
-                let (nx, ny) = grid.shape();
-                neighbour_table(nx, ny)
+                Geometry {
+                    lx,
+                    ly,
+                    h: grid.cell_size(),
+                    nx,
+                    ny,
+                }
             },
             now: 0.0,
             epoch: 0.0,
             counts: Counts::default(),
             measuring: false,
             acc: Accumulators::new(grid.n_cells()),
-            block_acc: [vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()], vec![0.0; grid.n_cells()]],
+            block_acc: [
+                vec![0.0; grid.n_cells()],
+                vec![0.0; grid.n_cells()],
+                vec![0.0; grid.n_cells()],
+                vec![0.0; grid.n_cells()],
+            ],
             block_start: 0.0,
             rng,
             params,
@@ -317,10 +333,7 @@ impl Simulation {
         };
         for i in 0..n {
             let (ci, cj) = grid.cell_of(sim.x[i], sim.y[i]);
-            let c = grid.flat(ci, cj);
-            sim.cell[i] = c;
-            sim.slot[i] = sim.cells[c].len();
-            sim.cells[c].push(i);
+            sim.insert(i, grid.flat(ci, cj));
         }
         if let Some((i, j)) = sim.find_overlap() {
             return Err(SetupError::Overlap { i, j });
@@ -334,10 +347,18 @@ impl Simulation {
     /// The paper's initial state: uniform random non-overlapping positions,
     /// Gaussian velocities at temperature `t_init`, total momentum and angular
     /// momentum about the box centre set to zero, then rescaled to exactly `t_init`.
-    pub fn random(params: Params, potential: CellPotential, n: usize, t_init: f64, seed: u64) -> Result<Self, SetupError> {
+    pub fn random(
+        params: Params,
+        potential: CellPotential,
+        n: usize,
+        t_init: f64,
+        seed: u64,
+    ) -> Result<Self, SetupError> {
         check_params(&params, potential.grid())?;
         if !(t_init.is_finite() && t_init > 0.0) {
-            return Err(SetupError::BadParameter(format!("t_init must be positive, got {t_init}")));
+            return Err(SetupError::BadParameter(format!(
+                "t_init must be positive, got {t_init}"
+            )));
         }
         let mut rng = Rng::new(seed);
         let (lx, ly) = potential.grid().lengths();
@@ -348,15 +369,24 @@ impl Simulation {
         let mut attempts = 0;
         // a coarse hash grid of the inserted disks for O(1) overlap checks
         let hs = params.diameter;
-        let (gx, gy) = (((lx / hs).floor() as usize).max(1), ((ly / hs).floor() as usize).max(1));
+        let (gx, gy) = (
+            ((lx / hs).floor() as usize).max(1),
+            ((ly / hs).floor() as usize).max(1),
+        );
         let mut hash: Vec<Vec<usize>> = vec![Vec::new(); gx * gy];
         while x.len() < n {
             attempts += 1;
             if attempts > max_attempts {
-                return Err(SetupError::TooDense { placed: x.len(), requested: n });
+                return Err(SetupError::TooDense {
+                    placed: x.len(),
+                    requested: n,
+                });
             }
             let (px, py) = (rng.uniform() * lx, rng.uniform() * ly);
-            let (hx, hy) = (((px / lx) * gx as f64) as usize % gx, ((py / ly) * gy as f64) as usize % gy);
+            let (hx, hy) = (
+                ((px / lx) * gx as f64) as usize % gx,
+                ((py / ly) * gy as f64) as usize % gy,
+            );
             let mut ok = true;
             'scan: for dx in [gx - 1, 0, 1] {
                 for dy in [gy - 1, 0, 1] {
@@ -381,7 +411,10 @@ impl Simulation {
         let mut vx: Vec<f64> = (0..n).map(|_| rng.normal() * sd).collect();
         let mut vy: Vec<f64> = (0..n).map(|_| rng.normal() * sd).collect();
         if n > 1 {
-            let (mx, my) = (vx.iter().sum::<f64>() / n as f64, vy.iter().sum::<f64>() / n as f64);
+            let (mx, my) = (
+                vx.iter().sum::<f64>() / n as f64,
+                vy.iter().sum::<f64>() / n as f64,
+            );
             for i in 0..n {
                 vx[i] -= mx;
                 vy[i] -= my;
@@ -401,12 +434,16 @@ impl Simulation {
                 vy[i] -= omega * rx;
             }
             // the rotation removal keeps the total momentum only approximately: remove it again
-            let (mx, my) = (vx.iter().sum::<f64>() / n as f64, vy.iter().sum::<f64>() / n as f64);
+            let (mx, my) = (
+                vx.iter().sum::<f64>() / n as f64,
+                vy.iter().sum::<f64>() / n as f64,
+            );
             for i in 0..n {
                 vx[i] -= mx;
                 vy[i] -= my;
             }
-            let ke: f64 = (0..n).map(|i| vx[i] * vx[i] + vy[i] * vy[i]).sum::<f64>() * params.mass / 2.0;
+            let ke: f64 =
+                (0..n).map(|i| vx[i] * vx[i] + vy[i] * vy[i]).sum::<f64>() * params.mass / 2.0;
             let target = t_init * n as f64; // D/2 N T with D = 2
             if ke > 0.0 {
                 let f = (target / ke).sqrt();
@@ -455,18 +492,67 @@ impl Simulation {
         (Geometry::wrap(xj - xi, g.lx), Geometry::wrap(yj - yi, g.ly))
     }
 
-    fn neighbours(&self, i: usize) -> Vec<usize> {
-        let g = self.grid();
-        let (nx, ny) = g.shape();
-        let (ci, cj) = (self.cell[i] / ny, self.cell[i] % ny);
-        let mut out = Vec::new();
-        for dx in [nx - 1, 0, 1] {
-            for dy in [ny - 1, 0, 1] {
-                let c = ((ci + dx) % nx) * ny + (cj + dy) % ny;
-                out.extend(self.cells[c].iter().copied().filter(|&k| k != i));
+    /// The 9 cells around cell c (periodic), row by row.
+    #[inline(always)]
+    fn block_of(&self, c: usize) -> [usize; 9] {
+        let g = self.geo;
+        let (ci, cj) = (c / g.ny, c % g.ny);
+        let rows = [
+            if ci == 0 { g.nx - 1 } else { ci - 1 },
+            ci,
+            if ci + 1 == g.nx { 0 } else { ci + 1 },
+        ];
+        let cols = [
+            if cj == 0 { g.ny - 1 } else { cj - 1 },
+            cj,
+            if cj + 1 == g.ny { 0 } else { cj + 1 },
+        ];
+        let mut out = [0usize; 9];
+        for (a, r) in rows.iter().enumerate() {
+            for (b, col) in cols.iter().enumerate() {
+                out[3 * a + b] = r * g.ny + col;
             }
         }
         out
+    }
+
+    fn neighbours(&self, i: usize) -> Vec<usize> {
+        let mut out = Vec::new();
+        for c in self.block_of(self.cell[i]) {
+            let mut j = self.head[c];
+            while j != NONE {
+                if j as usize != i {
+                    out.push(j as usize);
+                }
+                j = self.next[j as usize];
+            }
+        }
+        out
+    }
+
+    #[inline]
+    fn insert(&mut self, i: usize, c: usize) {
+        let h = self.head[c];
+        self.next[i] = h;
+        self.prev[i] = NONE;
+        if h != NONE {
+            self.prev[h as usize] = i as u32;
+        }
+        self.head[c] = i as u32;
+        self.cell[i] = c;
+    }
+
+    #[inline]
+    fn remove(&mut self, i: usize) {
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p != NONE {
+            self.next[p as usize] = n;
+        } else {
+            self.head[self.cell[i]] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
     }
 
     /// Local coordinates of disk i (at time `now`) inside its own cell.
@@ -488,38 +574,55 @@ impl Simulation {
         let h = g.h;
         let (ux, uy, ci, cj) = self.local(i, xi, yi);
         let (vx, vy) = (self.vx[i], self.vy[i]);
-        let tx = if vx > 0.0 { (h - ux) / vx } else if vx < 0.0 { -ux / vx } else { f64::INFINITY };
-        let ty = if vy > 0.0 { (h - uy) / vy } else if vy < 0.0 { -uy / vy } else { f64::INFINITY };
+        let tx = if vx > 0.0 {
+            (h - ux) / vx
+        } else if vx < 0.0 {
+            -ux / vx
+        } else {
+            f64::INFINITY
+        };
+        let ty = if vy > 0.0 {
+            (h - uy) / vy
+        } else if vy < 0.0 {
+            -uy / vy
+        } else {
+            f64::INFINITY
+        };
         let mut best_time = now + tx.min(ty).max(0.0);
         let mut best_partner = u32::MAX;
         let mut best_traj = 0;
         let _ = (ci, cj);
         let s2 = self.params.diameter * self.params.diameter;
-        for &c in &self.around[self.cell[i]] {
-            {
-                for &j in &self.cells[c as usize] {
-                    if j == i {
-                        continue;
-                    }
-                    let (dx, dy) = self.separation(i, j, xi, yi);
-                    let (dvx, dvy) = (self.vx[j] - vx, self.vy[j] - vy);
-                    let b = dx * dvx + dy * dvy;
-                    if b >= 0.0 {
-                        continue; // receding
-                    }
-                    let v2 = dvx * dvx + dvy * dvy;
-                    let c2 = dx * dx + dy * dy - s2;
-                    let disc = b * b - v2 * c2;
-                    if disc < 0.0 {
-                        continue;
-                    }
-                    // stable root; an approaching pair already (numerically) in contact collides now
-                    let dt = if c2 <= 0.0 { 0.0 } else { c2 / (-b + disc.sqrt()) };
-                    if now + dt < best_time {
-                        best_time = now + dt;
-                        best_partner = j as u32;
-                        best_traj = self.traj[j];
-                    }
+        for c in self.block_of(self.cell[i]) {
+            let mut next = self.head[c];
+            while next != NONE {
+                let j = next as usize;
+                next = self.next[j];
+                if j == i {
+                    continue;
+                }
+                let (dx, dy) = self.separation(i, j, xi, yi);
+                let (dvx, dvy) = (self.vx[j] - vx, self.vy[j] - vy);
+                let b = dx * dvx + dy * dvy;
+                if b >= 0.0 {
+                    continue; // receding
+                }
+                let v2 = dvx * dvx + dvy * dvy;
+                let c2 = dx * dx + dy * dy - s2;
+                let disc = b * b - v2 * c2;
+                if disc < 0.0 {
+                    continue;
+                }
+                // stable root; an approaching pair already (numerically) in contact collides now
+                let dt = if c2 <= 0.0 {
+                    0.0
+                } else {
+                    c2 / (-b + disc.sqrt())
+                };
+                if now + dt < best_time {
+                    best_time = now + dt;
+                    best_partner = j as u32;
+                    best_traj = self.traj[j];
                 }
             }
         }
@@ -562,16 +665,8 @@ impl Simulation {
     }
 
     fn move_to_cell(&mut self, i: usize, c: usize) {
-        let old = self.cell[i];
-        let s = self.slot[i];
-        let last = *self.cells[old].last().unwrap();
-        self.cells[old].swap_remove(s);
-        if last != i {
-            self.slot[last] = s;
-        }
-        self.slot[i] = self.cells[c].len();
-        self.cells[c].push(i);
-        self.cell[i] = c;
+        self.remove(i);
+        self.insert(i, c);
     }
 
     fn crossing(&mut self, i: usize) {
@@ -582,24 +677,52 @@ impl Simulation {
         let (ux, uy, ci, cj) = self.local(i, self.x[i], self.y[i]);
         let (vx, vy) = (self.vx[i], self.vy[i]);
         // which face: the one the disk reaches first (the scheduled event)
-        let tx = if vx > 0.0 { (h - ux) / vx } else if vx < 0.0 { -ux / vx } else { f64::INFINITY };
-        let ty = if vy > 0.0 { (h - uy) / vy } else if vy < 0.0 { -uy / vy } else { f64::INFINITY };
+        let tx = if vx > 0.0 {
+            (h - ux) / vx
+        } else if vx < 0.0 {
+            -ux / vx
+        } else {
+            f64::INFINITY
+        };
+        let ty = if vy > 0.0 {
+            (h - uy) / vy
+        } else if vy < 0.0 {
+            -uy / vy
+        } else {
+            f64::INFINITY
+        };
         let along_x = tx <= ty;
         let (face_pos, vn, next) = if along_x {
-            let (k, edge) = if vx > 0.0 { ((ci + 1) % nx, (ci + 1) as f64 * h) } else { ((ci + nx - 1) % nx, ci as f64 * h) };
+            let (k, edge) = if vx > 0.0 {
+                ((ci + 1) % nx, (ci + 1) as f64 * h)
+            } else {
+                ((ci + nx - 1) % nx, ci as f64 * h)
+            };
             (edge, vx, k * ny + cj)
         } else {
-            let (k, edge) = if vy > 0.0 { ((cj + 1) % ny, (cj + 1) as f64 * h) } else { ((cj + ny - 1) % ny, cj as f64 * h) };
+            let (k, edge) = if vy > 0.0 {
+                ((cj + 1) % ny, (cj + 1) as f64 * h)
+            } else {
+                ((cj + ny - 1) % ny, cj as f64 * h)
+            };
             (edge, vy, ci * ny + k)
         };
         let du = self.potential.values()[next] - self.potential.values()[self.cell[i]];
         match barrier_crossing(vn, du, self.params.mass) {
             Crossing::Crossed { normal_velocity } => {
                 if along_x {
-                    self.x[i] = if face_pos >= lx { face_pos - lx } else { face_pos };
+                    self.x[i] = if face_pos >= lx {
+                        face_pos - lx
+                    } else {
+                        face_pos
+                    };
                     self.vx[i] = normal_velocity;
                 } else {
-                    self.y[i] = if face_pos >= ly { face_pos - ly } else { face_pos };
+                    self.y[i] = if face_pos >= ly {
+                        face_pos - ly
+                    } else {
+                        face_pos
+                    };
                     self.vy[i] = normal_velocity;
                 }
                 self.move_to_cell(i, next);
@@ -611,10 +734,18 @@ impl Simulation {
             Crossing::Reflected { normal_velocity } => {
                 // stay in the cell, on its face (face_pos of the own cell, not wrapped)
                 if along_x {
-                    self.x[i] = if vx > 0.0 { ((ci + 1) as f64 * h).min(lx) } else { ci as f64 * h };
+                    self.x[i] = if vx > 0.0 {
+                        ((ci + 1) as f64 * h).min(lx)
+                    } else {
+                        ci as f64 * h
+                    };
                     self.vx[i] = normal_velocity;
                 } else {
-                    self.y[i] = if vy > 0.0 { ((cj + 1) as f64 * h).min(ly) } else { cj as f64 * h };
+                    self.y[i] = if vy > 0.0 {
+                        ((cj + 1) as f64 * h).min(ly)
+                    } else {
+                        cj as f64 * h
+                    };
                     self.vy[i] = normal_velocity;
                 }
                 self.counts.reflections += 1;
@@ -655,9 +786,7 @@ impl Simulation {
             self.acc_t[i] = 0.0;
         }
         // a common shift keeps the order of the scheduled events: no rebuild needed
-        for k in 0..self.n {
-            self.events.time[k] -= now;
-        }
+        self.events.shift(now);
         self.block_start -= now;
         self.epoch += now;
         self.now = 0.0;
@@ -711,7 +840,11 @@ impl Simulation {
         let mut end = self.now + duration;
         let mut events = 0u64;
         loop {
-            let next_block = if self.measuring { self.block_start + self.params.block } else { f64::INFINITY };
+            let next_block = if self.measuring {
+                self.block_start + self.params.block
+            } else {
+                f64::INFINITY
+            };
             let i = self.events.top();
             let top_time = self.events.time[i];
             if !top_time.is_finite() {
@@ -791,15 +924,22 @@ impl Simulation {
     /// Kinetic and potential energy of the current state.
     pub fn energies(&self) -> (f64, f64) {
         let m = self.params.mass;
-        let ke: f64 = (0..self.n).map(|i| 0.5 * m * (self.vx[i] * self.vx[i] + self.vy[i] * self.vy[i])).sum();
-        let pe: f64 = (0..self.n).map(|i| self.potential.values()[self.cell[i]]).sum();
+        let ke: f64 = (0..self.n)
+            .map(|i| 0.5 * m * (self.vx[i] * self.vx[i] + self.vy[i] * self.vy[i]))
+            .sum();
+        let pe: f64 = (0..self.n)
+            .map(|i| self.potential.values()[self.cell[i]])
+            .sum();
         (ke, pe)
     }
 
     /// Total momentum.
     pub fn momentum(&self) -> (f64, f64) {
         let m = self.params.mass;
-        (self.vx.iter().sum::<f64>() * m, self.vy.iter().sum::<f64>() * m)
+        (
+            self.vx.iter().sum::<f64>() * m,
+            self.vy.iter().sum::<f64>() * m,
+        )
     }
 
     /// Positions at the current time (all disks advanced).
@@ -815,7 +955,9 @@ impl Simulation {
 
     /// Scheduled events (time, partner or u32::MAX, partner_traj) of every disk, for checkpoints.
     pub fn pending_events(&self) -> Vec<(f64, u32, u64)> {
-        (0..self.n).map(|i| (self.events.time[i], self.partner[i], self.partner_traj[i])).collect()
+        (0..self.n)
+            .map(|i| (self.events.time[i], self.partner[i], self.partner_traj[i]))
+            .collect()
     }
 
     /// Replace the scheduled events (restoring a checkpoint).
@@ -838,39 +980,62 @@ impl Simulation {
     }
 
     /// Restore the exact dynamical state (local clocks, counters) after `with_state`.
-    pub fn restore_clocks(&mut self, x: Vec<f64>, y: Vec<f64>, t: Vec<f64>, traj: Vec<u64>, cell: Vec<usize>) {
+    pub fn restore_clocks(
+        &mut self,
+        x: Vec<f64>,
+        y: Vec<f64>,
+        t: Vec<f64>,
+        traj: Vec<u64>,
+        cell: Vec<usize>,
+    ) {
         self.x = x;
         self.y = y;
         self.t = t;
         self.traj = traj;
         // rebuild the cell lists from the saved (authoritative) cell indices
-        for c in self.cells.iter_mut() {
-            c.clear();
-        }
+        self.head.iter_mut().for_each(|h| *h = NONE);
         for (i, &c) in cell.iter().enumerate() {
-            self.slot[i] = self.cells[c].len();
-            self.cells[c].push(i);
+            self.insert(i, c);
         }
-        self.cell = cell;
+    }
+
+    /// The cell lists (head per cell, next and prev per disk), for exact checkpoints.
+    pub fn cell_lists(&self) -> (&[u32], &[u32], &[u32]) {
+        (&self.head, &self.next, &self.prev)
     }
 }
 
+/// End of a cell list.
+const NONE: u32 = u32::MAX;
+
 fn check_params(p: &Params, grid: &CellGrid) -> Result<(), SetupError> {
     if !(p.alpha > 0.0 && p.alpha <= 1.0) {
-        return Err(SetupError::BadParameter(format!("alpha must lie in (0, 1], got {}", p.alpha)));
+        return Err(SetupError::BadParameter(format!(
+            "alpha must lie in (0, 1], got {}",
+            p.alpha
+        )));
     }
     if !(p.delta >= 0.0 && p.delta.is_finite()) {
-        return Err(SetupError::BadParameter(format!("delta must be >= 0, got {}", p.delta)));
+        return Err(SetupError::BadParameter(format!(
+            "delta must be >= 0, got {}",
+            p.delta
+        )));
     }
     if !(p.mass > 0.0 && p.diameter > 0.0 && p.block > 0.0) {
-        return Err(SetupError::BadParameter("mass, diameter and block must be positive".into()));
+        return Err(SetupError::BadParameter(
+            "mass, diameter and block must be positive".into(),
+        ));
     }
     let (nx, ny) = grid.shape();
     if nx < 4 || ny < 4 {
-        return Err(SetupError::BadParameter(format!("need at least 4 cells per axis, got {nx} x {ny}")));
+        return Err(SetupError::BadParameter(format!(
+            "need at least 4 cells per axis, got {nx} x {ny}"
+        )));
     }
     if grid.cell_size() < p.diameter * (1.0 - 1e-12) {
-        return Err(SetupError::BadParameter("cell_size must be at least the disk diameter".into()));
+        return Err(SetupError::BadParameter(
+            "cell_size must be at least the disk diameter".into(),
+        ));
     }
     Ok(())
 }
@@ -882,10 +1047,17 @@ mod tests {
     fn setup(alpha: f64, delta: f64, w0: f64, n: usize, seed: u64) -> Simulation {
         let grid = CellGrid::new(40.0, 20.0, 1.0, 1.0).unwrap();
         let pot = CellPotential::from_fn(grid, |x, y| {
-            -w0 * ((2.0 * std::f64::consts::PI * x / 40.0).cos() + (2.0 * std::f64::consts::PI * y / 20.0).cos())
+            -w0 * ((2.0 * std::f64::consts::PI * x / 40.0).cos()
+                + (2.0 * std::f64::consts::PI * y / 20.0).cos())
         })
         .unwrap();
-        let params = Params { alpha, delta, mass: 1.0, diameter: 1.0, block: 50.0 };
+        let params = Params {
+            alpha,
+            delta,
+            mass: 1.0,
+            diameter: 1.0,
+            block: 50.0,
+        };
         Simulation::random(params, pot, n, 1.0, seed).unwrap()
     }
 
@@ -909,11 +1081,17 @@ mod tests {
             assert!(s.find_overlap().is_none());
         }
         let (k1, p1) = s.energies();
-        assert!(((k1 + p1) - e0).abs() < 1e-10 * e0.abs().max(k0), "energy {e0} -> {}", k1 + p1);
+        assert!(
+            ((k1 + p1) - e0).abs() < 1e-10 * e0.abs().max(k0),
+            "energy {e0} -> {}",
+            k1 + p1
+        );
         let (px, py) = s.momentum();
         // crossings change momentum (external force); elastic collisions do not: check via W = 0 below
         assert!(px.is_finite() && py.is_finite());
-        assert!(s.counts.collisions > 1000 && s.counts.crossings > 1000 && s.counts.reflections > 0);
+        assert!(
+            s.counts.collisions > 1000 && s.counts.crossings > 1000 && s.counts.reflections > 0
+        );
     }
 
     #[test]
@@ -921,7 +1099,10 @@ mod tests {
         let mut s = setup(0.85, 0.1643, 0.0, 200, 11);
         s.run(200.0, |_| false);
         let (px, py) = s.momentum();
-        assert!(px.abs() < 1e-10 && py.abs() < 1e-10, "momentum ({px}, {py})");
+        assert!(
+            px.abs() < 1e-10 && py.abs() < 1e-10,
+            "momentum ({px}, {py})"
+        );
         assert!(s.counts.collisions > 1000);
         assert!(s.find_overlap().is_none());
     }
@@ -948,7 +1129,7 @@ mod tests {
 // --- exact checkpoints ---------------------------------------------------------------
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 1;
+pub const CHECKPOINT_FORMAT: u64 = 2;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
 
 struct Writer(Vec<u8>);
@@ -977,7 +1158,10 @@ struct Reader<'a>(&'a [u8], usize);
 impl<'a> Reader<'a> {
     fn u64(&mut self) -> Result<u64, SetupError> {
         let end = self.1 + 8;
-        let b = self.0.get(self.1..end).ok_or_else(|| SetupError::BadParameter("checkpoint is truncated".into()))?;
+        let b = self
+            .0
+            .get(self.1..end)
+            .ok_or_else(|| SetupError::BadParameter("checkpoint is truncated".into()))?;
         self.1 = end;
         Ok(u64::from_le_bytes(b.try_into().unwrap()))
     }
@@ -1003,7 +1187,16 @@ impl Simulation {
         w.0.extend_from_slice(MAGIC);
         w.u64(CHECKPOINT_FORMAT);
         let g = self.geo;
-        for v in [g.lx, g.ly, g.h, self.params.alpha, self.params.delta, self.params.mass, self.params.diameter, self.params.block] {
+        for v in [
+            g.lx,
+            g.ly,
+            g.h,
+            self.params.alpha,
+            self.params.delta,
+            self.params.mass,
+            self.params.diameter,
+            self.params.block,
+        ] {
             w.f64(v);
         }
         w.f64s(self.potential.values());
@@ -1012,17 +1205,39 @@ impl Simulation {
         }
         w.u64s(self.cell.iter().map(|&c| c as u64));
         w.u64s(self.traj.iter().copied());
+        for list in [&self.head, &self.next, &self.prev] {
+            w.u64s(list.iter().map(|&v| v as u64));
+        }
         w.u64s(self.partner.iter().map(|&p| p as u64));
         w.u64s(self.partner_traj.iter().copied());
         w.f64s(&self.events.time[..self.n]);
-        for v in [self.now, self.epoch, self.block_start, self.acc.time, self.acc.v2, self.acc.v4] {
+        for v in [
+            self.now,
+            self.epoch,
+            self.block_start,
+            self.acc.time,
+            self.acc.v2,
+            self.acc.v4,
+        ] {
             w.f64(v);
         }
         let c = self.counts;
-        for v in [c.collisions, c.crossings, c.reflections, c.stale, self.acc.blocks, self.measuring as u64] {
+        for v in [
+            c.collisions,
+            c.crossings,
+            c.reflections,
+            c.stale,
+            self.acc.blocks,
+            self.measuring as u64,
+        ] {
             w.u64(v);
         }
-        for v in [&self.acc.count, &self.acc.px, &self.acc.py, &self.acc.kinetic] {
+        for v in [
+            &self.acc.count,
+            &self.acc.px,
+            &self.acc.py,
+            &self.acc.kinetic,
+        ] {
             w.f64s(v);
         }
         for k in 0..4 {
@@ -1038,7 +1253,9 @@ impl Simulation {
 
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, SetupError> {
         if bytes.len() < 16 || &bytes[..8] != MAGIC {
-            return Err(SetupError::BadParameter("not a grainflow MD checkpoint".into()));
+            return Err(SetupError::BadParameter(
+                "not a grainflow MD checkpoint".into(),
+            ));
         }
         let mut r = Reader(bytes, 8);
         let format = r.u64()?;
@@ -1048,13 +1265,24 @@ impl Simulation {
             )));
         }
         let (lx, ly, h) = (r.f64()?, r.f64()?, r.f64()?);
-        let params = Params { alpha: r.f64()?, delta: r.f64()?, mass: r.f64()?, diameter: r.f64()?, block: r.f64()? };
-        let grid = CellGrid::new(lx, ly, h, params.diameter).map_err(|e| SetupError::BadParameter(e.to_string()))?;
-        let potential = CellPotential::from_values(grid, r.f64s()?).map_err(|e| SetupError::BadParameter(e.to_string()))?;
+        let params = Params {
+            alpha: r.f64()?,
+            delta: r.f64()?,
+            mass: r.f64()?,
+            diameter: r.f64()?,
+            block: r.f64()?,
+        };
+        let grid = CellGrid::new(lx, ly, h, params.diameter)
+            .map_err(|e| SetupError::BadParameter(e.to_string()))?;
+        let potential = CellPotential::from_values(grid, r.f64s()?)
+            .map_err(|e| SetupError::BadParameter(e.to_string()))?;
         let (x, y, vx, vy, t) = (r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?);
         let acc_t = r.f64s()?;
         let cell: Vec<usize> = r.u64s()?.into_iter().map(|c| c as usize).collect();
         let traj = r.u64s()?;
+        let lists: Vec<Vec<u32>> = (0..3)
+            .map(|_| r.u64s().map(|v| v.into_iter().map(|x| x as u32).collect()))
+            .collect::<Result<_, _>>()?;
         let partner: Vec<u32> = r.u64s()?.into_iter().map(|p| p as u32).collect();
         let partner_traj = r.u64s()?;
         let times = r.f64s()?;
@@ -1064,8 +1292,16 @@ impl Simulation {
         sim.vy = vy;
         sim.restore_clocks(x, y, t, traj, cell);
         sim.acc_t = acc_t;
-        let events: Vec<(f64, u32, u64)> = times.iter().zip(partner.iter().zip(partner_traj.iter()))
-            .map(|(&a, (&b, &c))| (a, b, c)).collect();
+        // the exact list order (it decides the scan order, hence ties): as saved
+        let mut lists = lists.into_iter();
+        sim.head = lists.next().unwrap();
+        sim.next = lists.next().unwrap();
+        sim.prev = lists.next().unwrap();
+        let events: Vec<(f64, u32, u64)> = times
+            .iter()
+            .zip(partner.iter().zip(partner_traj.iter()))
+            .map(|(&a, (&b, &c))| (a, b, c))
+            .collect();
         sim.set_pending_events(&events);
         sim.now = r.f64()?;
         sim.epoch = r.f64()?;
@@ -1073,7 +1309,12 @@ impl Simulation {
         sim.acc.time = r.f64()?;
         sim.acc.v2 = r.f64()?;
         sim.acc.v4 = r.f64()?;
-        sim.counts = Counts { collisions: r.u64()?, crossings: r.u64()?, reflections: r.u64()?, stale: r.u64()? };
+        sim.counts = Counts {
+            collisions: r.u64()?,
+            crossings: r.u64()?,
+            reflections: r.u64()?,
+            stale: r.u64()?,
+        };
         sim.acc.blocks = r.u64()?;
         sim.measuring = r.u64()? != 0;
         sim.acc.count = r.f64s()?;
@@ -1109,40 +1350,34 @@ impl Simulation {
             traj: vec![0; n],
             partner: vec![u32::MAX; n],
             partner_traj: vec![0; n],
-            cells: vec![Vec::new(); cells],
-            slot: vec![0; n],
+            head: vec![NONE; cells],
+            next: vec![NONE; n],
+            prev: vec![NONE; n],
             events: EventTree::new(n),
-            geo: Geometry { lx, ly, h: grid.cell_size(), nx, ny },
-            around: neighbour_table(nx, ny),
+            geo: Geometry {
+                lx,
+                ly,
+                h: grid.cell_size(),
+                nx,
+                ny,
+            },
             now: 0.0,
             epoch: 0.0,
             counts: Counts::default(),
             measuring: false,
             acc: Accumulators::new(cells),
-            block_acc: [vec![0.0; cells], vec![0.0; cells], vec![0.0; cells], vec![0.0; cells]],
+            block_acc: [
+                vec![0.0; cells],
+                vec![0.0; cells],
+                vec![0.0; cells],
+                vec![0.0; cells],
+            ],
             block_start: 0.0,
             rng: Rng::new(0),
             params,
             potential,
         }
     }
-}
-
-fn neighbour_table(nx: usize, ny: usize) -> Vec<[u32; 9]> {
-    (0..nx * ny)
-        .map(|c| {
-            let (ci, cj) = (c / ny, c % ny);
-            let mut a = [0u32; 9];
-            let mut k = 0;
-            for dx in [nx - 1, 0, 1] {
-                for dy in [ny - 1, 0, 1] {
-                    a[k] = (((ci + dx) % nx) * ny + (cj + dy) % ny) as u32;
-                    k += 1;
-                }
-            }
-            a
-        })
-        .collect()
 }
 
 #[cfg(test)]
@@ -1152,8 +1387,17 @@ mod checkpoint_tests {
     #[test]
     fn checkpoint_continuation_is_bit_for_bit() {
         let grid = CellGrid::new(30.0, 12.0, 1.0, 1.0).unwrap();
-        let pot = CellPotential::from_fn(grid, |x, y| -2.0 * ((x / 30.0 * 6.283185307179586).cos() + (y / 12.0 * 6.283185307179586).cos())).unwrap();
-        let params = Params { alpha: 0.85, delta: 0.1643, mass: 1.0, diameter: 1.0, block: 7.0 };
+        let pot = CellPotential::from_fn(grid, |x, y| {
+            -2.0 * ((x / 30.0 * 6.283185307179586).cos() + (y / 12.0 * 6.283185307179586).cos())
+        })
+        .unwrap();
+        let params = Params {
+            alpha: 0.85,
+            delta: 0.1643,
+            mass: 1.0,
+            diameter: 1.0,
+            block: 7.0,
+        };
         let mut a = Simulation::random(params, pot, 40, 1.0, 42).unwrap();
         a.start_measuring();
         let mut b = a.clone();

@@ -18,7 +18,11 @@ pub enum GridError {
     /// interact with disks beyond the neighbouring cells.
     CellSmallerThanDiameter { cell_size: f64, diameter: f64 },
     /// The cell side does not divide a box length.
-    NotDivisible { name: &'static str, length: f64, cell_size: f64 },
+    NotDivisible {
+        name: &'static str,
+        length: f64,
+        cell_size: f64,
+    },
     /// The number of potential values does not match the number of cells.
     WrongLength { expected: usize, got: usize },
     /// A potential value is NaN or infinite.
@@ -31,12 +35,19 @@ impl fmt::Display for GridError {
             GridError::NonPositive { name, value } => {
                 write!(f, "{name} must be a finite positive number, got {value}")
             }
-            GridError::CellSmallerThanDiameter { cell_size, diameter } => write!(
+            GridError::CellSmallerThanDiameter {
+                cell_size,
+                diameter,
+            } => write!(
                 f,
                 "cell_size = {cell_size} is smaller than the disk diameter {diameter}; \
                  cells double as the neighbour grid and must be at least one diameter wide"
             ),
-            GridError::NotDivisible { name, length, cell_size } => write!(
+            GridError::NotDivisible {
+                name,
+                length,
+                cell_size,
+            } => write!(
                 f,
                 "cell_size = {cell_size} does not divide {name} = {length} \
                  (the cell grid must tile the periodic box exactly)"
@@ -92,7 +103,11 @@ fn cells_along(name: &'static str, length: f64, h: f64) -> Result<usize, GridErr
     let ratio = length / h;
     let n = ratio.round();
     if n < 1.0 || (ratio - n).abs() > DIVISIBILITY_TOL * ratio.max(1.0) {
-        return Err(GridError::NotDivisible { name, length, cell_size: h });
+        return Err(GridError::NotDivisible {
+            name,
+            length,
+            cell_size: h,
+        });
     }
     Ok(n as usize)
 }
@@ -106,11 +121,20 @@ impl CellGrid {
         check_positive("cell_size", cell_size)?;
         check_positive("diameter", diameter)?;
         if cell_size < diameter * (1.0 - DIVISIBILITY_TOL) {
-            return Err(GridError::CellSmallerThanDiameter { cell_size, diameter });
+            return Err(GridError::CellSmallerThanDiameter {
+                cell_size,
+                diameter,
+            });
         }
         let nx = cells_along("lx", lx, cell_size)?;
         let ny = cells_along("ly", ly, cell_size)?;
-        Ok(CellGrid { lx, ly, h: cell_size, nx, ny })
+        Ok(CellGrid {
+            lx,
+            ly,
+            h: cell_size,
+            nx,
+            ny,
+        })
     }
 
     pub fn lengths(&self) -> (f64, f64) {
@@ -187,7 +211,10 @@ impl CellPotential {
     /// Potential from given cell values (flat, axis 0 = x).
     pub fn from_values(grid: CellGrid, values: Vec<f64>) -> Result<Self, GridError> {
         if values.len() != grid.n_cells() {
-            return Err(GridError::WrongLength { expected: grid.n_cells(), got: values.len() });
+            return Err(GridError::WrongLength {
+                expected: grid.n_cells(),
+                got: values.len(),
+            });
         }
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(GridError::NonFinite { index, value });
@@ -239,9 +266,13 @@ pub enum Crossing {
 pub fn barrier_crossing(vn: f64, du: f64, mass: f64) -> Crossing {
     let vn2_new = vn * vn - 2.0 * du / mass;
     if vn2_new > 0.0 {
-        Crossing::Crossed { normal_velocity: vn2_new.sqrt().copysign(vn) }
+        Crossing::Crossed {
+            normal_velocity: vn2_new.sqrt().copysign(vn),
+        }
     } else {
-        Crossing::Reflected { normal_velocity: -vn }
+        Crossing::Reflected {
+            normal_velocity: -vn,
+        }
     }
 }
 
@@ -335,14 +366,23 @@ mod tests {
         ));
         assert!(matches!(
             CellPotential::from_values(g, vec![0.0; 3]),
-            Err(GridError::WrongLength { expected: 4, got: 3 })
+            Err(GridError::WrongLength {
+                expected: 4,
+                got: 3
+            })
         ));
     }
 
     #[test]
     fn crossing_conserves_mechanical_energy() {
         let m = 1.7;
-        for &(vn, du) in &[(2.0, 1.0), (-2.0, 1.0), (0.3, -4.0), (-1e-3, -1e-6), (5.0, 3.0)] {
+        for &(vn, du) in &[
+            (2.0, 1.0),
+            (-2.0, 1.0),
+            (0.3, -4.0),
+            (-1e-3, -1e-6),
+            (5.0, 3.0),
+        ] {
             match barrier_crossing(vn, du, m) {
                 Crossing::Crossed { normal_velocity } => {
                     let e_before = 0.5 * m * vn * vn;
@@ -359,12 +399,16 @@ mod tests {
     fn insufficient_energy_reflects() {
         assert_eq!(
             barrier_crossing(1.0, 0.6, 1.0),
-            Crossing::Reflected { normal_velocity: -1.0 }
+            Crossing::Reflected {
+                normal_velocity: -1.0
+            }
         );
         // Exactly the kinetic energy: reflect (never leave a disk at rest on a face).
         assert_eq!(
             barrier_crossing(2.0, 2.0, 1.0),
-            Crossing::Reflected { normal_velocity: -2.0 }
+            Crossing::Reflected {
+                normal_velocity: -2.0
+            }
         );
     }
 }
