@@ -213,3 +213,20 @@ def test_homogeneous_gas_reaches_the_kinetic_theory_temperature():
     nu, err = r["collision_frequency_md"], r["collision_frequency_md_err"]
     # within the Enskog correction: between the Boltzmann and the Enskog values (4 sigma)
     assert r["collision_frequency_boltzmann"] - 4 * err < nu < r["collision_frequency_enskog"] * 1.01 + 4 * err
+
+
+def test_fixed_interval_sampling_agrees_with_exact_integrals():
+    """The paper's sampling every time unit and the exact time integrals estimate the same
+    mean density; the exact integrals have the smaller error bars."""
+    sim = Simulation(config(block=100.0), seed=9)
+    sim.run(200.0, progress=False)
+    sim.start_measuring()
+    sampled = sim.run_sampled(4000.0, interval=1.0)
+    exact = sim.fields()
+    assert sampled.attrs["samples"] == 4000 and sampled.kinetic_energy.size == 4000
+    # coarse-grain both to 4 x 4 blocks of the 40 x 20 grid, compare within 5 sigma
+    coarse = lambda a: a.reshape(4, 10, 4, 5).sum(axis=(1, 3))  # noqa: E731
+    diff = coarse(sampled.n.values) - coarse(exact.n.values)
+    err = np.sqrt(coarse(exact.n_err.values ** 2) + coarse(sampled.n_err.values ** 2))
+    assert np.all(np.abs(diff) < 5 * err + 1e-12)
+    assert float(sampled.n.sum()) == pytest.approx(60.0)

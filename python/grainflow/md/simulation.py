@@ -188,6 +188,57 @@ class Simulation:
         self.events += events
         return RunStats(events, time.perf_counter() - t0)
 
+    def run_sampled(self, duration: float, interval: float = 1.0, progress: bool = False) -> xr.Dataset:
+        """The paper's protocol: sample the instantaneous per-cell particle number,
+        momentum and kinetic energy every `interval` (for comparison with the exact
+        time integrals of `fields()`), with time series of kinetic and potential energy."""
+        duration, interval = positive("duration", duration), positive("interval", interval)
+        steps = int(round(duration / interval))
+        if steps < 1:
+            raise GrainflowInputError("duration must be at least one sampling interval")
+        cfg, grid = self.config, self.config.grid
+        nx, ny = grid.shape
+        h = cfg.cell_size
+        sums = np.zeros((4, nx * ny))
+        sq = np.zeros((4, nx * ny))
+        t_series, ke_series, pe_series = [], [], []
+        from rich.progress import track
+        for _ in track(range(steps), disable=not progress, description="sampling"):
+            self._engine.run(interval)
+            st = self.state()
+            cell = (np.minimum((st["x"] // h).astype(int), nx - 1) * ny
+                    + np.minimum((st["y"] // h).astype(int), ny - 1))
+            ke = 0.5 * cfg.mass * (st["vx"] ** 2 + st["vy"] ** 2)
+            sample = np.stack([np.bincount(cell, minlength=nx * ny),
+                               np.bincount(cell, weights=cfg.mass * st["vx"], minlength=nx * ny),
+                               np.bincount(cell, weights=cfg.mass * st["vy"], minlength=nx * ny),
+                               np.bincount(cell, weights=ke, minlength=nx * ny)])
+            sums += sample
+            sq += sample**2
+            kin, pot = self.energies()
+            t_series.append(self.time)
+            ke_series.append(kin)
+            pe_series.append(pot)
+        mean = sums / steps
+        err = np.sqrt(np.clip(sq / steps - mean**2, 0, None) / max(steps - 1, 1))
+        xc, yc = grid.centres()
+        dims = ("x", "y")
+        shape = (nx, ny)
+        data = {
+            "n": (dims, mean[0].reshape(shape) / h**2, {"long_name": "sampled number density"}),
+            "n_err": (dims, err[0].reshape(shape) / h**2,
+                      {"long_name": "standard error assuming independent samples (a lower bound)"}),
+            "momentum_x": (dims, mean[1].reshape(shape) / h**2, {}),
+            "momentum_y": (dims, mean[2].reshape(shape) / h**2, {}),
+            "kinetic": (dims, mean[3].reshape(shape) / h**2, {}),
+            "kinetic_energy": ("t", np.array(ke_series), {"long_name": "total kinetic energy"}),
+            "potential_energy": ("t", np.array(pe_series), {"long_name": "total potential energy"}),
+        }
+        coords = {"x": ("x", xc, {"units": "sigma"}), "y": ("y", yc, {"units": "sigma"}),
+                  "t": ("t", np.array(t_series), {"long_name": "time"})}
+        return xr.Dataset(data, coords=coords, attrs={"interval": interval, "samples": steps, "seed": self.seed,
+                                                       "grainflow_version": __version__})
+
     def start_measuring(self) -> None:
         """Start the exact time integrals (call after equilibration)."""
         self._engine.start_measuring()

@@ -1,0 +1,37 @@
+"""Events per second of the EDMD engine (one core), through the Python API.
+
+    .venv/bin/python benchmarks/md_events.py [--events 1e8]
+
+1. The paper's workload: N = 100, 120 x 30 box, unit cells, alpha = 0.85,
+   Delta = 0.1643, W0 = 2, measuring on.
+2. Cost per event for N = 1e2 ... 1e5 at the same density (box scaled).
+The pure-Rust equivalent: `cargo run --release -p grainflow-md --example events -- EVENTS SCALE`.
+"""
+
+import argparse
+import time
+
+from grainflow.md import MDConfig, Simulation
+
+
+def rate(n_box_scale: float, events: float) -> tuple[int, float]:
+    lx, ly = round(120 * n_box_scale), round(30 * n_box_scale)
+    n = round(100 / 3600 * lx * ly)
+    sim = Simulation(MDConfig(n_particles=n, lengths=(lx, ly), alpha=0.85, delta=0.1643, w0=2.0, block=1000.0), 1)
+    sim.start_measuring()
+    per_time = 3.4 * n  # events per unit time for this gas
+    done, t0 = 0, time.perf_counter()
+    while done < events:
+        done += sim.run(max(1e5 / per_time, 1e-3) * 10, progress=False, chunks=10).events
+    return n, done / (time.perf_counter() - t0)
+
+
+if __name__ == "__main__":
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--events", type=float, default=2e7)
+    args = ap.parse_args()
+    n, r = rate(1.0, args.events)
+    print(f"paper workload (N = {n}): {r / 1e6:.2f} M events/s")
+    for scale in (1.0, 10**0.5, 10.0, 10**1.5):
+        n, r = rate(scale, 3e6)
+        print(f"N = {n:7d}: {r / 1e6:.2f} M events/s  ({1e9 / r:.0f} ns/event)")
