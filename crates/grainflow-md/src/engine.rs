@@ -121,7 +121,11 @@ struct EventTree {
 impl EventTree {
     fn new(n: usize) -> Self {
         let size = n.max(1).next_power_of_two();
-        let mut tree = EventTree { size, time: vec![f64::INFINITY; size], node: vec![0; 2 * size] };
+        let mut tree = EventTree {
+            size,
+            time: vec![f64::INFINITY; size],
+            node: vec![0; 2 * size],
+        };
         for i in 0..size {
             tree.node[size + i] = i as u32;
         }
@@ -574,20 +578,7 @@ impl Simulation {
         let h = g.h;
         let (ux, uy, ci, cj) = self.local(i, xi, yi);
         let (vx, vy) = (self.vx[i], self.vy[i]);
-        let tx = if vx > 0.0 {
-            (h - ux) / vx
-        } else if vx < 0.0 {
-            -ux / vx
-        } else {
-            f64::INFINITY
-        };
-        let ty = if vy > 0.0 {
-            (h - uy) / vy
-        } else if vy < 0.0 {
-            -uy / vy
-        } else {
-            f64::INFINITY
-        };
+        let (tx, ty) = (face_time(ux, vx, h), face_time(uy, vy, h));
         let mut best_time = now + tx.min(ty).max(0.0);
         let mut best_partner = u32::MAX;
         let mut best_traj = 0;
@@ -637,16 +628,16 @@ impl Simulation {
         if self.measuring {
             let dt = time - self.acc_t[i];
             if dt > 0.0 {
-                let c = self.cell[i];
-                let (vx, vy) = (self.vx[i], self.vy[i]);
-                let v2 = vx * vx + vy * vy;
-                let b = &mut self.block_acc;
-                b[0][c] += dt;
-                b[1][c] += dt * vx;
-                b[2][c] += dt * vy;
-                b[3][c] += dt * 0.5 * self.params.mass * v2;
-                self.acc.v2 += dt * v2;
-                self.acc.v4 += dt * v2 * v2;
+                let (a2, a4) = add_segment(
+                    &mut self.block_acc,
+                    self.cell[i],
+                    self.vx[i],
+                    self.vy[i],
+                    dt,
+                    self.params.mass,
+                );
+                self.acc.v2 += a2;
+                self.acc.v4 += a4;
             }
         }
         self.acc_t[i] = time;
@@ -677,20 +668,7 @@ impl Simulation {
         let (ux, uy, ci, cj) = self.local(i, self.x[i], self.y[i]);
         let (vx, vy) = (self.vx[i], self.vy[i]);
         // which face: the one the disk reaches first (the scheduled event)
-        let tx = if vx > 0.0 {
-            (h - ux) / vx
-        } else if vx < 0.0 {
-            -ux / vx
-        } else {
-            f64::INFINITY
-        };
-        let ty = if vy > 0.0 {
-            (h - uy) / vy
-        } else if vy < 0.0 {
-            -uy / vy
-        } else {
-            f64::INFINITY
-        };
+        let (tx, ty) = (face_time(ux, vx, h), face_time(uy, vy, h));
         let along_x = tx <= ty;
         let (face_pos, vn, next) = if along_x {
             let (k, edge) = if vx > 0.0 {
@@ -899,15 +877,16 @@ impl Simulation {
             for i in 0..self.n {
                 let dt = self.now - self.acc_t[i];
                 if dt > 0.0 {
-                    let c = self.cell[i];
-                    let (vx, vy) = (self.vx[i], self.vy[i]);
-                    let v2 = vx * vx + vy * vy;
-                    open[0][c] += dt;
-                    open[1][c] += dt * vx;
-                    open[2][c] += dt * vy;
-                    open[3][c] += dt * 0.5 * self.params.mass * v2;
-                    acc.v2 += dt * v2;
-                    acc.v4 += dt * v2 * v2;
+                    let (a2, a4) = add_segment(
+                        &mut open,
+                        self.cell[i],
+                        self.vx[i],
+                        self.vy[i],
+                        dt,
+                        self.params.mass,
+                    );
+                    acc.v2 += a2;
+                    acc.v4 += a4;
                 }
             }
             for c in 0..open[0].len() {
@@ -1003,6 +982,37 @@ impl Simulation {
     pub fn cell_lists(&self) -> (&[u32], &[u32], &[u32]) {
         (&self.head, &self.next, &self.prev)
     }
+}
+
+/// Time for a disk at local coordinate u in [0, h] moving with velocity v to reach a face.
+#[inline(always)]
+fn face_time(u: f64, v: f64, h: f64) -> f64 {
+    if v > 0.0 {
+        (h - u) / v
+    } else if v < 0.0 {
+        -u / v
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// Add one constant-velocity segment of length dt in cell c to the per-cell integrals
+/// (count, px, py, kinetic energy); returns the contributions (dt v^2, dt v^4).
+#[inline(always)]
+fn add_segment(
+    block: &mut [Vec<f64>; 4],
+    c: usize,
+    vx: f64,
+    vy: f64,
+    dt: f64,
+    mass: f64,
+) -> (f64, f64) {
+    let v2 = vx * vx + vy * vy;
+    block[0][c] += dt;
+    block[1][c] += dt * vx;
+    block[2][c] += dt * vy;
+    block[3][c] += dt * 0.5 * mass * v2;
+    (dt * v2, dt * v2 * v2)
 }
 
 /// End of a cell list.
