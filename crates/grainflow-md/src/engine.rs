@@ -250,6 +250,8 @@ pub struct Simulation {
     /// time up to which each disk's contribution to the measurements is accumulated
     pub acc_t: Vec<f64>,
     pub cell: Vec<usize>,
+    /// cell coordinates (i, j) of each disk's cell, kept with `cell` (no divisions in the hot loop)
+    cij: Vec<(u32, u32)>,
     pub traj: Vec<u64>,
     /// scheduled event of each disk: partner (u32::MAX for a face crossing) and the
     /// partner's trajectory counter when it was predicted; the time is in `events`
@@ -302,6 +304,7 @@ impl Simulation {
             t: vec![0.0; n],
             acc_t: vec![0.0; n],
             cell: vec![0; n],
+            cij: vec![(0, 0); n],
             traj: vec![0; n],
             partner: vec![u32::MAX; n],
             partner_traj: vec![0; n],
@@ -498,9 +501,9 @@ impl Simulation {
 
     /// The 9 cells around cell c (periodic), row by row.
     #[inline(always)]
-    fn block_of(&self, c: usize) -> [usize; 9] {
+    fn block_of(&self, i: usize) -> [usize; 9] {
         let g = self.geo;
-        let (ci, cj) = (c / g.ny, c % g.ny);
+        let (ci, cj) = (self.cij[i].0 as usize, self.cij[i].1 as usize);
         let rows = [
             if ci == 0 { g.nx - 1 } else { ci - 1 },
             ci,
@@ -522,7 +525,7 @@ impl Simulation {
 
     fn neighbours(&self, i: usize) -> Vec<usize> {
         let mut out = Vec::new();
-        for c in self.block_of(self.cell[i]) {
+        for c in self.block_of(i) {
             let mut j = self.head[c];
             while j != NONE {
                 if j as usize != i {
@@ -544,6 +547,8 @@ impl Simulation {
         }
         self.head[c] = i as u32;
         self.cell[i] = c;
+        let ny = self.geo.ny;
+        self.cij[i] = ((c / ny) as u32, (c % ny) as u32);
     }
 
     #[inline]
@@ -563,7 +568,7 @@ impl Simulation {
     #[inline(always)]
     fn local(&self, i: usize, xi: f64, yi: f64) -> (f64, f64, usize, usize) {
         let g = self.geo;
-        let (ci, cj) = (self.cell[i] / g.ny, self.cell[i] % g.ny);
+        let (ci, cj) = (self.cij[i].0 as usize, self.cij[i].1 as usize);
         // the cell index is authoritative; positions may sit one box length away
         let ux = Geometry::wrap(xi - ci as f64 * g.h, g.lx);
         let uy = Geometry::wrap(yi - cj as f64 * g.h, g.ly);
@@ -584,7 +589,7 @@ impl Simulation {
         let mut best_traj = 0;
         let _ = (ci, cj);
         let s2 = self.params.diameter * self.params.diameter;
-        for c in self.block_of(self.cell[i]) {
+        for c in self.block_of(i) {
             let mut next = self.head[c];
             while next != NONE {
                 let j = next as usize;
@@ -1357,6 +1362,7 @@ impl Simulation {
             t: vec![0.0; n],
             acc_t: vec![0.0; n],
             cell: vec![0; n],
+            cij: vec![(0, 0); n],
             traj: vec![0; n],
             partner: vec![u32::MAX; n],
             partner_traj: vec![0; n],
