@@ -28,6 +28,16 @@ def test_elastic_dynamics_conserves_energy_in_a_strong_potential():
     assert not sim._engine.has_overlap()
 
 
+@pytest.mark.slow
+def test_elastic_energy_conserved_over_ten_million_events():
+    sim = Simulation(config(alpha=1.0, delta=0.0, w0=3.0), seed=12)
+    events = 0
+    while events < 10_000_000:
+        events += sim.run(10000.0, progress=False).events
+    assert abs(sim.energy_drift()) < 1e-9
+    assert not sim._engine.has_overlap()
+
+
 def test_momentum_is_conserved_without_potential():
     sim = Simulation(config(potential="none"), seed=3)
     sim.run(2000.0, progress=False)
@@ -153,6 +163,10 @@ def test_elastic_gas_is_maxwellian_quiescent_and_hydrostatic():
         bins = np.quantile(W, np.linspace(0, 1, 9))
         which = np.clip(np.searchsorted(bins, W, side="right") - 1, 0, 7)
         totals.append([n[which == b].sum() for b in range(8)])
+        # uniform temperature: the kinetic temperature of each potential bin equals the global one
+        ke, cnt = ds.kinetic_integral.values.ravel(), ds.count_integral.values.ravel()
+        T_bins = np.array([ke[which == b].sum() / cnt[which == b].sum() for b in range(8)])
+        assert np.abs(T_bins / moments["temperature"] - 1).max() < 0.05
         flows.append(float((ds.n * ds.ux).sum() / ds.n.sum()))
     totals = np.array(totals)
     mean, err = totals.mean(0), totals.std(0, ddof=1) / math.sqrt(seeds)
