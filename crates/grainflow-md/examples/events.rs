@@ -27,7 +27,9 @@ fn main() {
         block: 1000.0,
     };
     let mut sim = Simulation::random(params, pot, n, 1.0, 1).unwrap();
-    sim.start_measuring();
+    if std::env::var("NOMEASURE").is_err() {
+        sim.start_measuring();
+    }
     let start = Instant::now();
     let mut events = 0u64;
     // chunks of about 1e5 events (N disks make ~3.4 N events per unit time here)

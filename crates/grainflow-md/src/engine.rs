@@ -253,7 +253,7 @@ pub struct Simulation {
     /// cell coordinates (i, j) of each disk's cell, kept with `cell` (no divisions in the hot loop)
     cij: Vec<(u32, u32)>,
     pub traj: Vec<u64>,
-    /// scheduled event of each disk: partner (u32::MAX for a face crossing) and the
+    /// scheduled event of each disk: collision partner or a face code (>= FACE_BASE) and the
     /// partner's trajectory counter when it was predicted; the time is in `events`
     pub partner: Vec<u32>,
     pub partner_traj: Vec<u64>,
@@ -539,6 +539,12 @@ impl Simulation {
 
     #[inline]
     fn insert(&mut self, i: usize, c: usize) {
+        let ny = self.geo.ny;
+        self.insert_at(i, c, (c / ny) as u32, (c % ny) as u32);
+    }
+
+    #[inline]
+    fn insert_at(&mut self, i: usize, c: usize, ci: u32, cj: u32) {
         let h = self.head[c];
         self.next[i] = h;
         self.prev[i] = NONE;
@@ -547,8 +553,7 @@ impl Simulation {
         }
         self.head[c] = i as u32;
         self.cell[i] = c;
-        let ny = self.geo.ny;
-        self.cij[i] = ((c / ny) as u32, (c % ny) as u32);
+        self.cij[i] = (ci, cj);
     }
 
     #[inline]
@@ -584,8 +589,13 @@ impl Simulation {
         let (ux, uy, ci, cj) = self.local(i, xi, yi);
         let (vx, vy) = (self.vx[i], self.vy[i]);
         let (tx, ty) = (face_time(ux, vx, h), face_time(uy, vy, h));
-        let mut best_time = now + tx.min(ty).max(0.0);
-        let mut best_partner = u32::MAX;
+        let (t_face, face) = if tx <= ty {
+            (tx, if vx > 0.0 { 0 } else { 1 })
+        } else {
+            (ty, if vy > 0.0 { 2 } else { 3 })
+        };
+        let mut best_time = now + t_face.max(0.0);
+        let mut best_partner = FACE_BASE + face;
         let mut best_traj = 0;
         let _ = (ci, cj);
         let s2 = self.params.diameter * self.params.diameter;
@@ -660,39 +670,35 @@ impl Simulation {
         self.t[i] = time;
     }
 
-    fn move_to_cell(&mut self, i: usize, c: usize) {
-        self.remove(i);
-        self.insert(i, c);
-    }
-
-    fn crossing(&mut self, i: usize) {
+    /// Disk i reaches the face `face` of its cell (0: +x, 1: -x, 2: +y, 3: -y), as
+    /// decided when the event was scheduled: cross the potential step or reflect.
+    fn crossing(&mut self, i: usize, face: usize) {
         let now = self.now;
         self.advance(i, now);
         let g = self.geo;
         let (h, nx, ny, lx, ly) = (g.h, g.nx, g.ny, g.lx, g.ly);
-        let (ux, uy, ci, cj) = self.local(i, self.x[i], self.y[i]);
-        let (vx, vy) = (self.vx[i], self.vy[i]);
-        // which face: the one the disk reaches first (the scheduled event)
-        let (tx, ty) = (face_time(ux, vx, h), face_time(uy, vy, h));
-        let along_x = tx <= ty;
-        let (face_pos, vn, next) = if along_x {
-            let (k, edge) = if vx > 0.0 {
-                ((ci + 1) % nx, (ci + 1) as f64 * h)
-            } else {
-                ((ci + nx - 1) % nx, ci as f64 * h)
-            };
-            (edge, vx, k * ny + cj)
-        } else {
-            let (k, edge) = if vy > 0.0 {
-                ((cj + 1) % ny, (cj + 1) as f64 * h)
-            } else {
-                ((cj + ny - 1) % ny, cj as f64 * h)
-            };
-            (edge, vy, ci * ny + k)
+        let (ci, cj) = (self.cij[i].0 as usize, self.cij[i].1 as usize);
+        let (nci, ncj, face_pos) = match face {
+            0 => (
+                if ci + 1 == nx { 0 } else { ci + 1 },
+                cj,
+                (ci + 1) as f64 * h,
+            ),
+            1 => (if ci == 0 { nx - 1 } else { ci - 1 }, cj, ci as f64 * h),
+            2 => (
+                ci,
+                if cj + 1 == ny { 0 } else { cj + 1 },
+                (cj + 1) as f64 * h,
+            ),
+            _ => (ci, if cj == 0 { ny - 1 } else { cj - 1 }, cj as f64 * h),
         };
+        let along_x = face < 2;
+        let vn = if along_x { self.vx[i] } else { self.vy[i] };
+        let next = nci * ny + ncj;
         let du = self.potential.values()[next] - self.potential.values()[self.cell[i]];
         match barrier_crossing(vn, du, self.params.mass) {
             Crossing::Crossed { normal_velocity } => {
+                // onto the face, wrapped into the box (the new cell index is set explicitly)
                 if along_x {
                     self.x[i] = if face_pos >= lx {
                         face_pos - lx
@@ -708,27 +714,20 @@ impl Simulation {
                     };
                     self.vy[i] = normal_velocity;
                 }
-                self.move_to_cell(i, next);
+                self.remove(i);
+                self.insert_at(i, next, nci as u32, ncj as u32);
                 self.counts.crossings += 1;
                 if du != 0.0 {
                     self.traj[i] += 1;
                 }
             }
             Crossing::Reflected { normal_velocity } => {
-                // stay in the cell, on its face (face_pos of the own cell, not wrapped)
+                // stay in the cell, on its own face (not wrapped)
                 if along_x {
-                    self.x[i] = if vx > 0.0 {
-                        ((ci + 1) as f64 * h).min(lx)
-                    } else {
-                        ci as f64 * h
-                    };
+                    self.x[i] = face_pos;
                     self.vx[i] = normal_velocity;
                 } else {
-                    self.y[i] = if vy > 0.0 {
-                        ((cj + 1) as f64 * h).min(ly)
-                    } else {
-                        cj as f64 * h
-                    };
+                    self.y[i] = face_pos;
                     self.vy[i] = normal_velocity;
                 }
                 self.counts.reflections += 1;
@@ -844,8 +843,8 @@ impl Simulation {
             }
             self.now = top_time.max(self.now);
             let j = self.partner[i];
-            if j == u32::MAX {
-                self.crossing(i);
+            if j >= FACE_BASE {
+                self.crossing(i, (j - FACE_BASE) as usize);
             } else {
                 let j = j as usize;
                 if self.partner_traj[i] != self.traj[j] {
@@ -937,7 +936,7 @@ impl Simulation {
             .unzip()
     }
 
-    /// Scheduled events (time, partner or u32::MAX, partner_traj) of every disk, for checkpoints.
+    /// Scheduled events (time, partner or face code, partner_traj) of every disk, for checkpoints.
     pub fn pending_events(&self) -> Vec<(f64, u32, u64)> {
         (0..self.n)
             .map(|i| (self.events.time[i], self.partner[i], self.partner_traj[i]))
@@ -1019,6 +1018,10 @@ fn add_segment(
     block[3][c] += dt * 0.5 * mass * v2;
     (dt * v2, dt * v2 * v2)
 }
+
+/// Scheduled-event codes FACE_BASE + 0..3 mean a face crossing (+x, -x, +y, -y);
+/// smaller values are collision partners.
+const FACE_BASE: u32 = u32::MAX - 3;
 
 /// End of a cell list.
 const NONE: u32 = u32::MAX;
@@ -1144,7 +1147,7 @@ mod tests {
 // --- exact checkpoints ---------------------------------------------------------------
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 2;
+pub const CHECKPOINT_FORMAT: u64 = 3;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
 
 struct Writer(Vec<u8>);
