@@ -270,7 +270,9 @@ pub struct Simulation {
     pub counts: Counts,
     pub measuring: bool,
     pub acc: Accumulators,
-    block_acc: [Vec<f64>; 4],
+    /// the open block's per-cell integrals (count, px, py, kinetic), interleaved so
+    /// that one segment touches one cache line
+    block_acc: Vec<[f64; 4]>,
     block_start: f64,
     pub rng: Rng,
 }
@@ -327,12 +329,7 @@ impl Simulation {
             counts: Counts::default(),
             measuring: false,
             acc: Accumulators::new(grid.n_cells()),
-            block_acc: [
-                vec![0.0; grid.n_cells()],
-                vec![0.0; grid.n_cells()],
-                vec![0.0; grid.n_cells()],
-                vec![0.0; grid.n_cells()],
-            ],
+            block_acc: vec![[0.0; 4]; grid.n_cells()],
             block_start: 0.0,
             rng,
             params,
@@ -781,9 +778,9 @@ impl Simulation {
         }
         let span = now - self.block_start;
         if span > 0.0 {
-            for k in 0..4 {
-                for c in 0..self.block_acc[k].len() {
-                    let v = self.block_acc[k][c];
+            for c in 0..self.block_acc.len() {
+                for k in 0..4 {
+                    let v = self.block_acc[c][k];
                     let total = match k {
                         0 => &mut self.acc.count,
                         1 => &mut self.acc.px,
@@ -794,8 +791,8 @@ impl Simulation {
                     let mean = v / span;
                     self.acc.block_sum[k][c] += mean;
                     self.acc.block_sq[k][c] += mean * mean;
-                    self.block_acc[k][c] = 0.0;
                 }
+                self.block_acc[c] = [0.0; 4];
             }
             self.acc.time += span;
             self.acc.blocks += 1;
@@ -893,11 +890,11 @@ impl Simulation {
                     acc.v4 += a4;
                 }
             }
-            for c in 0..open[0].len() {
-                acc.count[c] += open[0][c];
-                acc.px[c] += open[1][c];
-                acc.py[c] += open[2][c];
-                acc.kinetic[c] += open[3][c];
+            for (c, o) in open.iter().enumerate() {
+                acc.count[c] += o[0];
+                acc.px[c] += o[1];
+                acc.py[c] += o[2];
+                acc.kinetic[c] += o[3];
             }
             acc.time += self.now - self.block_start;
         }
@@ -952,16 +949,6 @@ impl Simulation {
         }
     }
 
-    /// Block accumulators in progress (for checkpoints) and the block start.
-    pub fn block_state(&self) -> (&[Vec<f64>; 4], f64) {
-        (&self.block_acc, self.block_start)
-    }
-
-    pub fn set_block_state(&mut self, acc: [Vec<f64>; 4], start: f64) {
-        self.block_acc = acc;
-        self.block_start = start;
-    }
-
     /// Restore the exact dynamical state (local clocks, counters) after `with_state`.
     pub fn restore_clocks(
         &mut self,
@@ -1004,7 +991,7 @@ fn face_time(u: f64, v: f64, h: f64) -> f64 {
 /// (count, px, py, kinetic energy); returns the contributions (dt v^2, dt v^4).
 #[inline(always)]
 fn add_segment(
-    block: &mut [Vec<f64>; 4],
+    block: &mut [[f64; 4]],
     c: usize,
     vx: f64,
     vy: f64,
@@ -1012,10 +999,11 @@ fn add_segment(
     mass: f64,
 ) -> (f64, f64) {
     let v2 = vx * vx + vy * vy;
-    block[0][c] += dt;
-    block[1][c] += dt * vx;
-    block[2][c] += dt * vy;
-    block[3][c] += dt * 0.5 * mass * v2;
+    let b = &mut block[c];
+    b[0] += dt;
+    b[1] += dt * vx;
+    b[2] += dt * vy;
+    b[3] += dt * 0.5 * mass * v2;
     (dt * v2, dt * v2 * v2)
 }
 
@@ -1261,7 +1249,7 @@ impl Simulation {
         for k in 0..4 {
             w.f64s(&self.acc.block_sum[k]);
             w.f64s(&self.acc.block_sq[k]);
-            w.f64s(&self.block_acc[k]);
+            w.f64s(&self.block_acc.iter().map(|b| b[k]).collect::<Vec<f64>>());
         }
         for v in self.rng.s {
             w.u64(v);
@@ -1342,7 +1330,15 @@ impl Simulation {
         for k in 0..4 {
             sim.acc.block_sum[k] = r.f64s()?;
             sim.acc.block_sq[k] = r.f64s()?;
-            sim.block_acc[k] = r.f64s()?;
+            let column = r.f64s()?;
+            if column.len() != sim.block_acc.len() {
+                return Err(SetupError::BadParameter(
+                    "checkpoint has inconsistent cell arrays".into(),
+                ));
+            }
+            for (b, v) in sim.block_acc.iter_mut().zip(column) {
+                b[k] = v;
+            }
         }
         for k in 0..4 {
             sim.rng.s[k] = r.u64()?;
@@ -1385,12 +1381,7 @@ impl Simulation {
             counts: Counts::default(),
             measuring: false,
             acc: Accumulators::new(cells),
-            block_acc: [
-                vec![0.0; cells],
-                vec![0.0; cells],
-                vec![0.0; cells],
-                vec![0.0; cells],
-            ],
+            block_acc: vec![[0.0; 4]; cells],
             block_start: 0.0,
             rng: Rng::new(0),
             params,
