@@ -4,7 +4,8 @@
 
 1. The paper's workload: N = 100, 120 x 30 box, unit cells, alpha = 0.85,
    Delta = 0.1643, W0 = 2, measuring on.
-2. Cost per event for N = 1e2 ... 1e5 at the same density (box scaled).
+2. Cost per event for N = 1e2 ... 1e6 at the same density (box scaled; N = 1e6 is a
+   12000 x 3000 box of 3.6e7 cells and needs about 2 GB: `--max-n 1e5` skips it).
 The pure-Rust equivalent: `cargo run --release -p grainflow-md --example events -- EVENTS SCALE`.
 """
 
@@ -29,9 +30,12 @@ def rate(n_box_scale: float, events: float) -> tuple[int, float]:
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()
     ap.add_argument("--events", type=float, default=2e7)
+    ap.add_argument("--max-n", type=float, default=1e6)
     args = ap.parse_args()
     n, r = rate(1.0, args.events)
     print(f"paper workload (N = {n}): {r / 1e6:.2f} M events/s")
-    for scale in (1.0, 10**0.5, 10.0, 10**1.5):
+    for scale in (1.0, 10**0.5, 10.0, 10**1.5, 100.0):
+        if 100 * scale**2 > 1.01 * args.max_n:
+            break
         n, r = rate(scale, 3e6)
         print(f"N = {n:7d}: {r / 1e6:.2f} M events/s  ({1e9 / r:.0f} ns/event)")

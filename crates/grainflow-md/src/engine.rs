@@ -109,59 +109,94 @@ pub struct Params {
     pub block: f64,
 }
 
-/// Complete binary tournament tree: the leaf of disk i holds its next event
-/// time; each inner node holds the disk with the earlier time of its children.
+/// One node of the event tree: an event time (as the bits of a non-negative f64, whose
+/// integer order is the float order) and the disk it belongs to.
+#[derive(Debug, Clone, Copy)]
+struct Entry {
+    bits: u64,
+    id: u32,
+}
+
+impl Entry {
+    #[inline(always)]
+    fn new(time: f64, id: usize) -> Self {
+        debug_assert!(time >= 0.0, "event times are never negative");
+        // + 0.0 maps -0.0 to +0.0, the only non-negative value whose bits misorder
+        Entry {
+            bits: (time + 0.0).to_bits(),
+            id: id as u32,
+        }
+    }
+    #[inline(always)]
+    fn time(self) -> f64 {
+        f64::from_bits(self.bits)
+    }
+    /// The earlier of two entries, ties to the lower index (deterministic). Which one
+    /// wins is unpredictable, so a branch would mispredict half the time: select instead.
+    #[inline(always)]
+    fn earlier(self, other: Entry) -> Entry {
+        let take = (other.bits < self.bits) | ((other.bits == self.bits) & (other.id < self.id));
+        Entry {
+            bits: std::hint::select_unpredictable(take, other.bits, self.bits),
+            id: std::hint::select_unpredictable(take, other.id, self.id),
+        }
+    }
+}
+
+/// Complete binary tournament tree: leaf `size + i` holds disk i's next event; each
+/// inner node holds a copy of the earlier of its children. Carrying the time in the
+/// node (not only the index) makes an update a chain of compares whose sibling loads
+/// are independent of each other, instead of dependent index-then-time loads.
 #[derive(Debug, Clone)]
 struct EventTree {
     size: usize,
-    time: Vec<f64>,
-    node: Vec<u32>,
+    node: Vec<Entry>,
 }
 
 impl EventTree {
     fn new(n: usize) -> Self {
         let size = n.max(1).next_power_of_two();
-        let mut tree = EventTree {
-            size,
-            time: vec![f64::INFINITY; size],
-            node: vec![0; 2 * size],
-        };
+        let idle = |id: usize| Entry::new(f64::INFINITY, id);
+        let mut node = vec![idle(0); 2 * size];
         for i in 0..size {
-            tree.node[size + i] = i as u32;
+            node[size + i] = idle(i);
         }
         for k in (1..size).rev() {
-            tree.node[k] = tree.winner(tree.node[2 * k], tree.node[2 * k + 1]);
+            node[k] = node[2 * k].earlier(node[2 * k + 1]);
         }
-        tree
-    }
-    #[inline(always)]
-    fn winner(&self, a: u32, b: u32) -> u32 {
-        // earlier time wins; ties to the lower index (deterministic)
-        let (ta, tb) = (self.time[a as usize], self.time[b as usize]);
-        if ta < tb || (ta == tb && a < b) {
-            a
-        } else {
-            b
-        }
+        EventTree { size, node }
     }
     #[inline]
     fn set(&mut self, i: usize, time: f64) {
-        self.time[i] = time;
-        let mut k = (self.size + i) >> 1;
-        while k >= 1 {
-            self.node[k] = self.winner(self.node[2 * k], self.node[2 * k + 1]);
+        let mut k = self.size + i;
+        let mut cur = Entry::new(time, i);
+        let node = &mut self.node[..];
+        node[k] = cur;
+        while k > 1 {
+            cur = cur.earlier(node[k ^ 1]);
             k >>= 1;
+            node[k] = cur;
         }
     }
     #[inline(always)]
-    fn top(&self) -> usize {
-        self.node[1] as usize
+    fn time(&self, i: usize) -> f64 {
+        self.node[self.size + i].time()
     }
-    /// Shift every time by -dt: the order, hence the tree, is unchanged.
+    /// The earliest event: (disk, time).
+    #[inline(always)]
+    fn top(&self) -> (usize, f64) {
+        let e = self.node[1];
+        (e.id as usize, e.time())
+    }
+    /// Shift every time by -dt: the order, hence the tree, is unchanged (every
+    /// inner node is a copy of a leaf, so it shifts to the same value).
     fn shift(&mut self, dt: f64) {
-        for t in self.time.iter_mut() {
-            *t -= dt;
+        for e in self.node.iter_mut() {
+            *e = Entry::new(e.time() - dt, e.id as usize);
         }
+    }
+    fn leaf_times(&self, n: usize) -> Vec<f64> {
+        (0..n).map(|i| self.time(i)).collect()
     }
 }
 
@@ -586,26 +621,39 @@ impl Simulation {
         let (ux, uy, ci, cj) = self.local(i, xi, yi);
         let (vx, vy) = (self.vx[i], self.vy[i]);
         let (tx, ty) = (face_time(ux, vx, h), face_time(uy, vy, h));
-        let (t_face, face) = if tx <= ty {
-            (tx, if vx > 0.0 { 0 } else { 1 })
-        } else {
-            (ty, if vy > 0.0 { 2 } else { 3 })
-        };
+        // which face comes first is a coin toss: select, do not branch
+        let x_first = tx <= ty;
+        let t_face = std::hint::select_unpredictable(x_first, tx, ty);
+        let face = std::hint::select_unpredictable(
+            x_first,
+            std::hint::select_unpredictable(vx > 0.0, 0, 1),
+            std::hint::select_unpredictable(vy > 0.0, 2, 3),
+        );
         let mut best_time = now + t_face.max(0.0);
         let mut best_partner = FACE_BASE + face;
         let mut best_traj = 0;
         let _ = (ci, cj);
         let s2 = self.params.diameter * self.params.diameter;
+        // slices of one common length n: one bounds check per partner, not one per array
+        let n = self.n;
+        let (x, y, vxs, vys, t) = (
+            &self.x[..n],
+            &self.y[..n],
+            &self.vx[..n],
+            &self.vy[..n],
+            &self.t[..n],
+        );
+        let (links, traj) = (&self.next[..n], &self.traj[..n]);
         for c in self.block_of(i) {
             let mut next = self.head[c];
             while next != NONE {
                 let j = next as usize;
-                next = self.next[j];
-                if j == i {
-                    continue;
-                }
-                let (dx, dy) = self.separation(i, j, xi, yi);
-                let (dvx, dvy) = (self.vx[j] - vx, self.vy[j] - vy);
+                next = links[j];
+                // j == i needs no test: dx = dy = 0 and dv = 0 give b = 0 (skipped below)
+                let dtj = now - t[j];
+                let dx = Geometry::wrap(x[j] + vxs[j] * dtj - xi, g.lx);
+                let dy = Geometry::wrap(y[j] + vys[j] * dtj - yi, g.ly);
+                let (dvx, dvy) = (vxs[j] - vx, vys[j] - vy);
                 let b = dx * dvx + dy * dvy;
                 if b >= 0.0 {
                     continue; // receding
@@ -625,7 +673,7 @@ impl Simulation {
                 if now + dt < best_time {
                     best_time = now + dt;
                     best_partner = j as u32;
-                    best_traj = self.traj[j];
+                    best_traj = traj[j];
                 }
             }
         }
@@ -824,8 +872,7 @@ impl Simulation {
             } else {
                 f64::INFINITY
             };
-            let i = self.events.top();
-            let top_time = self.events.time[i];
+            let (i, top_time) = self.events.top();
             if !top_time.is_finite() {
                 break;
             }
@@ -936,7 +983,7 @@ impl Simulation {
     /// Scheduled events (time, partner or face code, partner_traj) of every disk, for checkpoints.
     pub fn pending_events(&self) -> Vec<(f64, u32, u64)> {
         (0..self.n)
-            .map(|i| (self.events.time[i], self.partner[i], self.partner_traj[i]))
+            .map(|i| (self.events.time(i), self.partner[i], self.partner_traj[i]))
             .collect()
     }
 
@@ -1216,7 +1263,7 @@ impl Simulation {
         }
         w.u64s(self.partner.iter().map(|&p| p as u64));
         w.u64s(self.partner_traj.iter().copied());
-        w.f64s(&self.events.time[..self.n]);
+        w.f64s(&self.events.leaf_times(self.n));
         for v in [
             self.now,
             self.epoch,

@@ -2,11 +2,13 @@
 //! function converts arguments, calls `grainflow_md`, and maps errors to
 //! Python `ValueError`s that name the offending argument.
 
-use grainflow_md::{barrier_crossing, CellGrid, CellPotential, Crossing, GridError, Params, SetupError, Simulation};
-use pyo3::types::{PyBytes, PyDict};
+use grainflow_md::{
+    barrier_crossing, CellGrid, CellPotential, Crossing, GridError, Params, SetupError, Simulation,
+};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
 
 fn to_py_err(e: GridError) -> PyErr {
     PyValueError::new_err(e.to_string())
@@ -16,7 +18,9 @@ fn to_py_err(e: GridError) -> PyErr {
 #[pyfunction]
 #[pyo3(signature = (lx, ly, cell_size=1.0, diameter=1.0))]
 fn cell_grid_shape(lx: f64, ly: f64, cell_size: f64, diameter: f64) -> PyResult<(usize, usize)> {
-    Ok(CellGrid::new(lx, ly, cell_size, diameter).map_err(to_py_err)?.shape())
+    Ok(CellGrid::new(lx, ly, cell_size, diameter)
+        .map_err(to_py_err)?
+        .shape())
 }
 
 /// Cell-centre coordinates (xc of length nx, yc of length ny).
@@ -76,7 +80,9 @@ fn potential_steps<'py>(
 #[pyo3(signature = (vn, du, mass=1.0))]
 fn cross_step(vn: f64, du: f64, mass: f64) -> PyResult<(bool, f64)> {
     if !(mass.is_finite() && mass > 0.0) {
-        return Err(PyValueError::new_err(format!("mass must be positive, got {mass}")));
+        return Err(PyValueError::new_err(format!(
+            "mass must be positive, got {mass}"
+        )));
     }
     Ok(match barrier_crossing(vn, du, mass) {
         Crossing::Crossed { normal_velocity } => (true, normal_velocity),
@@ -100,19 +106,41 @@ impl MdEngine {
     #[new]
     #[pyo3(signature = (values, lx, ly, cell_size, alpha, delta, n, t_init, seed, mass=1.0, diameter=1.0, block=100.0))]
     #[allow(clippy::too_many_arguments)]
-    fn new(values: PyReadonlyArray2<'_, f64>, lx: f64, ly: f64, cell_size: f64, alpha: f64, delta: f64, n: usize,
-           t_init: f64, seed: u64, mass: f64, diameter: f64, block: f64) -> PyResult<Self> {
+    fn new(
+        values: PyReadonlyArray2<'_, f64>,
+        lx: f64,
+        ly: f64,
+        cell_size: f64,
+        alpha: f64,
+        delta: f64,
+        n: usize,
+        t_init: f64,
+        seed: u64,
+        mass: f64,
+        diameter: f64,
+        block: f64,
+    ) -> PyResult<Self> {
         let grid = CellGrid::new(lx, ly, cell_size, diameter).map_err(to_py_err)?;
         let flat: Vec<f64> = values.as_array().iter().copied().collect();
         let pot = CellPotential::from_values(grid, flat).map_err(to_py_err)?;
-        let params = Params { alpha, delta, mass, diameter, block };
-        Ok(MdEngine { sim: Simulation::random(params, pot, n, t_init, seed).map_err(setup_err)? })
+        let params = Params {
+            alpha,
+            delta,
+            mass,
+            diameter,
+            block,
+        };
+        Ok(MdEngine {
+            sim: Simulation::random(params, pot, n, t_init, seed).map_err(setup_err)?,
+        })
     }
 
     /// Restore from `to_bytes()`.
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        Ok(MdEngine { sim: Simulation::from_bytes(data).map_err(setup_err)? })
+        Ok(MdEngine {
+            sim: Simulation::from_bytes(data).map_err(setup_err)?,
+        })
     }
 
     fn to_bytes<'py>(&self, py: Python<'py>) -> Bound<'py, PyBytes> {
@@ -122,7 +150,9 @@ impl MdEngine {
     /// Advance by `duration`; the GIL is released while the engine runs.
     fn run(&mut self, py: Python<'_>, duration: f64) -> PyResult<u64> {
         if !(duration.is_finite() && duration > 0.0) {
-            return Err(PyValueError::new_err(format!("duration must be positive, got {duration}")));
+            return Err(PyValueError::new_err(format!(
+                "duration must be positive, got {duration}"
+            )));
         }
         let sim = &mut self.sim;
         Ok(py.detach(|| sim.run(duration, |_| false)))
@@ -165,10 +195,22 @@ impl MdEngine {
     }
 
     /// (x, y, vx, vy) at the current time.
-    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>,
-                                              Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>) {
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+        Bound<'py, PyArray1<f64>>,
+    ) {
         let (x, y) = self.sim.positions();
-        (x.into_pyarray(py), y.into_pyarray(py), self.sim.vx.clone().into_pyarray(py), self.sim.vy.clone().into_pyarray(py))
+        (
+            x.into_pyarray(py),
+            y.into_pyarray(py),
+            self.sim.vx.clone().into_pyarray(py),
+            self.sim.vy.clone().into_pyarray(py),
+        )
     }
 
     /// Measurements up to now: dict of flat per-cell arrays and scalars.
@@ -185,8 +227,14 @@ impl MdEngine {
         d.set_item("kinetic", a.kinetic.into_pyarray(py))?;
         let names = ["count", "px", "py", "kinetic"];
         for k in 0..4 {
-            d.set_item(format!("block_sum_{}", names[k]), a.block_sum[k].clone().into_pyarray(py))?;
-            d.set_item(format!("block_sq_{}", names[k]), a.block_sq[k].clone().into_pyarray(py))?;
+            d.set_item(
+                format!("block_sum_{}", names[k]),
+                a.block_sum[k].clone().into_pyarray(py),
+            )?;
+            d.set_item(
+                format!("block_sq_{}", names[k]),
+                a.block_sq[k].clone().into_pyarray(py),
+            )?;
         }
         Ok(d)
     }
