@@ -18,7 +18,7 @@ $(STAMP): $(PY) $(SOURCES)
 install: $(STAMP)
 
 demo: $(STAMP)
-	$(VENV)/bin/grainflow demo --out results
+	$(VENV)/bin/grainflow reproduce all --preset quick --out results
 
 test: $(STAMP)
 	cargo test --locked

@@ -540,6 +540,99 @@ def md_run(
     _emit(_run(work), as_json, "MD run")
 
 
+@md_app.command("ensemble")
+def md_ensemble(
+    config_file: Annotated[Path, typer.Argument(help="TOML file with MDConfig keys")],
+    store: Annotated[Path, typer.Option(help="folder: one NetCDF per realisation + manifest.json (resumable)")],
+    realizations: Annotated[int, typer.Option(help="realisations wanted (finished ones in --store are kept)")] = 8,
+    seed: Annotated[int, typer.Option(help="master seed (realisation k uses SeedSequence(seed) child k)")] = 1,
+    duration: Annotated[float, typer.Option(help="measured time per realisation")] = 1e5,
+    equilibrate: Annotated[float, typer.Option(help="transient per realisation")] = 1e4,
+    add: Annotated[int, typer.Option(help="extend the store's ensemble by this many realisations")] = 0,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """Independent realisations in parallel (all local cores, or a Dask cluster), stored as
+    they finish; report the ensemble's flow (u_kin with the noise bias removed)."""
+    from .analysis import ensemble_fields, flow_estimates
+    from .md import MDConfig, run_ensemble
+
+    def work():
+        cfg = MDConfig.from_toml(config_file)
+        client = executor = None
+        if scheduler is not None:
+            from .md.ensemble import connect
+            client = connect(scheduler)
+            executor = client.get_executor()
+        try:
+            res = run_ensemble(cfg, realizations, seed=seed, equilibrate=equilibrate, duration=duration,
+                               executor=executor, store=store, add=add, workers=workers, progress=not as_json)
+        finally:
+            if client is not None:
+                client.close()
+        result = {"realizations": res.realizations, "computed": res.computed, "events": res.events,
+                  "wall_seconds": res.wall_seconds, "compute_seconds": res.compute_seconds, "store": str(store),
+                  "temperature": float(np.mean([ds.attrs["temperature"] for ds in res.datasets]))}
+        if res.realizations >= 3:
+            result.update({k: v for k, v in flow_estimates(res.datasets).items() if isinstance(v, int | float)})
+        if out is not None and res.realizations >= 2:
+            from .io import write_netcdf
+            write_netcdf(ensemble_fields(res.datasets), out)
+            result["out"] = str(out)
+        return result
+
+    _emit(_run(work), as_json, "MD ensemble")
+
+
+class Figure(str, Enum):
+    fig1 = "fig1"
+    fig2 = "fig2"
+    figA = "figA"
+    figB = "figB"
+    figC = "figC"
+    figE = "figE"
+    kinetics = "kinetics"
+    all = "all"
+
+
+class PresetName(str, Enum):
+    quick = "quick"
+    paper = "paper"
+    smoke = "smoke"
+
+
+@app.command()
+def reproduce(
+    figure: Annotated[Figure, typer.Argument(help="which figure (or all)")] = Figure.all,
+    preset: Annotated[PresetName, typer.Option(help="quick (minutes), paper (the paper's protocol), "
+                                                    "smoke (seconds, pipeline check)")] = PresetName.quick,
+    out: Annotated[Path, typer.Option("--out", help="results folder")] = Path("results"),
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address for the MD ensembles")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)")] = None,
+    seed: Annotated[int, typer.Option(help="master seed of the MD ensembles")] = 1,
+    as_json: JSON = False,
+):
+    """Regenerate the paper's figures (PNG, PDF), their data (NetCDF) and summary.json / summary.md."""
+    from .reproduce import reproduce as run
+
+    def work():
+        summary = run(figure.value, preset=preset.value, out=out, scheduler=scheduler, workers=workers, seed=seed,
+                      progress=not as_json)
+        keep = (figure.value,) if figure.value != "all" else tuple(k for k in summary if k.startswith("fig")
+                                                                  or k == "kinetics")
+        return {"out": str(out), "preset": preset.value, "wall_seconds": summary["wall_seconds"],
+                **{k: summary[k] for k in keep if k in summary}}
+
+    result = _run(work)
+    if as_json:
+        typer.echo(json.dumps(result, default=float))
+    else:
+        console.print(f"figures and summary.json / summary.md written under {result['out']}/ "
+                      f"in {result['wall_seconds']:.0f} s")
+
+
 @app.command()
 def demo(
     out: Annotated[Path, typer.Option("--out", help="results folder")] = Path("results"),

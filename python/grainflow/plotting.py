@@ -25,6 +25,39 @@ def _save(fig, path) -> Path:
     return path
 
 
+def _centred(x, y, ux, uy, center_well: bool):
+    """Roll periodic cell fields by half a box (the well of the two-mode potential, at
+    the corner, is drawn in the middle as in the paper); coordinates shift with them."""
+    if not center_well:
+        return x, y, ux, uy
+    sx, sy = len(x) // 2, len(y) // 2
+    ux, uy = (np.roll(c, (sx, sy), axis=(0, 1)) for c in (ux, uy))
+    return x - x[sx], y - y[sy], ux, uy
+
+
+def flow_panel(ax, x, y, ux, uy, u_kin: float | None = None, *, title: str = "", center_well: bool = True,
+               colorbar: bool = True):
+    """Streamlines over a colour map of |u|/u_kin on `ax` (one panel of a flow figure)."""
+    ux, uy = np.nan_to_num(np.asarray(ux, dtype=float)), np.nan_to_num(np.asarray(uy, dtype=float))
+    if u_kin is None:
+        u_kin = float(np.sqrt(np.mean(ux**2 + uy**2)))
+    x, y, ux, uy = _centred(np.asarray(x), np.asarray(y), ux, uy, center_well)
+    speed = np.hypot(ux, uy) / (u_kin if u_kin > 0 else 1.0)
+    mesh = ax.pcolormesh(x, y, speed.T, shading="nearest", cmap="viridis")
+    if np.any(speed > 0):
+        ax.streamplot(x, y, ux.T, uy.T, color="white", density=1.2, linewidth=0.8, arrowsize=0.8)
+    ax.set_aspect("equal")
+    ax.set_xlim(x.min(), x.max())
+    ax.set_ylim(y.min(), y.max())
+    ax.set_xlabel("x / sigma" + (" (well centred)" if center_well else ""))
+    ax.set_ylabel("y / sigma")
+    if title:
+        ax.set_title(title, fontsize=9)
+    if colorbar:
+        ax.figure.colorbar(mesh, ax=ax, label=r"$|u|/u_\mathrm{kin}$", shrink=0.8)
+    return mesh
+
+
 def plot_flow(ds: xr.Dataset, path, *, center_well: bool = True, title: str | None = None) -> Path:
     """Streamlines over a colour map of |u|/u_kin, like the paper's flow figures.
 
@@ -32,27 +65,55 @@ def plot_flow(ds: xr.Dataset, path, *, center_well: bool = True, title: str | No
     of the two-mode potential (at the corner) is drawn in the middle, as in the
     paper; the axes keep the corner-origin coordinates of the data (shifted).
     """
-    x, y = ds["x"].values, ds["y"].values
     ux, uy = ds["ux"].values, ds["uy"].values
-    u_kin = float(ds.attrs.get("u_kin", np.sqrt(np.mean(ux**2 + uy**2))))
-    if center_well:
-        sx, sy = len(x) // 2, len(y) // 2
-        ux, uy = (np.roll(c, (sx, sy), axis=(0, 1)) for c in (ux, uy))
-        x = x - x[sx]  # the displayed coordinate is the data's, wrapped to [-L/2, L/2)
-        y = y - y[sy]
-    speed = np.hypot(ux, uy) / (u_kin if u_kin > 0 else 1.0)
+    u_kin = float(ds.attrs.get("u_kin", np.sqrt(np.nanmean(ux**2 + uy**2))))
     Lx, Ly = ds.attrs["lengths"][:2]
     fig, ax = plt.subplots(figsize=(min(12.0, 2.0 + 8.0 * Lx / max(Lx, Ly)), min(12.0, 1.5 + 8.0 * Ly / max(Lx, Ly))))
-    mesh = ax.pcolormesh(x, y, speed.T, shading="nearest", cmap="viridis")
-    if u_kin > 0:
-        ax.streamplot(x, y, ux.T, uy.T, color="white", density=1.2, linewidth=0.8, arrowsize=0.8)
-    ax.set_aspect("equal")
-    ax.set_xlim(x.min(), x.max())
-    ax.set_ylim(y.min(), y.max())
-    ax.set_xlabel("x / sigma" + (" (well centred)" if center_well else ""))
-    ax.set_ylabel("y / sigma")
-    fig.colorbar(mesh, ax=ax, label=r"$|u|/u_\mathrm{kin}$", shrink=0.8)
-    ax.set_title(title or f"perturbative flow, Lx/Ly = {Lx / Ly:.2f}, u_kin = {u_kin:.3g}")
+    flow_panel(ax, ds["x"].values, ds["y"].values, ux, uy, u_kin, center_well=center_well,
+               title=title or f"perturbative flow, Lx/Ly = {Lx / Ly:.2f}, u_kin = {u_kin:.3g}")
+    return _save(fig, path)
+
+
+def plot_flow_pairs(pairs, path, *, suptitle: str = "") -> Path:
+    """Rows of (left, right) flow panels, e.g. MD against theory (the paper's Fig. B).
+    `pairs`: list of ((x, y, ux, uy, u_kin, title), (x, y, ux, uy, u_kin, title))."""
+    rows = len(pairs)
+    fig, axes = plt.subplots(rows, 2, figsize=(12, 2.6 * rows + 0.6), squeeze=False)
+    for (left, right), row in zip(pairs, axes):
+        for panel, ax in zip((left, right), row):
+            x, y, ux, uy, u_kin, title = panel
+            flow_panel(ax, x, y, ux, uy, u_kin, title=title)
+    if suptitle:
+        fig.suptitle(suptitle)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
+def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *, md_mode=None,
+              md_mode_err=None, noise_floor=None, note: str = "") -> Path:
+    """The paper's Fig. 1: u_kin versus Lx/Ly (MD with error bars, theory in the same
+    absolute units), and the MD flow beside the perturbative one for one aspect ratio."""
+    fig = plt.figure(figsize=(12, 8))
+    grid = fig.add_gridspec(2, 2, height_ratios=(1.3, 1.0))
+    ax = fig.add_subplot(grid[0, :])
+    ax.errorbar(aspect, md, yerr=md_err, fmt="o", capsize=3, label="MD: u_kin of the flow (noise bias removed)")
+    if md_mode is not None:
+        ax.errorbar(np.asarray(aspect) * 1.01, md_mode, yerr=md_mode_err, fmt="s", ms=4, capsize=3,
+                    label="MD: component along the theory's mode shape")
+    r, u = theory_curve
+    ax.plot(r, u, "-", label="perturbative theory, Eq. (ukinpart), kinetic-theory coefficients")
+    if noise_floor is not None:
+        ax.axhspan(0, noise_floor, color="0.85", label="square-box noise floor (MD)")
+    ax.set_xlabel(r"$L_x/L_y$")
+    ax.set_ylabel(r"$u_\mathrm{kin}\ /\ \sqrt{T_\mathrm{init}/m}$")
+    ax.legend(fontsize=8, loc="upper left")
+    if note:
+        ax.text(0.99, 0.02, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="right",
+                bbox=dict(boxstyle="round", fc="white", ec="0.8"))
+    for k, panel in enumerate((md_panel, theory_panel)):
+        x, y, ux, uy, u_kin, title = panel
+        flow_panel(fig.add_subplot(grid[1, k]), x, y, ux, uy, u_kin, title=title)
+    fig.tight_layout()
     return _save(fig, path)
 
 

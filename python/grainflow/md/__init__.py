@@ -2,10 +2,13 @@
 
 `Simulation(MDConfig(...), seed)` runs inelastic hard disks with Delta injection
 in the cell potential; `CellGrid` / `discretise_potential` are the grid shared
-with the engine.
+with the engine; `run_ensemble` runs independent realisations on all cores or a
+Dask cluster, with a resumable store.
 """
 
 from .cells import CellGrid, discretise_potential
+from .ensemble import EnsembleResult, EnsembleStore, realization_seed, run_ensemble
 from .simulation import MDConfig, RunStats, Simulation
 
-__all__ = ["CellGrid", "discretise_potential", "MDConfig", "RunStats", "Simulation"]
+__all__ = ["CellGrid", "discretise_potential", "MDConfig", "RunStats", "Simulation", "EnsembleResult",
+           "EnsembleStore", "realization_seed", "run_ensemble"]

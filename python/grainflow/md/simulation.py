@@ -49,6 +49,8 @@ class MDConfig:
     mass: float = 1.0
     diameter: float = 1.0
     block: float = 100.0
+    #: optional: the intended number density, checked against n_particles / (Lx Ly)
+    density: float | None = None
 
     def __post_init__(self):
         if not isinstance(self.n_particles, int | np.integer) or self.n_particles < 1:
@@ -67,6 +69,13 @@ class MDConfig:
         if isinstance(self.potential, str) and self.potential not in NAMED_POTENTIALS:
             raise GrainflowInputError(f"potential must be one of {NAMED_POTENTIALS}, a callable or an array, "
                                       f"got {self.potential!r}")
+        if self.density is not None:
+            want = positive("density", self.density) * self.lengths[0] * self.lengths[1]
+            if abs(want - self.n_particles) > 0.5:
+                raise GrainflowInputError(
+                    f"inconsistent configuration: density {self.density:g} in a {self.lengths[0]:g} x "
+                    f"{self.lengths[1]:g} box needs about {round(want)} particles, not n_particles = "
+                    f"{self.n_particles}")
         grid = self.grid  # validates cell_size against the box and the diameter
         nx, ny = grid.shape
         if nx < 4 or ny < 4:
@@ -80,7 +89,7 @@ class MDConfig:
         return CellGrid(self.lengths[0], self.lengths[1], self.cell_size, self.diameter)
 
     @property
-    def density(self) -> float:
+    def number_density(self) -> float:
         return self.n_particles / (self.lengths[0] * self.lengths[1])
 
     def cell_values(self) -> np.ndarray:

@@ -1,0 +1,270 @@
+"""Independent realisations of one MD configuration, on all local cores or a Dask cluster.
+
+`run_ensemble(config, realizations, seed=..., equilibrate=..., duration=..., store=...)`
+runs realisation k with the engine seed drawn from `SeedSequence(seed).spawn(...)[k]`,
+so realisation k is the same whatever the executor, the order of completion or how
+often the ensemble was extended. Each finished realisation is written to the store at
+once (`realization_00007.nc`, atomically) and recorded in `manifest.json` (also
+atomic): a crash or Ctrl-C loses at most the realisations in flight, rerunning the same
+call skips finished work, and a larger `realizations` (or `add=`) extends the ensemble.
+The store refuses to mix parameters: it names the one that differs.
+
+The worker returns the dataset to the caller, which writes it: a Dask cluster needs no
+shared file system.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import dataclasses
+import hashlib
+import json
+import multiprocessing
+import os
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from ..errors import GrainflowInputError
+from ..io import write_json, write_netcdf
+from ..validation import positive
+from .simulation import MDConfig, Simulation
+
+MANIFEST = "manifest.json"
+STORE_FORMAT = 1
+
+
+def realization_seed(master_seed: int, index: int) -> int:
+    """Engine seed of realisation `index`: child `index` of `SeedSequence(master_seed)`
+    (identical to `SeedSequence(master_seed).spawn(index + 1)[index]`)."""
+    if not isinstance(master_seed, int | np.integer) or master_seed < 0:
+        raise GrainflowInputError(f"seed must be a non-negative integer, got {master_seed!r}")
+    ss = np.random.SeedSequence(int(master_seed), spawn_key=(int(index),))
+    return int(ss.generate_state(1, dtype=np.uint64)[0])
+
+
+def portable_config(config: MDConfig) -> MDConfig:
+    """The same configuration with the potential as explicit cell values, so that it
+    pickles (no lambdas) and needs no file on a remote worker."""
+    if isinstance(config.potential, str) and config.potential_file is None:
+        return config
+    return dataclasses.replace(config, potential=np.asarray(config.cell_values(), dtype=float), potential_file=None)
+
+
+def _identity(config: MDConfig, seed: int, equilibrate: float, duration: float) -> dict:
+    """What makes two realisations of one ensemble: everything but the index."""
+    cfg = config.to_dict()
+    cfg["potential_sha256"] = hashlib.sha256(np.ascontiguousarray(config.cell_values(), dtype=float)
+                                             .tobytes()).hexdigest()
+    cfg.pop("potential_file", None)  # the values (hashed) are what matter, not where they came from
+    return {"config": cfg, "seed": int(seed), "equilibrate": float(equilibrate), "duration": float(duration)}
+
+
+def run_realization(config: MDConfig, seed: int, equilibrate: float, duration: float, index: int = 0) -> xr.Dataset:
+    """One realisation (the worker task): equilibrate, measure for `duration`, return
+    `Simulation.fields()` with the run's statistics in the attributes."""
+    t0 = time.perf_counter()
+    sim = Simulation(config, seed)
+    if equilibrate > 0:
+        sim.run(equilibrate, progress=False)
+    sim.start_measuring()
+    sim.run(duration, progress=False)
+    ds = sim.fields()
+    wall = time.perf_counter() - t0
+    ds.attrs.update(realization=int(index), wall_seconds=wall, equilibrate=float(equilibrate),
+                    duration=float(duration), events_per_second=sim.events / wall if wall > 0 else float("nan"),
+                    energy_drift=sim.energy_drift())
+    return ds
+
+
+@dataclass
+class EnsembleResult:
+    """The realisations of one ensemble (sorted by index) and this call's statistics."""
+
+    datasets: list[xr.Dataset]
+    seeds: list[int]
+    identity: dict
+    store: Path | None = None
+    computed: int = 0
+    wall_seconds: float = 0.0
+    stats: dict = field(default_factory=dict)
+
+    @property
+    def realizations(self) -> int:
+        return len(self.datasets)
+
+    @property
+    def events(self) -> int:
+        """Events of all realisations (equilibration included)."""
+        return int(sum(int(ds.attrs.get("events", 0)) for ds in self.datasets))
+
+    @property
+    def compute_seconds(self) -> float:
+        """Worker seconds of all realisations (not only of this call)."""
+        return float(sum(float(ds.attrs.get("wall_seconds", 0.0)) for ds in self.datasets))
+
+
+class EnsembleStore:
+    """A folder with one NetCDF file per finished realisation and a manifest."""
+
+    def __init__(self, path, identity: dict):
+        self.path = Path(path)
+        self.identity = identity
+        self.manifest_path = self.path / MANIFEST
+        if self.manifest_path.exists():
+            try:
+                manifest = json.loads(self.manifest_path.read_text())
+            except ValueError:
+                raise GrainflowInputError(f"{self.manifest_path} is not a grainflow ensemble manifest") from None
+            if manifest.get("format") != STORE_FORMAT:
+                raise GrainflowInputError(f"{self.manifest_path} has store format {manifest.get('format')}, "
+                                          f"this grainflow reads {STORE_FORMAT}")
+            self._check_same(manifest["identity"])
+            self.manifest = manifest
+        else:
+            self.manifest = {"format": STORE_FORMAT, "grainflow_version": __version__, "identity": identity,
+                             "target": 0, "finished": {}}
+
+    def _check_same(self, stored: dict) -> None:
+        """Refuse to mix: name every parameter that differs."""
+        diffs = []
+        for key in ("seed", "equilibrate", "duration"):
+            if stored.get(key) != self.identity[key]:
+                diffs.append(f"{key} (store: {stored.get(key)!r}, requested: {self.identity[key]!r})")
+        a, b = stored.get("config", {}), self.identity["config"]
+        for key in sorted(set(a) | set(b)):
+            if a.get(key) != b.get(key):
+                what = "the potential's cell values" if key == "potential_sha256" else key
+                diffs.append(f"{what} (store: {a.get(key)!r}, requested: {b.get(key)!r})"
+                             if key != "potential_sha256" else what)
+        if diffs:
+            raise GrainflowInputError(f"the ensemble store {str(self.path)!r} was made with other parameters; "
+                                      f"differs: {'; '.join(diffs)}. Use another store folder.")
+
+    @property
+    def finished(self) -> dict[int, dict]:
+        return {int(k): v for k, v in self.manifest["finished"].items()}
+
+    def file(self, index: int) -> Path:
+        return self.path / f"realization_{index:05d}.nc"
+
+    def set_target(self, target: int) -> None:
+        self.manifest["target"] = int(target)
+        write_json(self.manifest_path, self.manifest)
+
+    def add(self, index: int, ds: xr.Dataset) -> None:
+        """Write the realisation (atomically), then record it (atomically): a crash in
+        between leaves a file the manifest does not list, which is simply redone."""
+        write_netcdf(ds, self.file(index))
+        self.manifest["finished"][str(index)] = {
+            "seed": int(ds.attrs["seed"]), "file": self.file(index).name, "events": int(ds.attrs.get("events", 0)),
+            "wall_seconds": float(ds.attrs.get("wall_seconds", 0.0))}
+        write_json(self.manifest_path, self.manifest)
+
+    def load(self, index: int) -> xr.Dataset:
+        path = self.file(index)
+        try:
+            with xr.open_dataset(path) as ds:
+                return ds.load()
+        except FileNotFoundError:
+            raise GrainflowInputError(f"the manifest lists realisation {index} but {path} is missing") from None
+
+
+def _default_executor(workers: int | None) -> cf.Executor:
+    workers = workers or os.cpu_count() or 1
+    # fork (where it exists): "spawn" and "forkserver" re-run the caller's __main__ in
+    # every worker, which breaks scripts without an `if __name__ == "__main__"` guard.
+    # The pool forks all its workers at the first submit, before it starts any thread.
+    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    ctx = multiprocessing.get_context(method)
+    return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+
+
+def connect(scheduler: str, timeout: float = 10.0):
+    """A Dask `distributed.Client` for `scheduler` (e.g. tcp://host:8786), with a clear
+    error when it cannot be reached."""
+    try:
+        from distributed import Client
+    except ImportError:  # pragma: no cover - distributed is a dependency
+        raise GrainflowInputError("a Dask scheduler needs the 'distributed' package") from None
+    try:
+        return Client(scheduler, timeout=timeout)
+    except (OSError, TimeoutError) as exc:
+        raise GrainflowInputError(f"cannot reach the Dask scheduler {scheduler!r} within {timeout:g} s: {exc}. "
+                                  "Nothing was run; the store is unchanged.") from None
+
+
+def run_ensemble(config: MDConfig, realizations: int, *, seed: int, equilibrate: float, duration: float,
+                 executor: cf.Executor | None = None, store=None, add: int = 0, workers: int | None = None,
+                 progress: bool = True, description: str = "realisations",
+                 on_result: Callable[[int, xr.Dataset], None] | None = None) -> EnsembleResult:
+    """Realisations 0 .. R-1 of `config` with R = max(realizations, the store's target) + add.
+
+    executor: any `concurrent.futures.Executor` (e.g. `distributed.Client(...).get_executor()`);
+    default: a process pool on all local cores (`workers` to limit it). Finished work in
+    `store` is skipped; each new realisation is stored as soon as it arrives.
+    """
+    if not isinstance(config, MDConfig):
+        raise GrainflowInputError("config must be an MDConfig")
+    if not isinstance(realizations, int | np.integer) or realizations < 0:
+        raise GrainflowInputError(f"realizations must be a non-negative integer, got {realizations!r}")
+    if not isinstance(add, int | np.integer) or add < 0:
+        raise GrainflowInputError(f"add must be a non-negative integer, got {add!r}")
+    duration = positive("duration", duration)
+    if not np.isfinite(equilibrate) or equilibrate < 0:
+        raise GrainflowInputError(f"equilibrate must be >= 0, got {equilibrate}")
+    identity = _identity(config, seed, equilibrate, duration)
+    st = EnsembleStore(store, identity) if store is not None else None
+    target = max(int(realizations), st.manifest["target"] if st else 0) + int(add)
+    if target < 1:
+        raise GrainflowInputError("an ensemble needs at least one realisation")
+    if st is not None:
+        st.set_target(target)
+    done: dict[int, xr.Dataset] = {}
+    if st is not None:
+        for k in st.finished:
+            if k < target:
+                done[k] = st.load(k)
+    todo = [k for k in range(target) if k not in done]
+    seeds = [realization_seed(seed, k) for k in range(target)]
+    task_config = portable_config(config)
+    t0 = time.perf_counter()
+    if todo:
+        own = executor is None
+        pool = _default_executor(workers) if own else executor
+        futures: dict[cf.Future, int] = {}
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        columns = (TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeRemainingColumn())
+        try:
+            for k in todo:
+                futures[pool.submit(run_realization, task_config, seeds[k], equilibrate, duration, k)] = k
+            with Progress(*columns, disable=not progress, transient=True) as bar:
+                task = bar.add_task(description, total=target, completed=len(done))
+                for fut in cf.as_completed(futures):
+                    k = futures[fut]
+                    ds = fut.result()
+                    if st is not None:
+                        st.add(k, ds)
+                    done[k] = ds
+                    if on_result is not None:
+                        on_result(k, ds)
+                    bar.advance(task)
+        except BaseException:
+            # Ctrl-C or a failed task: finished realisations are already stored
+            for fut in futures:
+                fut.cancel()
+            if own:
+                pool.shutdown(wait=False, cancel_futures=True)
+                own = False
+            raise
+        finally:
+            if own:
+                pool.shutdown(wait=True)
+    datasets = [done[k] for k in range(target)]
+    return EnsembleResult(datasets=datasets, seeds=seeds, identity=identity, store=st.path if st else None,
+                          computed=len(todo), wall_seconds=time.perf_counter() - t0)

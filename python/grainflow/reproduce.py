@@ -1,0 +1,387 @@
+"""`grainflow reproduce`: every figure of the paper, its data and the numbers behind it.
+
+Figures (PNG and PDF), data (NetCDF) and `summary.json` + `summary.md` under `out/`:
+
+- fig1: u_kin versus Lx/Ly from MD ensembles against the perturbative theory in the
+  same absolute units (kinetic-theory xi, gamma, eta0 of the simulated gas), and the
+  MD flow beside the theory's for Lx/Ly = 4;
+- figB: MD against theory flows for Lx/Ly = 1.6, 2, 3, 4; figC: the MD flow in the
+  square box (no convection by symmetry: the noise floor);
+- figA: u_kin versus xi for the two-mode potential with its asymptotic slopes;
+- fig2, figE: self-phoretic speed of the Janus intruder and of the active particle;
+- kinetics: the Delta model's steady state and transport coefficients versus alpha.
+
+MD ensembles are stored under `out/md/` (one resumable store per aspect ratio): a
+rerun skips finished realisations, so an interrupted `--preset paper` continues.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .analysis import dimensionless_numbers, ensemble_fields, flow_estimates, reflection_symmetrize
+from .errors import GrainflowInputError
+from .io import atomic_write_bytes, write_json, write_netcdf
+from .kinetics import DeltaModel
+from .md import MDConfig, run_ensemble
+from .theory.periodic import two_mode_flow, two_mode_ukin
+
+FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics")
+ALPHA, DELTA, W0, LY = 0.85, 0.1643, 2.0, 30.0
+ASPECT_RATIOS = (1.0, 1.6, 2.0, 3.0, 4.0)
+
+
+@dataclass(frozen=True)
+class Preset:
+    realizations: int
+    equilibrate: float
+    duration: float
+    block: float
+    description: str
+
+
+PRESETS = {
+    # ~5 min of MD on 2 cores at 6 M events/s per core; see docs/physics.md for the transient
+    "quick": Preset(8, 1e4, 1e6, 1e4, "8 realisations x (1e4 transient + 1e6 measured) per aspect ratio"),
+    "paper": Preset(100, 1e7, 1e7, 1e5, "the paper's protocol: 100 realisations x (1e7 transient + 1e7 measured)"),
+    # a seconds-long run of the whole pipeline, for tests (numbers are noise)
+    "smoke": Preset(3, 200.0, 2000.0, 200.0, "pipeline check only: 3 realisations x 2e3"),
+}
+
+
+def md_config(aspect_ratio: float, preset: Preset) -> MDConfig:
+    """The paper's gas in an Lx/Ly box: Ly = 30, N = 25 Lx/Ly (density 0.0278)."""
+    lx = aspect_ratio * LY
+    return MDConfig(n_particles=int(round(25 * aspect_ratio)), lengths=(lx, LY), alpha=ALPHA, delta=DELTA,
+                    potential="two-mode", w0=W0, block=preset.block)
+
+
+def _save_both(plot, *args, stem: Path, **kwargs) -> list[str]:
+    """A figure as PNG and PDF."""
+    return [str(plot(*args, stem.with_suffix(ext), **kwargs)) for ext in (".png", ".pdf")]
+
+
+def _theory_flow(x, y, lx, ly, model: DeltaModel):
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    return two_mode_flow(X, Y, lx, ly, model.xi, model.gamma, model.eta0, W0)
+
+
+def _mode_shape(x, y, lx, ly):
+    """The spatial shape of Eq. (upart): (Lx sin(ax) cos(ay), -Ly cos(ax) sin(ay))."""
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    ax, ay = 2 * np.pi * X / lx, 2 * np.pi * Y / ly
+    return lx * np.sin(ax) * np.cos(ay), -ly * np.cos(ax) * np.sin(ay)
+
+
+class Reproduction:
+    def __init__(self, out, preset: str = "quick", *, scheduler: str | None = None, workers: int | None = None,
+                 seed: int = 1, progress: bool = True):
+        if preset not in PRESETS:
+            raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+        self.out = Path(out)
+        self.preset_name, self.preset = preset, PRESETS[preset]
+        self.seed, self.workers, self.progress = seed, workers, progress
+        self.say = print if progress else (lambda *a, **k: None)
+        self.client = None
+        self.executor = None
+        if scheduler is not None:
+            from .md.ensemble import connect
+            self.client = connect(scheduler)
+            self.executor = self.client.get_executor()
+        self._md: dict | None = None
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+
+    # --- MD ensembles (shared by fig1, figB, figC) -----------------------------------
+    def md(self) -> dict:
+        if self._md is not None:
+            return self._md
+        p = self.preset
+        results = {}
+        t0 = time.perf_counter()
+        for r in sorted(ASPECT_RATIOS, reverse=True):  # biggest first
+            cfg = md_config(r, p)
+            lx, ly = cfg.lengths
+            store = self.out / "md" / f"ensemble_Lx{lx:g}_Ly{ly:g}"
+            res = run_ensemble(cfg, p.realizations, seed=self.seed, equilibrate=p.equilibrate, duration=p.duration,
+                               executor=self.executor, store=store, workers=self.workers, progress=self.progress,
+                               description=f"MD Lx/Ly = {r:g} (N = {cfg.n_particles})")
+            model = DeltaModel(ALPHA, DELTA, cfg.number_density)
+            fields = ensemble_fields(res.datasets)
+            x, y = fields["x"].values, fields["y"].values
+            est = flow_estimates(res.datasets, n0=cfg.number_density, theory_shape=_mode_shape(x, y, lx, ly))
+            theory = two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, W0)
+            numbers = dimensionless_numbers(est["u_kin_cells"], model=model, length=min(lx, ly),
+                                            density_field=fields["n"].values)
+            temps = [float(ds.attrs["temperature"]) for ds in res.datasets]
+            sym = reflection_symmetrize(fields["jx"].values, fields["jy"].values, fields["W"].values)
+            jx, jy = sym if sym is not None else (fields["jx"].values, fields["jy"].values)
+            # for display: the symmetrised momentum density and density smoothed over
+            # 2 cells (periodic) before dividing, so that rarely visited cells do not
+            # dominate the picture with 0/0-like noise
+            from scipy.ndimage import gaussian_filter
+            smooth = lambda f: gaussian_filter(f, 2.0, mode="wrap")  # noqa: E731
+            n_s = smooth(fields["n"].values)
+            ux, uy = smooth(jx) / n_s, smooth(jy) / n_s
+            results[r] = {"config": cfg, "model": model, "fields": fields, "estimates": est, "theory": theory,
+                          "numbers": numbers, "ux": ux, "uy": uy, "events": res.events,
+                          "compute_seconds": res.compute_seconds, "temperature": float(np.mean(temps)),
+                          "temperature_err": float(np.std(temps, ddof=1) / math.sqrt(len(temps)))}
+            mean_fields = fields.assign(ux_display=(("x", "y"), ux), uy_display=(("x", "y"), uy))
+            mean_fields.attrs.update({k: v for k, v in est.items() if isinstance(v, int | float | bool)})
+            write_netcdf(mean_fields, self.out / f"md_fields_Lx{lx:g}_Ly{ly:g}.nc")
+            self.say(f"MD Lx/Ly = {r:g}: u_kin = {est['u_kin_cells']:.3e} +- {est['u_kin_cells_err']:.1e} "
+                     f"(theory {theory:.3e}), along the theory's mode {est['u_kin_mode']:.3e} +- "
+                     f"{est['u_kin_mode_err']:.1e}; {res.computed} new realisations")
+        self._md = {"by_ratio": results, "wall_seconds": time.perf_counter() - t0}
+        return self._md
+
+    # --- figures -------------------------------------------------------------------------
+    def fig1(self) -> dict:
+        md = self.md()
+        rows = md["by_ratio"]
+        ratios = sorted(rows)
+        get = lambda key: [rows[r]["estimates"][key] for r in ratios]  # noqa: E731
+        u_md, u_err = get("u_kin_cells"), get("u_kin_cells_err")
+        theory = [rows[r]["theory"] for r in ratios]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = [u / t if t > 0 else None for u, t in zip(u_md, theory)]
+            ratio_err = [e / t if t > 0 else None for e, t in zip(u_err, theory)]
+        summary = {
+            "aspect_ratios": ratios, "u_kin_md": u_md, "u_kin_md_err": u_err, "u_kin_theory": theory,
+            "ratio_md_over_theory": ratio, "ratio_md_over_theory_err": ratio_err,
+            "u_kin_md_mode": get("u_kin_mode"), "u_kin_md_mode_err": get("u_kin_mode_err"),
+            "u_kin_md_modes_k2": get("u_kin_modes"), "u_kin_md_modes_k2_err": get("u_kin_modes_err"),
+            "u_kin_md_raw": get("u_kin_cells_raw"),
+            "correlation_md_theory": get("correlation"),
+            "reynolds": [rows[r]["numbers"]["reynolds"] for r in ratios],
+            "mach": [rows[r]["numbers"]["mach"] for r in ratios],
+            "knudsen": [rows[r]["numbers"]["knudsen"] for r in ratios],
+            "density_contrast": [rows[r]["numbers"]["density_contrast"] for r in ratios],
+            "temperature_md": [rows[r]["temperature"] for r in ratios],
+            "n_particles": [rows[r]["config"].n_particles for r in ratios],
+            "u_kin_hydro": None,  # hook: the nonlinear-hydrodynamics column (issue "hydro")
+            "realizations": self.preset.realizations, "equilibrate": self.preset.equilibrate,
+            "duration": self.preset.duration, "seed": self.seed, "units": "sigma, sqrt(T_init/m)",
+            "events": int(sum(rows[r]["events"] for r in ratios)),
+            "compute_seconds": float(sum(rows[r]["compute_seconds"] for r in ratios)),
+            "wall_seconds": md["wall_seconds"],
+        }
+        # the theory curve, dense, in the same absolute units
+        curve_r = np.linspace(1.0, 4.0, 61)
+        curve = [two_mode_ukin(r * LY, LY, *self._coefficients(r), W0) for r in curve_r]
+        r4 = rows[4.0]
+        lx = 4.0 * LY
+        x, y = r4["fields"]["x"].values, r4["fields"]["y"].values
+        tx, ty = _theory_flow(x, y, lx, LY, r4["model"])
+        floor = rows[1.0]["estimates"]["u_kin_cells"] + rows[1.0]["estimates"]["u_kin_cells_err"]
+        note = (f"{self.preset.realizations} realisations x {self.preset.duration:.0e} per point; "
+                f"density contrast {summary['density_contrast'][-1]:.1f}, Re {summary['reynolds'][-1]:.1e}, "
+                f"Ma {summary['mach'][-1]:.1e}, Kn {summary['knudsen'][-1]:.2f} at Lx/Ly = 4")
+        from .plotting import plot_fig1
+        figs = _save_both(
+            plot_fig1, ratios, u_md, u_err,
+            (curve_r, curve),
+            (x, y, r4["ux"], r4["uy"], r4["estimates"]["u_kin_cells"], "MD simulations, Lx/Ly = 4, N = 100"),
+            (x, y, tx, ty, r4["theory"], "perturbative theory, Lx/Ly = 4"),
+            stem=self.out / "fig1_ukin_vs_aspect", md_mode=get("u_kin_mode"), md_mode_err=get("u_kin_mode_err"),
+            noise_floor=floor, note=note)
+        write_netcdf(xr.Dataset(
+            {k: ("aspect_ratio", np.asarray(v, dtype=float)) for k, v in summary.items()
+             if isinstance(v, list) and k != "aspect_ratios" and all(e is not None for e in v)},
+            coords={"aspect_ratio": ("aspect_ratio", np.asarray(ratios))},
+            attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "fig1_ukin_vs_aspect.nc")
+        summary["figures"] = figs
+        return summary
+
+    def _coefficients(self, r):
+        model = DeltaModel(ALPHA, DELTA, round(25 * r) / (r * LY * LY))
+        return model.xi, model.gamma, model.eta0
+
+    def figB(self) -> dict:
+        from .plotting import plot_flow_pairs
+        rows = self.md()["by_ratio"]
+        pairs, out = [], {}
+        for r in (1.6, 2.0, 3.0, 4.0):
+            row = rows[r]
+            lx = r * LY
+            x, y = row["fields"]["x"].values, row["fields"]["y"].values
+            tx, ty = _theory_flow(x, y, lx, LY, row["model"])
+            est = row["estimates"]
+            pairs.append(((x, y, row["ux"], row["uy"], est["u_kin_cells"],
+                           f"MD, Lx/Ly = {r:g}, N = {row['config'].n_particles}: u_kin = {est['u_kin_cells']:.2e}"),
+                          (x, y, tx, ty, row["theory"], f"theory Eq. (upart), Lx/Ly = {r:g}: u_kin = {row['theory']:.2e}")))
+            out[f"{r:g}"] = {"correlation": est["correlation"],
+                             "correlation_noise_corrected": est["correlation_noise_corrected"],
+                             "mode_amplitude_ratio": (est["u_kin_mode"] / row["theory"]) if row["theory"] else None}
+        out["figures"] = _save_both(plot_flow_pairs, pairs, stem=self.out / "figB_flows_md_vs_theory",
+                                    suptitle="MD (left, reflection-symmetrised ensemble mean) and perturbative theory (right)")
+        return out
+
+    def figC(self) -> dict:
+        from .plotting import plot_flow_pairs
+        row = self.md()["by_ratio"][1.0]
+        x, y = row["fields"]["x"].values, row["fields"]["y"].values
+        est = row["estimates"]
+        md = (x, y, row["ux"], row["uy"], est["u_kin_cells"], f"MD, square box: u_kin = {est['u_kin_cells']:.2e} "
+              f"+- {est['u_kin_cells_err']:.1e}")
+        theory = (x, y, *_theory_flow(x, y, LY, LY, row["model"]), 0.0, "theory: no flow in the square box")
+        figs = _save_both(plot_flow_pairs, [(md, theory)],
+                          stem=self.out / "figC_flow_square_box",
+                          suptitle="square box: the measured flow is the noise floor")
+        return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
+                "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"], "figures": figs}
+
+    def figA(self) -> dict:
+        from .asymptotics import asymptotes
+        from .plotting import plot_scan
+        from .theory.periodic import scan_xi, two_mode_potential
+        lx = 4.0 * LY
+        xis = np.geomspace(1e-2, 1e4, 49)
+        scan = scan_xi(two_mode_potential((lx, LY), 1.0), (lx, LY), xis, shape=(16, 8))
+        closed = np.array([two_mode_ukin(lx, LY, x, 1.0, 1.0, 1.0) for x in xis])
+        scan["u_kin_closed_form"] = ("xi", closed)
+        lo, hi = asymptotes(xis, scan["u_kin"].values)
+        write_netcdf(scan, self.out / "figA_ukin_vs_xi.nc")
+        figs = _save_both(plot_scan, xis, scan["u_kin"].values, stem=self.out / "figA_ukin_vs_xi", xlabel=r"$\xi$",
+                          closed_form=closed, title="two-mode potential, Lx/Ly = 4 (gamma = eta0 = W0 = 1)")
+        i = int(np.argmax(scan["u_kin"].values))
+        return {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent, "xi_at_max": float(xis[i]),
+                "u_kin_max": float(scan["u_kin"][i]), "figures": figs}
+
+    def _phoresis(self, name: str, fig: str) -> dict:
+        from .asymptotics import asymptotes, local_slopes
+        from .demo import PHORESIS_NOTE
+        from .plotting import plot_scan
+        from .theory.phoresis import active_particle_velocity, janus_velocity
+        fn = janus_velocity if name == "janus" else active_particle_velocity
+        xis = np.geomspace(1e-2, 1e2, 41)
+        speed = np.array([fn(x).speed for x in xis])
+        lo, hi = asymptotes(xis, speed)
+        slopes = local_slopes(xis, speed)
+        i = int(np.argmax(speed))
+        result = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]), "slope_small_xi": lo.exponent,
+                  "slope_large_xi": hi.exponent, "local_slope_at_xi_min": float(slopes[0]),
+                  "local_slope_at_xi_max": float(slopes[-1])}
+        write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
+                                attrs=result), self.out / f"{fig}_phoresis_{name}.nc")
+        result["figures"] = _save_both(plot_scan, xis, speed, stem=self.out / f"{fig}_phoresis_{name}",
+                                       xlabel=r"$\xi/R$", ylabel=r"$|V|$", surface=lambda t, p: 1 + np.cos(t),
+                                       data_label="harmonic expansion", note=PHORESIS_NOTE,
+                                       title=f"{name}: maximum at xi/R = {xis[i]:.3g}")
+        return result
+
+    def fig2(self) -> dict:
+        return self._phoresis("janus", "fig2")
+
+    def figE(self) -> dict:
+        return self._phoresis("active", "figE")
+
+    def kinetics(self) -> dict:
+        from .plotting import plot_kinetics_scan
+        alphas = np.linspace(0.5, 0.99, 25)
+        keys = ("T_st", "a2", "xi", "gamma")
+        table = {k: [] for k in keys}
+        for a in alphas:
+            m = DeltaModel(float(a), DELTA, 0.028)
+            for k, v in zip(keys, (m.steady_temperature, m.a2, m.xi, m.gamma)):
+                table[k].append(v)
+        write_netcdf(xr.Dataset({k: ("alpha", np.asarray(v)) for k, v in table.items()},
+                                coords={"alpha": alphas}, attrs={"delta": DELTA, "density": 0.028}),
+                     self.out / "kinetics_alpha_scan.nc")
+        figs = _save_both(plot_kinetics_scan, alphas, table, stem=self.out / "kinetics_alpha_scan",
+                          title=f"Delta model, Delta = {DELTA}, n = 0.028")
+        return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}
+
+
+def _markdown(summary: dict) -> str:
+    lines = [f"# grainflow reproduce ({summary['preset']} preset, grainflow {summary['grainflow_version']})", ""]
+    f1 = summary.get("fig1")
+    if f1:
+        lines += ["## Fig. 1: u_kin versus Lx/Ly, MD against theory (units sigma, sqrt(T_init/m))", "",
+                  f"{f1['realizations']} realisations x ({f1['equilibrate']:g} transient + {f1['duration']:g} "
+                  f"measured) per aspect ratio; {f1['events']:.3g} events in {f1['wall_seconds']:.0f} s.", "",
+                  "| Lx/Ly | N | u_kin MD | +- | along theory mode | theory | MD/theory | Re | Ma | Kn | density contrast |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
+        for i, r in enumerate(f1["aspect_ratios"]):
+            ratio = f1["ratio_md_over_theory"][i]
+            lines.append(
+                f"| {r:g} | {f1['n_particles'][i]} | {f1['u_kin_md'][i]:.3e} | {f1['u_kin_md_err'][i]:.1e} | "
+                f"{f1['u_kin_md_mode'][i]:.2e} +- {f1['u_kin_md_mode_err'][i]:.1e} | {f1['u_kin_theory'][i]:.3e} | "
+                f"{'-' if ratio is None else f'{ratio:.2f}'} | {f1['reynolds'][i]:.1e} | {f1['mach'][i]:.1e} | "
+                f"{f1['knudsen'][i]:.2f} | {f1['density_contrast'][i]:.2f} |")
+        lines.append("")
+    for key, title in (("figA", "Fig. A: u_kin versus xi"), ("fig2", "Fig. 2: Janus intruder"),
+                       ("figE", "Fig. E: active particle")):
+        f = summary.get(key)
+        if f:
+            lines += [f"## {title}", ""]
+            lines += [f"- {k}: {v:.4g}" for k, v in f.items() if isinstance(v, float)]
+            lines.append("")
+    fb = summary.get("figB")
+    if fb:
+        lines += ["## Fig. B: flow patterns, MD against theory", "",
+                  "| Lx/Ly | correlation | noise-corrected | mode amplitude MD/theory |", "|---|---|---|---|"]
+        for r, v in fb.items():
+            if r == "figures":
+                continue
+            amp = v["mode_amplitude_ratio"]
+            lines.append(f"| {r} | {v['correlation']:.2f} | {v['correlation_noise_corrected']:.2f} | "
+                         f"{'-' if amp is None else f'{amp:.2f}'} |")
+        lines.append("")
+    fc = summary.get("figC")
+    if fc:
+        lines += ["## Fig. C: square box (noise floor)", "",
+                  f"u_kin = {fc['u_kin_md']:.2e} +- {fc['u_kin_md_err']:.1e}; along the rectangular-box mode "
+                  f"{fc['u_kin_md_mode']:.2e} +- {fc['u_kin_md_mode_err']:.1e}", ""]
+    k = summary.get("kinetics")
+    if k:
+        g = k["paper_gas"]
+        lines += ["## Kinetic theory of the simulated gas", "",
+                  ", ".join(f"{key} = {g[key]:.5g}" for key in ("T_st", "a2", "xi", "gamma", "eta0") if key in g), ""]
+    lines += [f"Total wall time {summary['wall_seconds']:.0f} s.", ""]
+    return "\n".join(lines)
+
+
+def reproduce(figure: str = "all", *, preset: str = "quick", out="results", scheduler: str | None = None,
+              workers: int | None = None, seed: int = 1, progress: bool = True) -> dict:
+    """Regenerate `figure` (one of FIGURES, or "all") under `out`; returns the summary
+    (also written to summary.json / summary.md, merged with earlier runs' entries)."""
+    wanted = FIGURES if figure == "all" else (figure,)
+    for f in wanted:
+        if f not in FIGURES:
+            raise GrainflowInputError(f"figure must be one of {', '.join(FIGURES)} or 'all', got {f!r}")
+    t0 = time.perf_counter()
+    job = Reproduction(out, preset, scheduler=scheduler, workers=workers, seed=seed, progress=progress)
+    out = Path(out)
+    summary_path = out / "summary.json"
+    import json
+    summary = {}
+    if summary_path.exists():
+        try:
+            previous = json.loads(summary_path.read_text())
+            if previous.get("preset") == preset:
+                summary = previous  # keep the other figures of the same preset
+        except ValueError:
+            pass
+    try:
+        for f in wanted:
+            job.say(f"[{f}]")
+            summary[f] = getattr(job, f)()
+    finally:
+        job.close()
+    summary.update(preset=preset, preset_description=asdict(PRESETS[preset]), grainflow_version=__version__,
+                   wall_seconds=time.perf_counter() - t0)
+    write_json(summary_path, summary)
+    atomic_write_bytes(out / "summary.md", _markdown(summary).encode())
+    job.say(f"summary written to {summary_path} and {out / 'summary.md'} ({summary['wall_seconds']:.0f} s)")
+    return summary

@@ -1,0 +1,99 @@
+"""Ensembles: seeds from one master seed, the resumable store, executors (process pool,
+threads, a real Dask LocalCluster), refusal to mix parameters, crash safety."""
+
+import concurrent.futures as cf
+import json
+
+import numpy as np
+import pytest
+
+from grainflow.errors import GrainflowInputError
+from grainflow.md import MDConfig, realization_seed, run_ensemble
+from grainflow.md.ensemble import connect
+
+CFG = MDConfig(n_particles=20, lengths=(24.0, 12.0), w0=1.0, block=50.0)
+RUN = dict(seed=7, equilibrate=50.0, duration=300.0, progress=False)
+
+
+def same(a, b):
+    return all(np.array_equal(x[v].values, y[v].values, equal_nan=True)
+               for x, y in zip(a.datasets, b.datasets) for v in ("count_integral", "px_integral", "kinetic_integral"))
+
+
+def test_seeds_are_seedsequence_children():
+    children = np.random.SeedSequence(7).spawn(5)
+    for k, child in enumerate(children):
+        assert realization_seed(7, k) == int(child.generate_state(1, dtype=np.uint64)[0])
+    assert len({realization_seed(7, k) for k in range(100)}) == 100
+
+
+def test_store_resumes_extends_and_refuses_to_mix(tmp_path):
+    store = tmp_path / "ens"
+    first = run_ensemble(CFG, 3, store=store, workers=2, **RUN)
+    assert first.computed == 3 and first.realizations == 3
+    manifest = json.loads((store / "manifest.json").read_text())
+    assert sorted(manifest["finished"]) == ["0", "1", "2"]
+    assert len(list(store.glob("realization_*.nc"))) == 3
+    again = run_ensemble(CFG, 3, store=store, **RUN)
+    assert again.computed == 0 and same(first, again)  # merging from the store is exact
+    more = run_ensemble(CFG, 3, store=store, add=2, workers=2, **RUN)
+    assert more.computed == 2 and more.realizations == 5
+    fresh = run_ensemble(CFG, 5, executor=cf.ThreadPoolExecutor(2), **RUN)
+    assert same(more, fresh)  # realisation k is the same however it was scheduled
+    # distinct realisations really differ
+    assert not np.array_equal(fresh.datasets[0]["count_integral"].values, fresh.datasets[1]["count_integral"].values)
+    with pytest.raises(GrainflowInputError, match=r"differs: duration \(store: 300.0, requested: 400.0\)"):
+        run_ensemble(CFG, 3, store=store, **{**RUN, "duration": 400.0})
+    other = MDConfig(n_particles=20, lengths=(24.0, 12.0), w0=1.5, block=50.0)
+    with pytest.raises(GrainflowInputError, match=r"potential's cell values; w0 \(store: 1.0, requested: 1.5\)"):
+        run_ensemble(other, 3, store=store, **RUN)
+
+
+def test_an_interrupted_ensemble_loses_only_work_in_flight(tmp_path):
+    store = tmp_path / "ens"
+
+    def stop_after_first(k, ds):
+        raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_ensemble(CFG, 4, store=store, executor=cf.ThreadPoolExecutor(1), on_result=stop_after_first, **RUN)
+    manifest = json.loads((store / "manifest.json").read_text())
+    assert len(manifest["finished"]) == 1
+    resumed = run_ensemble(CFG, 4, store=store, workers=2, **RUN)
+    assert resumed.computed == 3
+    assert same(resumed, run_ensemble(CFG, 4, executor=cf.ThreadPoolExecutor(2), **RUN))
+
+
+def test_dask_local_cluster_gives_the_same_ensemble(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster:
+        with connect(cluster.scheduler_address) as client:
+            assert len(client.scheduler_info()["workers"]) == 2
+            res = run_ensemble(CFG, 4, executor=client.get_executor(), store=tmp_path / "dask", **RUN)
+    assert res.computed == 4
+    assert same(res, run_ensemble(CFG, 4, executor=cf.ThreadPoolExecutor(2), **RUN))
+
+
+def test_unreachable_scheduler_is_a_clear_error():
+    with pytest.raises(GrainflowInputError, match="cannot reach the Dask scheduler"):
+        connect("tcp://127.0.0.1:9", timeout=1.0)
+
+
+@pytest.mark.parametrize("kwargs, needle", [
+    (dict(realizations=-1), "realizations"),
+    (dict(realizations=2, duration=0.0), "duration"),
+    (dict(realizations=2, equilibrate=-1.0), "equilibrate"),
+    (dict(realizations=2, seed=-3), "seed"),
+])
+def test_bad_ensemble_input(kwargs, needle):
+    args = {**RUN, **kwargs}
+    realizations = args.pop("realizations")
+    with pytest.raises(GrainflowInputError, match=needle):
+        run_ensemble(CFG, realizations, **args)
+
+
+def test_config_density_must_match_n_and_box():
+    MDConfig(n_particles=100, lengths=(120.0, 30.0), density=100 / 3600)
+    with pytest.raises(GrainflowInputError, match="density 0.05 .* needs about 180"):
+        MDConfig(n_particles=100, lengths=(120.0, 30.0), density=0.05)

@@ -1,0 +1,56 @@
+"""`grainflow reproduce` end to end on the seconds-long `smoke` preset: the summary's
+contract (keys, equal-length lists), PNG + PDF + NetCDF, resuming from the stores."""
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from grainflow.cli import app
+from grainflow.errors import GrainflowInputError
+from grainflow.reproduce import ASPECT_RATIOS, reproduce
+
+FIG1_LISTS = ("aspect_ratios", "u_kin_md", "u_kin_md_err", "u_kin_theory", "reynolds", "mach", "knudsen",
+              "density_contrast")
+
+
+def test_fig1_and_figC_smoke(tmp_path):
+    out = tmp_path / "res"
+    summary = reproduce("fig1", preset="smoke", out=out, progress=False)
+    f1 = summary["fig1"]
+    assert all(len(f1[k]) == len(ASPECT_RATIOS) for k in FIG1_LISTS)
+    assert f1["aspect_ratios"] == sorted(ASPECT_RATIOS)
+    assert f1["events"] > 0 and f1["wall_seconds"] > 0
+    # theory in absolute units: zero in the square box, growing with Lx/Ly
+    assert f1["u_kin_theory"][0] == 0.0
+    assert all(a < b for a, b in zip(f1["u_kin_theory"][1:], f1["u_kin_theory"][2:]))
+    assert all(e > 0 for e in f1["u_kin_md_err"])
+    assert all(0.9 < T < 1.1 for T in f1["temperature_md"])  # the driven gas at T ~ T_init
+    for ext in (".png", ".pdf"):
+        assert (out / f"fig1_ukin_vs_aspect{ext}").stat().st_size > 1000
+    assert (out / "fig1_ukin_vs_aspect.nc").exists()
+    on_disk = json.loads((out / "summary.json").read_text())
+    assert on_disk["fig1"]["u_kin_md"] == f1["u_kin_md"]
+    assert "Fig. 1" in (out / "summary.md").read_text()
+    # a second figure reuses the stored ensembles (nothing is simulated again) and the
+    # summary keeps fig1
+    again = reproduce("figC", preset="smoke", out=out, progress=False)
+    assert again["fig1"]["u_kin_md"] == f1["u_kin_md"]
+    assert again["figC"]["u_kin_md"] == pytest.approx(f1["u_kin_md"][0])
+    assert (out / "figC_flow_square_box.pdf").exists()
+
+
+def test_reproduce_cli_and_bad_input(tmp_path):
+    runner = CliRunner()
+    result = runner.invoke(app, ["reproduce", "figA", "--preset", "smoke", "--out", str(tmp_path), "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.stdout)
+    assert d["figA"]["slope_small_xi"] == pytest.approx(2.0, abs=0.01)
+    assert d["figA"]["slope_large_xi"] == pytest.approx(-2.0, abs=0.01)
+    result = runner.invoke(app, ["reproduce", "fig9"])
+    assert result.exit_code == 2
+    with pytest.raises(GrainflowInputError, match="preset"):
+        reproduce("fig1", preset="fast", out=tmp_path, progress=False)
+    result = runner.invoke(app, ["reproduce", "fig1", "--preset", "smoke", "--out", str(tmp_path),
+                                 "--scheduler", "tcp://127.0.0.1:9"])
+    assert result.exit_code == 2 and "cannot reach the Dask scheduler" in result.output
