@@ -89,6 +89,23 @@ def plot_flow_pairs(pairs, path, *, suptitle: str = "") -> Path:
     return _save(fig, path)
 
 
+def plot_flow_and_density(flow, density, path, *, suptitle: str = "") -> Path:
+    """A flow panel (x, y, ux, uy, u_kin, title) beside the density (x, y, n, title), log colour."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    flow_panel(axes[0], *flow[:5], title=flow[5])
+    x, y, n, title = density
+    xs, ys, n_c, _ = _centred(np.asarray(x), np.asarray(y), np.asarray(n), np.asarray(n), True)
+    mesh = axes[1].pcolormesh(xs, ys, np.log10(np.clip(n_c, 1e-6, None)).T, shading="nearest", cmap="magma")
+    axes[1].set_aspect("equal")
+    axes[1].set_title(title, fontsize=9)
+    axes[1].set_xlabel("x / sigma (well centred)")
+    fig.colorbar(mesh, ax=axes[1], label=r"$\log_{10} n\sigma^2$", shrink=0.8)
+    if suptitle:
+        fig.suptitle(suptitle)
+    fig.tight_layout()
+    return _save(fig, path)
+
+
 def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *, md_mode=None,
               md_mode_err=None, noise_floor=None, note: str = "") -> Path:
     """The paper's Fig. 1: u_kin versus Lx/Ly (MD with error bars, theory in the same
@@ -103,7 +120,7 @@ def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *,
     r, u = theory_curve
     ax.plot(r, u, "-", label="perturbative theory, Eq. (ukinpart), kinetic-theory coefficients")
     if noise_floor is not None:
-        ax.axhspan(0, noise_floor, color="0.85", label="square-box noise floor (MD)")
+        ax.axhspan(0, noise_floor, color="0.85", label="MD square box (no O(W^2) flow by symmetry)")
     ax.set_xlabel(r"$L_x/L_y$")
     ax.set_ylabel(r"$u_\mathrm{kin}\ /\ \sqrt{T_\mathrm{init}/m}$")
     ax.legend(fontsize=8, loc="upper left")

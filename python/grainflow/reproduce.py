@@ -6,7 +6,7 @@ Figures (PNG and PDF), data (NetCDF) and `summary.json` + `summary.md` under `ou
   same absolute units (kinetic-theory xi, gamma, eta0 of the simulated gas), and the
   MD flow beside the theory's for Lx/Ly = 4;
 - figB: MD against theory flows for Lx/Ly = 1.6, 2, 3, 4; figC: the MD flow in the
-  square box (no convection by symmetry: the noise floor);
+  square box (no flow at O(W^2) by symmetry; what MD measures there is higher order);
 - figA: u_kin versus xi for the two-mode potential with its asymptotic slopes;
 - fig2, figE: self-phoretic speed of the Janus intruder and of the active particle;
 - kinetics: the Delta model's steady state and transport coefficients versus alpha.
@@ -204,7 +204,7 @@ class Reproduction:
         return summary
 
     def _coefficients(self, r):
-        model = DeltaModel(ALPHA, DELTA, round(25 * r) / (r * LY * LY))
+        model = DeltaModel(ALPHA, DELTA, 25 / LY**2)  # the nominal density: a smooth curve
         return model.xi, model.gamma, model.eta0
 
     def figB(self) -> dict:
@@ -228,18 +228,33 @@ class Reproduction:
         return out
 
     def figC(self) -> dict:
-        from .plotting import plot_flow_pairs
+        from .plotting import plot_flow_and_density
         row = self.md()["by_ratio"][1.0]
-        x, y = row["fields"]["x"].values, row["fields"]["y"].values
+        fields = row["fields"]
+        x, y = fields["x"].values, fields["y"].values
         est = row["estimates"]
-        md = (x, y, row["ux"], row["uy"], est["u_kin_cells"], f"MD, square box: u_kin = {est['u_kin_cells']:.2e} "
-              f"+- {est['u_kin_cells_err']:.1e}")
-        theory = (x, y, *_theory_flow(x, y, LY, LY, row["model"]), 0.0, "theory: no flow in the square box")
-        figs = _save_both(plot_flow_pairs, [(md, theory)],
-                          stem=self.out / "figC_flow_square_box",
-                          suptitle="square box: the measured flow is the noise floor")
+        # Is the square-box flow noise or a flow with the square's full symmetry (which
+        # the theory allows beyond O(W^2))? Correlate the mean flow with its image under
+        # the diagonal reflection x <-> y: noise gives ~0, a D4-symmetric flow +1.
+        jx, jy = fields["jx"].values, fields["jy"].values
+        num = float(np.sum(jx * jy.T + jy * jx.T))
+        power = float(np.sum(jx**2 + jy**2))
+        noise = float(np.sum(fields["jx_err"].values ** 2 + fields["jy_err"].values ** 2))
+        diag = num / power if power > 0 else float("nan")
+        # the mirror image of the noise is uncorrelated noise: remove its power from the norm
+        diag_corrected = num / (power - noise) if power > noise else float("nan")
+        flow = (x, y, row["ux"], row["uy"], est["u_kin_cells"],
+                f"MD flow: u_kin = {est['u_kin_cells']:.2e} +- {est['u_kin_cells_err']:.1e}, along the "
+                f"rectangular mode {est['u_kin_mode']:.1e} +- {est['u_kin_mode_err']:.1e}")
+        dens = (x, y, fields["n"].values, f"MD density (contrast {row['numbers']['density_contrast']:.1f})")
+        figs = _save_both(plot_flow_and_density, flow, dens, stem=self.out / "figC_flow_square_box",
+                          suptitle=f"square box Lx = Ly = 30, N = 25: no O(W^2) flow; correlation of the flow "
+                                   f"with its diagonal mirror image {diag:+.2f} ({diag_corrected:+.2f} without "
+                                   "the noise power)")
         return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
-                "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"], "figures": figs}
+                "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"],
+                "diagonal_mirror_correlation": diag, "diagonal_mirror_correlation_noise_corrected": diag_corrected,
+                "figures": figs}
 
     def figA(self) -> dict:
         from .asymptotics import asymptotes
@@ -340,9 +355,10 @@ def _markdown(summary: dict) -> str:
         lines.append("")
     fc = summary.get("figC")
     if fc:
-        lines += ["## Fig. C: square box (noise floor)", "",
+        lines += ["## Fig. C: square box", "",
                   f"u_kin = {fc['u_kin_md']:.2e} +- {fc['u_kin_md_err']:.1e}; along the rectangular-box mode "
-                  f"{fc['u_kin_md_mode']:.2e} +- {fc['u_kin_md_mode_err']:.1e}", ""]
+                  f"{fc['u_kin_md_mode']:.2e} +- {fc['u_kin_md_mode_err']:.1e}; correlation with its diagonal "
+                  f"mirror image {fc['diagonal_mirror_correlation']:+.2f}", ""]
     k = summary.get("kinetics")
     if k:
         g = k["paper_gas"]
