@@ -34,6 +34,9 @@ app = typer.Typer(
 periodic_app = typer.Typer(help="Perturbative flow on a periodic box (Supplemental Material, bounded domain).",
                            invoke_without_command=True)
 app.add_typer(periodic_app, name="periodic")
+hydro_app = typer.Typer(help="Nonlinear granular hydrodynamics to steady state (Eqs. contfull-Gfull).",
+                        invoke_without_command=True)
+app.add_typer(hydro_app, name="hydro")
 md_app = typer.Typer(help="Event-driven molecular dynamics (Rust engine).", no_args_is_help=True)
 app.add_typer(md_app, name="md")
 phoresis_app = typer.Typer(help="Self-phoresis of a spherical intruder (Supplemental Material, Self-phoresis).",
@@ -538,6 +541,139 @@ def md_run(
         return result
 
     _emit(_run(work), as_json, "MD run")
+
+
+def _hydro_numbers(ds, model, ly):
+    from .analysis import dimensionless_numbers
+    u = ds.attrs["u_kin"]
+    d = dimensionless_numbers(u, model=model, length=ly, density_field=ds["n"].values)
+    return {"u_kin": u, "density_contrast": d["density_contrast"], "reynolds": d["reynolds"], "mach": d["mach"],
+            "knudsen": d["knudsen"], "residual": ds.attrs["final_residual"], "steps": ds.attrs["steps"],
+            "converged": bool(ds.attrs["converged"]), "wall_seconds": ds.attrs["wall_seconds"]}
+
+
+@hydro_app.callback()
+def hydro(
+    ctx: typer.Context,
+    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)")] = 120.0,
+    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)")] = 30.0,
+    nx: NX = 64,
+    ny: NY = 16,
+    alpha: Annotated[float, typer.Option(help="restitution (Delta model)")] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model kick")] = 0.1643,
+    density: Annotated[float, typer.Option(help="mean number density n0")] = 0.028,
+    w0: Annotated[float, typer.Option(help="two-mode potential amplitude W0 (Eq. Wpart)")] = 2.0,
+    tol: Annotated[float, typer.Option(help="stop when the scaled max |d/dt| of every field is below this")] = 1e-8,
+    t_max: Annotated[Optional[float], typer.Option(help="give up after this much (pseudo-)time")] = None,
+    method: Annotated[str, typer.Option(help="newton (march, then Newton-Krylov) or march")] = "newton",
+    checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint of the march (atomic; resumed if present)")] = None,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """Steady state of the full hydrodynamic equations for the two-mode potential;
+    prints u_kin (and the perturbative value), density contrast, Re, Ma, residual, steps, wall time."""
+    if ctx.invoked_subcommand is not None:
+        return
+    from .hydro import SolverError, steady_state
+    from .kinetics import DeltaModel
+    from .theory.periodic import two_mode_potential, two_mode_ukin
+
+    def work():
+        model = DeltaModel(alpha, delta, density)
+        try:
+            ds = steady_state(two_mode_potential((lx, ly), w0), (lx, ly), model, n0=density, shape=(nx, ny),
+                              tol=tol, t_max=t_max, method=method, checkpoint=checkpoint, progress=not as_json)
+            failure = None
+        except SolverError as exc:
+            ds, failure = exc.result, str(exc)
+        result = _hydro_numbers(ds, model, ly)
+        result["u_kin_perturbative"] = two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, w0)
+        ds.attrs.update(W0=w0, alpha=alpha, delta=delta, u_kin_perturbative=result["u_kin_perturbative"])
+        if out is not None:
+            from .io import write_netcdf
+            write_netcdf(ds, out)
+            result["out"] = str(out)
+        if plot is not None:
+            from .plotting import plot_flow
+            plot_flow(ds, plot, title=f"nonlinear hydrodynamics, Lx/Ly = {lx / ly:.2f}, W0 = {w0:g}, "
+                                      f"u_kin = {ds.attrs['u_kin']:.3g}")
+            result["plot"] = str(plot)
+        if failure is not None:
+            result["error"] = failure
+        return result
+
+    result = _run(work)
+    _emit(result, as_json, "nonlinear hydrodynamics")
+    if "error" in result:
+        if not as_json:
+            console.print(f"[bold red]error:[/] {result['error']}", soft_wrap=True)
+        raise typer.Exit(code=1)
+
+
+@hydro_app.command("scan")
+def hydro_scan(
+    w0: Annotated[str, typer.Option("--w0", help="START:STOP:POINTS (log-spaced)")] = "0.05:2:12",
+    lx: Annotated[float, typer.Option("--lx")] = 120.0,
+    ly: Annotated[float, typer.Option("--ly")] = 30.0,
+    nx: NX = 32,
+    ny: NY = 8,
+    alpha: Annotated[float, typer.Option()] = 0.85,
+    delta: Annotated[float, typer.Option()] = 0.1643,
+    density: Annotated[float, typer.Option()] = 0.028,
+    tol: Annotated[float, typer.Option()] = 1e-10,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """u_kin versus W0, perturbative (Eq. ukinpart) and nonlinear side by side."""
+    from .hydro import SolverError, steady_state
+    from .kinetics import DeltaModel
+    from .theory.periodic import two_mode_potential, two_mode_ukin
+
+    def work():
+        try:
+            a, b, k = w0.split(":")
+            values = np.geomspace(float(a), float(b), int(k))
+        except ValueError:
+            raise GrainflowInputError(f"--w0 must be START:STOP:POINTS with 0 < START < STOP, got {w0!r}") from None
+        model = DeltaModel(alpha, delta, density)
+        nonlinear, perturbative, converged = [], [], []
+        previous = None
+        from rich.progress import track
+        for v in track(values, description="hydro scan", disable=as_json):
+            try:
+                ds = steady_state(two_mode_potential((lx, ly), v), (lx, ly), model, n0=density, shape=(nx, ny),
+                                  tol=tol)
+                converged.append(True)
+            except SolverError as exc:
+                ds = exc.result
+                converged.append(False)
+            previous = ds
+            nonlinear.append(ds.attrs["u_kin"])
+            perturbative.append(two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, v))
+        del previous
+        import xarray as xr
+        scan = xr.Dataset({"u_kin_nonlinear": ("W0", np.asarray(nonlinear)),
+                           "u_kin_perturbative": ("W0", np.asarray(perturbative)),
+                           "converged": ("W0", np.asarray(converged, dtype=int))},
+                          coords={"W0": values}, attrs={"lengths": [lx, ly], "shape": [nx, ny], "alpha": alpha,
+                                                        "delta": delta, "density": density})
+        result = {"W0": values.tolist(), "u_kin_nonlinear": nonlinear, "u_kin_perturbative": perturbative,
+                  "ratio": [a / b for a, b in zip(nonlinear, perturbative)], "converged": converged}
+        if out is not None:
+            from .io import write_netcdf
+            write_netcdf(scan, out)
+            result["out"] = str(out)
+        if plot is not None:
+            from .plotting import plot_scan
+            plot_scan(values, np.asarray(nonlinear), plot, xlabel=r"$W_0$", closed_form=np.asarray(perturbative),
+                      fit_asymptotes=False, data_label="nonlinear hydrodynamics",
+                      title=f"Lx/Ly = {lx / ly:.2f}: perturbative (line) vs nonlinear (points)")
+            result["plot"] = str(plot)
+        return result
+
+    _emit(_run(work), as_json, "hydro scan")
 
 
 @md_app.command("ensemble")

@@ -1,0 +1,158 @@
+"""Nonlinear hydrodynamics (grainflow.hydro): the transport model linearises to the
+kinetic theory's reference state, conservation laws, the elastic (barometric) limit,
+the weak-potential limit against the perturbative theory, grid convergence, failures."""
+
+import math
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from grainflow.errors import GrainflowInputError
+from grainflow.hydro import DeltaTransport, SolverError, _Solver, _State, initial_state, steady_state
+from grainflow.grids import sample_potential
+from grainflow.kinetics import DeltaModel
+from grainflow.theory.periodic import two_mode_potential, two_mode_ukin
+
+MODEL = DeltaModel(0.85, 0.1643, 0.028)
+BOX = (120.0, 30.0)
+
+
+def test_local_transport_linearises_to_the_reference_state():
+    tm, ref = DeltaTransport(MODEL), MODEL.reference_state()
+    n0, T0, h = ref.n0, ref.T0, 1e-6
+    d = lambda f, dn, dT: (f(n0 + dn * n0 * h, T0 + dT * T0 * h) - f(n0 - dn * n0 * h, T0 - dT * T0 * h)) / (2 * h)  # noqa: E731
+    assert d(tm.p, 1, 0) / n0 == pytest.approx(ref.p_n, rel=1e-8)
+    assert d(tm.p, 0, 1) / T0 == pytest.approx(ref.p_T, rel=1e-8)
+    assert d(tm.G, 0, 1) / T0 == pytest.approx(ref.G_T, rel=1e-6)
+    assert abs(d(tm.G, 1, 0) / n0) < 1e-12  # G_n = 0: G is proportional to n and vanishes at T0
+    assert tm.G(n0, T0) == pytest.approx(0.0, abs=1e-14)
+    for name, value in (("eta", ref.eta0), ("kappa", ref.kappa0), ("mu", ref.mu0)):
+        assert getattr(tm, name)(n0, T0) == pytest.approx(value, rel=1e-12), name
+    # the local G_T* equals the closed form at T0 (zeta* = 0 there)
+    assert tm.G_T_star(T0) * MODEL._rate(n0, T0) == pytest.approx(MODEL.G_T, rel=1e-12)
+    # vectorised over arrays
+    n = np.full((3, 2), n0)
+    assert tm.mu(n, np.full((3, 2), T0)).shape == (3, 2)
+
+
+def test_one_step_conserves_mass_and_changes_momentum_by_the_force():
+    rng = np.random.default_rng(3)
+    shape = (16, 8)
+    W = sample_potential(lambda x, y: 0.3 * np.cos(2 * np.pi * x / BOX[0] + 0.4) * np.sin(2 * np.pi * y / BOX[1])
+                         + 0.2 * np.sin(4 * np.pi * x / BOX[0]), BOX, shape)
+    solver = _Solver(W, BOX, MODEL, shape)
+    st = initial_state(W, solver.tm, 0.028, MODEL.steady_temperature)
+    st = _State(*(solver.sp.project(f) for f in (st.n * (1 + 0.05 * rng.standard_normal(shape)),
+                                                  0.01 * rng.standard_normal(shape), 0.01 * rng.standard_normal(shape),
+                                                  st.T * (1 + 0.02 * rng.standard_normal(shape)))))
+    rates, coeffs, extras = solver.rhs(st)
+    dt = 0.3
+    new = solver.step(st, dt, extras["explicit"], coeffs, 1e-13)
+    assert new.n.sum() == pytest.approx(st.n.sum(), rel=1e-14)
+    # total momentum changes by dt x (-sum n grad W) exactly: the fluxes are divergences
+    force = [-float(np.sum(solver.sp.to_fine(solver.sp.fwd(st.n)) * g)) * st.n.size / g.size
+             for g in (solver.dWx_f, solver.dWy_f)]
+    for j_new, j_old, f in ((new.jx, st.jx, force[0]), (new.jy, st.jy, force[1])):
+        assert j_new.sum() - j_old.sum() == pytest.approx(dt * f, rel=1e-9, abs=1e-15)
+
+
+class ElasticGas:
+    """An elastic gas: no energy source (G = 0), no mu term: it must come to rest in the
+    isothermal barometric profile, for any W."""
+    mass = 1.0
+
+    @staticmethod
+    def p(n, T):
+        return n * T
+
+    @staticmethod
+    def G(n, T):
+        return 0.0 * n
+
+    @staticmethod
+    def eta(n, T):
+        return 0.3 * np.sqrt(T) + 0 * n
+
+    @staticmethod
+    def kappa(n, T):
+        return 1.0 * np.sqrt(T) + 0 * n
+
+    @staticmethod
+    def mu(n, T):
+        return 0.0 * n
+
+
+def test_elastic_limit_is_the_barometric_profile_at_rest():
+    # a potential whose Boltzmann factor exp(-W/T) the grid resolves to round-off
+    # (a coarser grid drops its Nyquist modes, and the discrete static balance then
+    # leaves a spurious flow of the size of the dropped modes)
+    box, shape = (40.0, 20.0), (32, 16)
+    W = lambda x, y: 0.3 * np.cos(2 * np.pi * x / 40) * (1 + 0.5 * np.sin(2 * np.pi * y / 20)) + 0.2 * np.sin(2 * np.pi * y / 20)  # noqa: E731
+    x = np.arange(shape[0]) * box[0] / shape[0]
+    y = np.arange(shape[1]) * box[1] / shape[1]
+    dims = ("x", "y")
+    start = xr.Dataset({"n": (dims, np.full(shape, 0.05)), "ux": (dims, np.zeros(shape)),
+                        "uy": (dims, np.zeros(shape)), "T": (dims, np.full(shape, 1.0))},
+                       coords={"x": x, "y": y})
+    # marching: with G = 0 every temperature level is steady (energy is conserved), a
+    # neutral direction that Newton does not like
+    ds = steady_state(W, box, ElasticGas(), n0=0.05, shape=shape, tol=1e-10, initial=start, method="march")
+    assert ds.attrs["converged"] == 1
+    assert np.abs(ds["ux"]).max() < 1e-8 and np.abs(ds["uy"]).max() < 1e-8
+    T = ds["T"].values
+    assert T.max() - T.min() < 1e-8
+    Wv = sample_potential(W, box, shape)
+    ratio = ds["n"].values / np.exp(-Wv / T.mean())
+    assert ratio.max() / ratio.min() - 1 < 1e-7
+    assert ds["n"].values.mean() == pytest.approx(0.05, rel=1e-13)  # mass conserved
+
+
+def test_weak_potential_approaches_the_perturbative_flow_with_an_order_w0_squared_correction():
+    w0s = np.array([0.05, 0.1, 0.2])
+    gaps = []
+    for w0 in w0s:
+        ds = steady_state(two_mode_potential(BOX, w0), BOX, MODEL, n0=0.028, shape=(32, 8), tol=1e-12)
+        pert = two_mode_ukin(*BOX, MODEL.xi, MODEL.gamma, MODEL.eta0, w0)
+        gaps.append(1 - ds.attrs["u_kin"] / pert)
+    slope = np.polyfit(np.log(w0s), np.log(gaps), 1)[0]
+    assert slope == pytest.approx(2.0, abs=0.1)
+    assert gaps[0] < 1.5e-3  # measured 9.4e-4 at W0 = 0.05
+
+
+def test_too_symmetric_square_box_flow_vanishes_faster_than_w0_squared():
+    w0s = np.array([0.1, 0.2])
+    u = [steady_state(two_mode_potential((30.0, 30.0), w), (30.0, 30.0), MODEL, n0=0.028, shape=(16, 16),
+                      tol=1e-13).attrs["u_kin"] for w in w0s]
+    slope = math.log(u[1] / u[0]) / math.log(2)
+    assert slope > 2.5  # measured 2.93
+    assert u[0] < 1e-2 * two_mode_ukin(*BOX, MODEL.xi, MODEL.gamma, MODEL.eta0, 0.1)
+
+
+def test_grid_convergence():
+    W = two_mode_potential(BOX, 0.5)
+    a = steady_state(W, BOX, MODEL, n0=0.028, shape=(32, 16), tol=1e-11).attrs["u_kin"]
+    b = steady_state(W, BOX, MODEL, n0=0.028, shape=(64, 32), tol=1e-11).attrs["u_kin"]
+    assert abs(b / a - 1) < 1e-4  # measured 4e-8
+
+
+def test_failures_keep_the_last_state_and_the_history(tmp_path):
+    W = two_mode_potential(BOX, 0.3)
+    ckpt = tmp_path / "hydro.npz"
+    with pytest.raises(SolverError, match="no steady state within t_max") as info:
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), t_max=5.0, method="march", checkpoint=ckpt,
+                     checkpoint_every=0.0)
+    res = info.value.result
+    assert res is not None and res.attrs["converged"] == 0 and res["residual"].size > 3
+    assert ckpt.exists()
+    # resuming from the checkpoint continues the march (time does not restart at 0)
+    with pytest.raises(SolverError) as again:
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), t_max=8.0, method="march", checkpoint=ckpt)
+    assert again.value.result.attrs["time"] == pytest.approx(8.0)
+    assert again.value.result["residual"].size > res["residual"].size
+    with pytest.raises(SolverError, match="left the physical domain|NaN"):
+        steady_state(two_mode_potential(BOX, 2.0), BOX, MODEL, n0=0.028, shape=(16, 8), cfl=20.0, method="march")
+    with pytest.raises(GrainflowInputError, match="shape"):
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(15, 8))
+    with pytest.raises(GrainflowInputError, match="callable p"):
+        steady_state(W, BOX, object(), n0=0.028, shape=(16, 8))
