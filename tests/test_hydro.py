@@ -156,3 +156,28 @@ def test_failures_keep_the_last_state_and_the_history(tmp_path):
         steady_state(W, BOX, MODEL, n0=0.028, shape=(15, 8))
     with pytest.raises(GrainflowInputError, match="callable p"):
         steady_state(W, BOX, object(), n0=0.028, shape=(16, 8))
+
+
+def test_hydro_cli(tmp_path):
+    import json
+
+    from typer.testing import CliRunner
+
+    from grainflow.cli import app
+    runner = CliRunner()
+    out = tmp_path / "steady.nc"
+    r = runner.invoke(app, ["hydro", "--w0", "0.3", "--nx", "16", "--ny", "8", "--out", str(out),
+                            "--plot", str(tmp_path / "flow.png"), "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert {"u_kin", "density_contrast", "reynolds", "mach", "residual", "steps", "wall_seconds"} <= d.keys()
+    assert d["converged"] and d["u_kin"] == pytest.approx(d["u_kin_perturbative"], rel=0.05)
+    ds = xr.open_dataset(out)
+    assert {"n", "ux", "uy", "T", "p", "qx", "qy", "vorticity", "residual"} <= set(ds.variables)
+    ds.close()
+    r = runner.invoke(app, ["hydro", "scan", "--w0", "0.05:0.2:3", "--nx", "16", "--ny", "8", "--json"])
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert len(d["u_kin_nonlinear"]) == 3 and all(0.9 < x < 1.0 for x in d["ratio"])
+    r = runner.invoke(app, ["hydro", "scan", "--w0", "bad"])
+    assert r.exit_code == 2 and "START:STOP:POINTS" in r.output

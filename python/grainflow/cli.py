@@ -748,6 +748,7 @@ def reproduce(
     scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address for the MD ensembles")] = None,
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)")] = None,
     seed: Annotated[int, typer.Option(help="master seed of the MD ensembles")] = 1,
+    hydro: Annotated[bool, typer.Option("--hydro", help="add the nonlinear-hydrodynamics column to fig1")] = False,
     as_json: JSON = False,
 ):
     """Regenerate the paper's figures (PNG, PDF), their data (NetCDF) and summary.json / summary.md."""
@@ -755,7 +756,7 @@ def reproduce(
 
     def work():
         summary = run(figure.value, preset=preset.value, out=out, scheduler=scheduler, workers=workers, seed=seed,
-                      progress=not as_json)
+                      progress=not as_json, hydro=hydro)
         keep = (figure.value,) if figure.value != "all" else tuple(k for k in summary if k.startswith("fig")
                                                                   or k == "kinetics")
         return {"out": str(out), "preset": preset.value, "wall_seconds": summary["wall_seconds"],

@@ -51,30 +51,39 @@ PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi
                  "delta mu (active): only the surface-layer xi^3 term remains")
 
 
-def _phoresis_figures(out: Path, say) -> dict:
-    """Figs. 2 and E: |V| versus xi/R for the Janus intruder and the active particle."""
+def phoresis_scan(name: str, out: Path, stem: str, *, formats=(".png",)) -> dict:
+    """|V| versus xi/R for the Janus intruder (Fig. 2) or the active particle (Fig. E):
+    data (NetCDF), figure(s), maximum and fitted asymptotic slopes."""
     import xarray as xr
 
     from .asymptotics import local_slopes
     from .theory.phoresis import active_particle_velocity, janus_velocity
 
+    fn = {"janus": janus_velocity, "active": active_particle_velocity}[name]
     xis = np.geomspace(1e-2, 1e2, 41)
+    speed = np.array([fn(x).speed for x in xis])
+    lo, hi = asymptotes(xis, speed)
+    slopes = local_slopes(xis, speed)
+    i = int(np.argmax(speed))
+    result = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
+              "slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent,
+              "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
+    write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
+                            attrs=result), out / f"{stem}.nc")
+    result["figures"] = [str(plot_scan(xis, speed, out / f"{stem}{ext}", xlabel=r"$\xi/R$", ylabel=r"$|V|$",
+                                       surface=lambda t, p: 1 + np.cos(t), data_label="harmonic expansion",
+                                       title=f"{name}: maximum at xi/R = {xis[i]:.3g}", note=PHORESIS_NOTE))
+                         for ext in formats]
+    return result
+
+
+def _phoresis_figures(out: Path, say) -> dict:
+    """Figs. 2 and E: |V| versus xi/R for the Janus intruder and the active particle."""
     result = {}
-    for name, fn, fig in (("janus", janus_velocity, "fig2"), ("active", active_particle_velocity, "figE")):
-        speed = np.array([fn(x).speed for x in xis])
-        lo, hi = asymptotes(xis, speed)
-        slopes = local_slopes(xis, speed)
-        i = int(np.argmax(speed))
-        result[name] = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
-                        "slope_first_decade": lo.exponent, "slope_last_decade": hi.exponent,
-                        "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
-        write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
-                                attrs=result[name]), out / f"{fig}_phoresis_{name}.nc")
-        plot_scan(xis, speed, out / f"{fig}_phoresis_{name}.png", xlabel=r"$\xi/R$", ylabel=r"$|V|$",
-                  surface=lambda t, p: 1 + np.cos(t), data_label="harmonic expansion",
-                  title=f"{name}: maximum at xi/R = {xis[i]:.3g}", note=PHORESIS_NOTE)
-        say(f"phoresis {name}: max |V| = {speed[i]:.4g} at xi/R = {xis[i]:.3g}; "
-            f"local slopes {slopes[0]:+.2f} (xi/R = 0.01), {slopes[-1]:+.2f} (xi/R = 100)")
+    for name, fig in (("janus", "fig2"), ("active", "figE")):
+        r = result[name] = phoresis_scan(name, out, f"{fig}_phoresis_{name}")
+        say(f"phoresis {name}: max |V| = {r['speed_max']:.4g} at xi/R = {r['xi_at_max']:.3g}; local slopes "
+            f"{r['local_slope_at_xi_min']:+.2f} (xi/R = 0.01), {r['local_slope_at_xi_max']:+.2f} (xi/R = 100)")
     return result
 
 

@@ -82,12 +82,12 @@ def _mode_shape(x, y, lx, ly):
 
 class Reproduction:
     def __init__(self, out, preset: str = "quick", *, scheduler: str | None = None, workers: int | None = None,
-                 seed: int = 1, progress: bool = True):
+                 seed: int = 1, progress: bool = True, hydro: bool = False):
         if preset not in PRESETS:
             raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
         self.out = Path(out)
         self.preset_name, self.preset = preset, PRESETS[preset]
-        self.seed, self.workers, self.progress = seed, workers, progress
+        self.seed, self.workers, self.progress, self.hydro = seed, workers, progress, hydro
         self.say = print if progress else (lambda *a, **k: None)
         self.client = None
         self.executor = None
@@ -169,13 +169,15 @@ class Reproduction:
             "density_contrast": [rows[r]["numbers"]["density_contrast"] for r in ratios],
             "temperature_md": [rows[r]["temperature"] for r in ratios],
             "n_particles": [rows[r]["config"].n_particles for r in ratios],
-            "u_kin_hydro": None,  # hook: the nonlinear-hydrodynamics column (issue "hydro")
+            "u_kin_hydro": None,  # the nonlinear-hydrodynamics column, with hydro=True
             "realizations": self.preset.realizations, "equilibrate": self.preset.equilibrate,
             "duration": self.preset.duration, "seed": self.seed, "units": "sigma, sqrt(T_init/m)",
             "events": int(sum(rows[r]["events"] for r in ratios)),
             "compute_seconds": float(sum(rows[r]["compute_seconds"] for r in ratios)),
             "wall_seconds": md["wall_seconds"],
         }
+        if self.hydro:
+            summary["u_kin_hydro"], summary["hydro_status"] = self._hydro_column(ratios)
         # the theory curve, dense, in the same absolute units
         curve_r = np.linspace(1.0, 4.0, 61)
         curve = [two_mode_ukin(r * LY, LY, *self._coefficients(r), W0) for r in curve_r]
@@ -197,11 +199,32 @@ class Reproduction:
             noise_floor=floor, note=note)
         write_netcdf(xr.Dataset(
             {k: ("aspect_ratio", np.asarray(v, dtype=float)) for k, v in summary.items()
-             if isinstance(v, list) and k != "aspect_ratios" and all(e is not None for e in v)},
+             if isinstance(v, list) and k != "aspect_ratios" and all(isinstance(e, int | float) for e in v)},
             coords={"aspect_ratio": ("aspect_ratio", np.asarray(ratios))},
             attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "fig1_ukin_vs_aspect.nc")
         summary["figures"] = figs
         return summary
+
+    def _hydro_column(self, ratios):
+        """u_kin of the steady state of the full hydrodynamic equations for each box
+        (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails."""
+        from .hydro import SolverError, steady_state
+        values, status = [], []
+        for r in ratios:
+            lx = r * LY
+            model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
+            shape = (2 * max(4, round(8 * r)), 16)
+            from .theory.periodic import two_mode_potential
+            try:
+                ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape,
+                                  t_max=3000.0)
+                values.append(ds.attrs["u_kin"])
+                status.append("converged")
+            except SolverError as exc:
+                values.append(None)
+                status.append(str(exc))
+            self.say(f"hydro Lx/Ly = {r:g}: {status[-1]}")
+        return values, status
 
     def _coefficients(self, r):
         model = DeltaModel(ALPHA, DELTA, 25 / LY**2)  # the nominal density: a smooth curve
@@ -274,26 +297,8 @@ class Reproduction:
                 "u_kin_max": float(scan["u_kin"][i]), "figures": figs}
 
     def _phoresis(self, name: str, fig: str) -> dict:
-        from .asymptotics import asymptotes, local_slopes
-        from .demo import PHORESIS_NOTE
-        from .plotting import plot_scan
-        from .theory.phoresis import active_particle_velocity, janus_velocity
-        fn = janus_velocity if name == "janus" else active_particle_velocity
-        xis = np.geomspace(1e-2, 1e2, 41)
-        speed = np.array([fn(x).speed for x in xis])
-        lo, hi = asymptotes(xis, speed)
-        slopes = local_slopes(xis, speed)
-        i = int(np.argmax(speed))
-        result = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]), "slope_small_xi": lo.exponent,
-                  "slope_large_xi": hi.exponent, "local_slope_at_xi_min": float(slopes[0]),
-                  "local_slope_at_xi_max": float(slopes[-1])}
-        write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
-                                attrs=result), self.out / f"{fig}_phoresis_{name}.nc")
-        result["figures"] = _save_both(plot_scan, xis, speed, stem=self.out / f"{fig}_phoresis_{name}",
-                                       xlabel=r"$\xi/R$", ylabel=r"$|V|$", surface=lambda t, p: 1 + np.cos(t),
-                                       data_label="harmonic expansion", note=PHORESIS_NOTE,
-                                       title=f"{name}: maximum at xi/R = {xis[i]:.3g}")
-        return result
+        from .demo import phoresis_scan
+        return phoresis_scan(name, self.out, f"{fig}_phoresis_{name}", formats=(".png", ".pdf"))
 
     def fig2(self) -> dict:
         return self._phoresis("janus", "fig2")
@@ -334,6 +339,9 @@ def _markdown(summary: dict) -> str:
                 f"{f1['u_kin_md_mode'][i]:.2e} +- {f1['u_kin_md_mode_err'][i]:.1e} | {f1['u_kin_theory'][i]:.3e} | "
                 f"{'-' if ratio is None else f'{ratio:.2f}'} | {f1['reynolds'][i]:.1e} | {f1['mach'][i]:.1e} | "
                 f"{f1['knudsen'][i]:.2f} | {f1['density_contrast'][i]:.2f} |")
+        if f1.get("u_kin_hydro") is not None:
+            lines += ["", "Nonlinear hydrodynamics (same boxes): " + ", ".join(
+                f"{r:g}: {'-' if u is None else f'{u:.3e}'}" for r, u in zip(f1["aspect_ratios"], f1["u_kin_hydro"]))]
         lines.append("")
     for key, title in (("figA", "Fig. A: u_kin versus xi"), ("fig2", "Fig. 2: Janus intruder"),
                        ("figE", "Fig. E: active particle")):
@@ -369,7 +377,7 @@ def _markdown(summary: dict) -> str:
 
 
 def reproduce(figure: str = "all", *, preset: str = "quick", out="results", scheduler: str | None = None,
-              workers: int | None = None, seed: int = 1, progress: bool = True) -> dict:
+              workers: int | None = None, seed: int = 1, progress: bool = True, hydro: bool = False) -> dict:
     """Regenerate `figure` (one of FIGURES, or "all") under `out`; returns the summary
     (also written to summary.json / summary.md, merged with earlier runs' entries)."""
     wanted = FIGURES if figure == "all" else (figure,)
@@ -377,7 +385,7 @@ def reproduce(figure: str = "all", *, preset: str = "quick", out="results", sche
         if f not in FIGURES:
             raise GrainflowInputError(f"figure must be one of {', '.join(FIGURES)} or 'all', got {f!r}")
     t0 = time.perf_counter()
-    job = Reproduction(out, preset, scheduler=scheduler, workers=workers, seed=seed, progress=progress)
+    job = Reproduction(out, preset, scheduler=scheduler, workers=workers, seed=seed, progress=progress, hydro=hydro)
     out = Path(out)
     summary_path = out / "summary.json"
     import json
