@@ -369,8 +369,8 @@ def initial_state(W, model_tm, n0: float, T0: float) -> _State:
 def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = None, tol: float = 1e-8,
                  checkpoint=None, checkpoint_every: float = 60.0, T0: float | None = None, cfl: float = 0.4,
                  cg_rtol: float = 1e-12, initial: xr.Dataset | None = None, progress: bool = False,
-                 max_steps: int = 1_000_000, method: str = "newton", newton_from: float = 1e-4,
-                 newton_maxiter: int = 60) -> xr.Dataset:
+                 max_steps: int = 1_000_000, method: str = "newton", newton_from: float = 1e-3,
+                 newton_maxiter: int = 60, newton_inner: int = 50) -> xr.Dataset:
     """March Eqs. (contfull)-(Gfull) to the steady state on a 2D periodic box.
 
     W: callable W(x, y) or an array of shape `shape` on x_i = i Lx/nx (conventions.md);
@@ -513,7 +513,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
 
         try:
             x = newton_krylov(F, pack(state), f_tol=tol, method="lgmres", maxiter=newton_maxiter,
-                              callback=callback)
+                              inner_maxiter=newton_inner, callback=callback)
         except NoConvergence as exc:
             x = np.asarray(exc.args[0])
             cand = unpack(x)
