@@ -491,17 +491,27 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         dt = cfl_step(state)
         k = state.n.size
 
+        # Newton works on ln(n/n0), j/scale, ln(T/T0): positivity is built in (a Newton
+        # step in n itself can make the sparse cells of a deep well negative, and the
+        # line search then stalls)
         def pack(st):
-            return np.concatenate([f.ravel() / c for f, c in zip((st.n, st.jx, st.jy, st.T), scale)])
+            return np.concatenate([np.log(st.n / n0).ravel(), (st.jx / scale[1]).ravel(),
+                                   (st.jy / scale[2]).ravel(), np.log(st.T / T0).ravel()])
+
+        mass = float(np.mean(state.n))
 
         def unpack(x):
-            return _State(*(x[i * k:(i + 1) * k].reshape(shape) * scale[i] for i in range(4)))
+            # the total mass is a conserved quantity, so every mass has its own steady
+            # state: pin it (ln n is not mass-preserving at second order)
+            f = [x[i * k:(i + 1) * k].reshape(shape) for i in range(4)]
+            w = np.exp(f[0])
+            return _State(mass * w / w.mean(), f[1] * scale[1], f[2] * scale[2], T0 * np.exp(f[3]))
 
         def F(x):
             st = unpack(x)
-            if st.n.min() <= 0 or st.T.min() <= 0:
-                return np.full_like(x, 1e3)
             new, _ = advance(st, dt)
+            if new.n.min() <= 0 or new.T.min() <= 0:
+                return np.full_like(x, 1e3)
             return (pack(new) - x) / dt
 
         def callback(x, f):
