@@ -97,3 +97,25 @@ def test_config_density_must_match_n_and_box():
     MDConfig(n_particles=100, lengths=(120.0, 30.0), density=100 / 3600)
     with pytest.raises(GrainflowInputError, match="density 0.05 .* needs about 180"):
         MDConfig(n_particles=100, lengths=(120.0, 30.0), density=0.05)
+
+
+def test_md_ensemble_cli(tmp_path):
+    from typer.testing import CliRunner
+
+    from grainflow.cli import app
+    toml = tmp_path / "run.toml"
+    toml.write_text('n_particles = 20\nlengths = [24.0, 12.0]\nw0 = 1.0\nblock = 50.0\n')
+    store = tmp_path / "store"
+    args = ["md", "ensemble", str(toml), "--store", str(store), "--realizations", "3", "--seed", "7",
+            "--equilibrate", "50", "--duration", "300", "--workers", "2", "--json"]
+    runner = CliRunner()
+    r = runner.invoke(app, args)
+    assert r.exit_code == 0, r.output
+    d = json.loads(r.stdout)
+    assert d["computed"] == 3 and d["realizations"] == 3 and "u_kin_cells" in d and d["u_kin_cells_err"] > 0
+    r = runner.invoke(app, args + ["--add", "1"])
+    d = json.loads(r.stdout)
+    assert d["computed"] == 1 and d["realizations"] == 4
+    r = runner.invoke(app, ["md", "ensemble", str(toml), "--store", str(store), "--seed", "8", "--duration", "300",
+                            "--equilibrate", "50"])
+    assert r.exit_code == 2 and "differs: seed" in r.output
