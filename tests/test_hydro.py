@@ -46,9 +46,9 @@ def test_one_step_conserves_mass_and_changes_momentum_by_the_force():
     st = _State(*(solver.sp.project(f) for f in (st.n * (1 + 0.05 * rng.standard_normal(shape)),
                                                   0.01 * rng.standard_normal(shape), 0.01 * rng.standard_normal(shape),
                                                   st.T * (1 + 0.02 * rng.standard_normal(shape)))))
-    rates, coeffs, extras = solver.rhs(st)
+    explicit, coeffs = solver.rhs(st)
     dt = 0.3
-    new = solver.step(st, dt, extras["explicit"], coeffs, 1e-13)
+    new = solver.step(st, dt, explicit, coeffs, 1e-13)
     assert new.n.sum() == pytest.approx(st.n.sum(), rel=1e-14)
     # total momentum changes by dt x (-sum n grad W) exactly: the fluxes are divergences
     force = [-float(np.sum(solver.sp.to_fine(solver.sp.fwd(st.n)) * g)) * st.n.size / g.size
@@ -133,7 +133,7 @@ def test_grid_convergence():
     W = two_mode_potential(BOX, 0.5)
     a = steady_state(W, BOX, MODEL, n0=0.028, shape=(32, 16), tol=1e-11).attrs["u_kin"]
     b = steady_state(W, BOX, MODEL, n0=0.028, shape=(64, 32), tol=1e-11).attrs["u_kin"]
-    assert abs(b / a - 1) < 1e-4  # measured 4e-8
+    assert abs(b / a - 1) < 1e-4  # measured 1e-8
 
 
 def test_failures_keep_the_last_state_and_the_history(tmp_path):

@@ -193,7 +193,7 @@ def test_maxwellian_closed_form_and_paper_temperature():
 def test_maxwellian_identity_kappa_eta():
     for alpha in (0.5, 0.85, 0.97):
         m = DeltaModel(alpha, 0.2, 0.05, approximation="maxwellian")
-        T, v0 = m.steady_temperature, m.v0
+        T = m.steady_temperature
         eta_el = math.sqrt(T / math.pi) / 2
         kappa_el = 2 * math.sqrt(T / math.pi)
         assert m.kappa0 / kappa_el == pytest.approx(m.eta0 / eta_el, rel=1e-12)

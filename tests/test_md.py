@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import DeltaModel
 from grainflow.md import MDConfig, Simulation
 
 PAPER = dict(alpha=0.85, delta=0.1643)

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 from scipy.special import sph_harm_y
 
-from grainflow.asymptotics import asymptotes, fit_power_law
+from grainflow.asymptotics import fit_power_law
 from grainflow.errors import GrainflowInputError
 from grainflow.theory import phoresis as ph
 

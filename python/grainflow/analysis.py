@@ -179,7 +179,7 @@ def flow_estimates(datasets, *, n0: float | None = None, kmax: int = 2, theory_s
         symmetric = reflection_symmetrize(a["jx"], a["jy"], a["first"]["W"].values)
         if symmetric is not None:
             a["jx"], a["jy"] = symmetric
-    R, h, m = a["R"], a["h"], a["mass"]
+    R, h = a["R"], a["h"]
     Lx, Ly = a["lengths"]
     area = Lx * Ly
     N = float(a["n"].mean(axis=0).sum() * h * h)

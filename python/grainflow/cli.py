@@ -639,7 +639,6 @@ def hydro_scan(
             raise GrainflowInputError(f"--w0 must be START:STOP:POINTS with 0 < START < STOP, got {w0!r}") from None
         model = DeltaModel(alpha, delta, density)
         nonlinear, perturbative, converged = [], [], []
-        previous = None
         from rich.progress import track
         for v in track(values, description="hydro scan", disable=as_json):
             try:
@@ -649,10 +648,8 @@ def hydro_scan(
             except SolverError as exc:
                 ds = exc.result
                 converged.append(False)
-            previous = ds
             nonlinear.append(ds.attrs["u_kin"])
             perturbative.append(two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, v))
-        del previous
         import xarray as xr
         scan = xr.Dataset({"u_kin_nonlinear": ("W0", np.asarray(nonlinear)),
                            "u_kin_perturbative": ("W0", np.asarray(perturbative)),

@@ -241,8 +241,10 @@ class _Solver:
         self.dWx_f, self.dWy_f = sp.to_fine(sp.dx(W_hat)), sp.to_fine(sp.dy(W_hat))
         self.cg_iterations = 0
 
-    def rhs(self, s: _State):
-        """(dn/dt, djx/dt, djy/dt, dT/dt) and the frozen diffusion coefficients (coarse)."""
+    def rhs(self, s: _State, diagnostics: bool = False):
+        """The explicit rates (dn/dt, djx/dt, djy/dt, dT/dt without the implicit diffusion)
+        and the frozen diffusion coefficients (coarse grid); with `diagnostics`, also p
+        and the heat flux for the output."""
         sp, tm, m = self.sp, self.tm, self.m
         N, JX, JY, TT = (sp.fwd(f) for f in (s.n, s.jx, s.jy, s.T))
         n_f, jx_f, jy_f, T_f = (sp.to_fine(F) for F in (N, JX, JY, TT))
@@ -278,14 +280,10 @@ class _Solver:
         RT = sp.from_fine(rT_f)
         explicit = tuple(sp.inv(F) for F in (RN, RJX, RJY, RT))
         coeffs = {"eta": tm.eta(s.n, s.T), "kappa": tm.kappa(s.n, s.T)}
-        ux, uy = sp.inv(UX), sp.inv(UY)
-        visc_x, visc_y = self.diffusion(coeffs["eta"], ux), self.diffusion(coeffs["eta"], uy)
-        cond = self.diffusion(coeffs["kappa"], s.T) / ((D / 2) * s.n)
-        rates = tuple(sp.project(r) for r in (explicit[0], explicit[1] + visc_x, explicit[2] + visc_y,
-                                               explicit[3] + cond))
-        extras = {"p": sp.inv(sp.from_fine(p_f)), "qx": sp.inv(sp.from_fine(qx)), "qy": sp.inv(sp.from_fine(qy)),
-                  "ux": ux, "uy": uy, "explicit": explicit}
-        return rates, coeffs, extras
+        if not diagnostics:
+            return explicit, coeffs
+        extras = {"p": sp.inv(sp.from_fine(p_f)), "qx": sp.inv(sp.from_fine(qx)), "qy": sp.inv(sp.from_fine(qy))}
+        return explicit, coeffs, extras
 
     def diffusion(self, b, x):
         """div(b grad x) on the coarse grid (spectral derivatives, pointwise b)."""
@@ -428,16 +426,16 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
                  history=np.asarray(history, dtype=float).reshape(-1, 3))
         atomic_write_bytes(ckpt, buf.getvalue())
 
-    def result(converged, extras):
+    def result(converged):
+        extras = solver.rhs(state, diagnostics=True)[2]  # p and q of the state returned
         return _as_dataset(solver, state, extras, history,
                            {**attrs, "converged": int(converged), "steps": step, "time": t,
                             "wall_seconds": time.perf_counter() - t0, "cg_iterations": solver.cg_iterations,
                             "final_residual": history[-1][2] if history else float("nan")})
 
     def advance(st, dt):
-        rates, coeffs, extras = solver.rhs(st)
-        new = solver.step(st, dt, extras["explicit"], coeffs, cg_rtol)
-        return new, extras
+        explicit, coeffs = solver.rhs(st)
+        return solver.step(st, dt, explicit, coeffs, cg_rtol)
 
     def rate_of(old, new, dt):
         """The scheme's own d/dt, scaled: zero exactly at its fixed point (the steady state)."""
@@ -447,17 +445,16 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     def check(new, where):
         if not (np.all(np.isfinite(new.n)) and np.all(np.isfinite(new.T))
                 and np.all(np.isfinite(new.jx)) and np.all(np.isfinite(new.jy))):
-            raise SolverError(f"the march blew up (NaN) {where}", result(False, last_extras))
+            raise SolverError(f"the march blew up (NaN) {where}", result(False))
         if new.n.min() <= 0 or new.T.min() <= 0:
             what = "n" if new.n.min() <= 0 else "T"
             raise SolverError(f"{what} <= 0 {where}: the state left the physical domain; the last good state "
-                              "is in .result", result(False, last_extras))
+                              "is in .result", result(False))
 
     def cfl_step(st):
         ux, uy = st.jx / (m * st.n), st.jy / (m * st.n)
         return cfl * dx / float(np.max(np.sqrt(ux**2 + uy**2) + np.sqrt(2 * st.T / m)))
 
-    last_extras = solver.rhs(state)[2]
     from rich.progress import Progress
     with Progress(transient=True, disable=not progress) as bar:
         task = bar.add_task("hydro", total=None)
@@ -466,13 +463,13 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
             dt = cfl_step(state)
             if t_max is not None:
                 dt = min(dt, max(t_max - t, 1e-12))
-            new, last_extras = advance(state, dt)
+            new = advance(state, dt)
             check(new, f"at t = {t:.4g} (step {step})")
             residual = rate_of(state, new, dt)
             state, t, step = new, t + dt, step + 1
             history.append((step, t, residual))
             if residual < tol:
-                return result(True, last_extras)
+                return result(True)
             if progress and step % 20 == 0:
                 bar.update(task, description=f"hydro march: t = {t:.4g}, residual {residual:.2e} (tol {tol:g})")
             if ckpt is not None and time.perf_counter() - last_ckpt >= checkpoint_every:
@@ -483,7 +480,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
             if (t_max is not None and t >= t_max) or step >= max_steps:
                 raise SolverError(f"no steady state within t_max = {t_max} ({step} steps): residual "
                                   f"{residual:.3e} > tol {tol:g}; the last state is in .result",
-                                  result(False, last_extras))
+                                  result(False))
         # 2. Newton-Krylov on the fixed point of the step map x -> Phi(x) (same steady state):
         #    the slow modes (temperature relaxation at rate G_T, long-wave viscous decay)
         #    that make marching slow are what Newton removes in a few iterations.
@@ -509,7 +506,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
 
         def F(x):
             st = unpack(x)
-            new, _ = advance(st, dt)
+            new = advance(st, dt)
             if new.n.min() <= 0 or new.T.min() <= 0:
                 return np.full_like(x, 1e3)
             return (pack(new) - x) / dt
@@ -531,14 +528,14 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
                 state = cand
             raise SolverError(f"Newton-Krylov did not reach tol {tol:g} in {newton_maxiter} iterations "
                               f"(residual {history[-1][2]:.3e}); the last state is in .result",
-                              result(False, solver.rhs(state)[2])) from None
+                              result(False)) from None
         new_state = unpack(x)
         check(new_state, "after Newton")
         state = new_state
-        new, last_extras = advance(state, dt)
+        new = advance(state, dt)
         residual = rate_of(state, new, dt)
         history.append((step + 1, t, residual))
         if residual >= tol * 10:
             raise SolverError(f"Newton-Krylov stopped at residual {residual:.3e} > tol {tol:g}",
-                              result(False, last_extras))
-        return result(True, last_extras)
+                              result(False))
+        return result(True)

@@ -17,6 +17,7 @@ rerun skips finished realisations, so an interrupted `--preset paper` continues.
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from dataclasses import asdict, dataclass
@@ -24,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 import xarray as xr
+from scipy.ndimage import gaussian_filter
 
 from . import __version__
 from .analysis import dimensionless_numbers, ensemble_fields, flow_estimates, reflection_symmetrize
@@ -128,7 +130,6 @@ class Reproduction:
             # for display: the symmetrised momentum density and density smoothed over
             # 2 cells (periodic) before dividing, so that rarely visited cells do not
             # dominate the picture with 0/0-like noise
-            from scipy.ndimage import gaussian_filter
             smooth = lambda f: gaussian_filter(f, 2.0, mode="wrap")  # noqa: E731
             n_s = smooth(fields["n"].values)
             ux, uy = smooth(jx) / n_s, smooth(jy) / n_s
@@ -388,7 +389,6 @@ def reproduce(figure: str = "all", *, preset: str = "quick", out="results", sche
     job = Reproduction(out, preset, scheduler=scheduler, workers=workers, seed=seed, progress=progress, hydro=hydro)
     out = Path(out)
     summary_path = out / "summary.json"
-    import json
     summary = {}
     if summary_path.exists():
         try:

@@ -332,44 +332,12 @@ impl Simulation {
         }
         let grid = potential.grid().clone();
         let (lx, ly) = grid.lengths();
-        let mut sim = Simulation {
-            n,
-            x: x.iter().map(|v| v.rem_euclid(lx)).collect(),
-            y: y.iter().map(|v| v.rem_euclid(ly)).collect(),
-            vx,
-            vy,
-            t: vec![0.0; n],
-            acc_t: vec![0.0; n],
-            cell: vec![0; n],
-            cij: vec![(0, 0); n],
-            traj: vec![0; n],
-            partner: vec![u32::MAX; n],
-            partner_traj: vec![0; n],
-            head: vec![NONE; grid.n_cells()],
-            next: vec![NONE; n],
-            prev: vec![NONE; n],
-            events: EventTree::new(n),
-            geo: {
-                let (nx, ny) = grid.shape();
-                Geometry {
-                    lx,
-                    ly,
-                    h: grid.cell_size(),
-                    nx,
-                    ny,
-                }
-            },
-            now: 0.0,
-            epoch: 0.0,
-            counts: Counts::default(),
-            measuring: false,
-            acc: Accumulators::new(grid.n_cells()),
-            block_acc: vec![[0.0; 4]; grid.n_cells()],
-            block_start: 0.0,
-            rng,
-            params,
-            potential,
-        };
+        let mut sim = Simulation::with_state_unchecked(params, potential, n);
+        sim.x = x.iter().map(|v| v.rem_euclid(lx)).collect();
+        sim.y = y.iter().map(|v| v.rem_euclid(ly)).collect();
+        sim.vx = vx;
+        sim.vy = vy;
+        sim.rng = rng;
         for i in 0..n {
             let (ci, cj) = grid.cell_of(sim.x[i], sim.y[i]);
             sim.insert(i, grid.flat(ci, cj));
@@ -1393,7 +1361,8 @@ impl Simulation {
         Ok(sim)
     }
 
-    /// An empty shell with the right sizes (no placement, no scheduling), for `from_bytes`.
+    /// An empty shell with the right sizes (no placement, no scheduling), for
+    /// `with_state` and `from_bytes`.
     fn with_state_unchecked(params: Params, potential: CellPotential, n: usize) -> Self {
         let grid = potential.grid().clone();
         let (lx, ly) = grid.lengths();

@@ -12,8 +12,8 @@ import math
 import os
 import time
 import tomllib
-from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields as dc_fields
+from collections.abc import Mapping
+from dataclasses import asdict, dataclass, fields as dc_fields
 from pathlib import Path
 
 import numpy as np

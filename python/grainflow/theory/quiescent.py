@@ -58,7 +58,6 @@ only beyond O(W^2), the weakest flow of the paper's Fig. C.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 
 import numpy as np
