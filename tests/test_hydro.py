@@ -181,3 +181,69 @@ def test_hydro_cli(tmp_path):
     assert len(d["u_kin_nonlinear"]) == 3 and all(0.9 < x < 1.0 for x in d["ratio"])
     r = runner.invoke(app, ["hydro", "scan", "--w0", "bad"])
     assert r.exit_code == 2 and "START:STOP:POINTS" in r.output
+
+
+# --- the Newton solver (log form, pseudo-transient continuation) -------------------------
+
+U_KIN_PAPER_CASE_256 = 3.08956947e-4  # W0 = 2, Lx/Ly = 4, 256 x 64 (measured, 165 s)
+
+
+def test_paper_case_w0_2_converges_and_is_grid_converged():
+    # the paper's own case: density contrast e^8.5, where marching and the conservative
+    # Newton stalled (residual 3e-4); the log form converges quadratically
+    ds = steady_state(two_mode_potential(BOX, 2.0), BOX, MODEL, n0=0.028, shape=(96, 24))
+    assert ds.attrs["converged"] == 1 and ds.attrs["final_residual"] < 1e-8
+    assert ds.attrs["steps"] < 40
+    n = ds["n"].values
+    assert n.mean() == pytest.approx(0.028, rel=1e-13)  # the mass row pins the total mass
+    assert n.max() / n.min() > 4000  # measured 1.1e4: the sparse cells are resolved, not clipped
+    assert ds.attrs["u_kin"] == pytest.approx(U_KIN_PAPER_CASE_256, rel=1e-5)  # measured 3.5e-7
+    # steady state: the external force on the whole fluid vanishes (total momentum is constant)
+    W = sample_potential(two_mode_potential(BOX, 2.0), BOX, (96, 24))
+    solver = _Solver(W, BOX, MODEL, (96, 24))
+    for d in (solver.sp.dx, solver.sp.dy):
+        dW = solver.sp.inv(d(solver.sp.fwd(W)))
+        assert abs(np.mean(n * dW)) < 1e-8 * np.mean(n * np.abs(dW))
+    # nonlinear flow at W0 = 2 is well below the O(W0^2) theory (measured 0.434 of it)
+    pert = two_mode_ukin(*BOX, MODEL.xi, MODEL.gamma, MODEL.eta0, 2.0)
+    assert 0.3 < ds.attrs["u_kin"] / pert < 0.6
+
+
+def test_newton_agrees_with_the_conservative_march():
+    # two discretisations (log form on 2/3 of the modes vs conservative n, j, T on all)
+    # and two solvers (Newton vs time marching): the same steady state
+    W = two_mode_potential(BOX, 0.3)
+    a = steady_state(W, BOX, MODEL, n0=0.028, shape=(32, 16), tol=1e-10)
+    b = steady_state(W, BOX, MODEL, n0=0.028, shape=(32, 16), tol=1e-9, method="march")
+    assert a.attrs["u_kin"] == pytest.approx(b.attrs["u_kin"], rel=1e-6)  # measured 5e-8
+    assert float(np.abs(a["n"] - b["n"]).max()) < 1e-6 * 0.028
+    assert float(np.abs(a["T"] - b["T"]).max()) < 1e-6
+
+
+def test_mass_scaling():
+    # m -> 2m with Delta -> Delta/sqrt(2) leaves T_st, Delta* and every profile unchanged
+    # and slows every velocity by sqrt(2): a check of where the mass enters
+    W = two_mode_potential(BOX, 0.5)
+    one = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-11)
+    two = steady_state(W, BOX, DeltaModel(0.85, 0.1643 / math.sqrt(2), 0.028, mass=2.0), n0=0.028,
+                       shape=(16, 8), tol=1e-11)
+    assert two.attrs["u_kin"] * math.sqrt(2) == pytest.approx(one.attrs["u_kin"], rel=1e-6)
+    assert float(np.abs(two["n"] - one["n"]).max()) < 1e-8
+    assert float(np.abs(two["T"] - one["T"]).max()) < 1e-8
+
+
+def test_newton_checkpoint_resumes_to_the_identical_state(tmp_path):
+    W = two_mode_potential(BOX, 1.0)
+    whole = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-10)
+    ckpt = tmp_path / "newton.npz"
+    with pytest.raises(SolverError, match="no convergence in 3 Newton iterations") as info:
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-10, newton_maxiter=3, checkpoint=ckpt,
+                     checkpoint_every=0.0)
+    assert info.value.result.attrs["converged"] == 0 and info.value.result["residual"].size == 4
+    resumed = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-10, checkpoint=ckpt)
+    assert resumed.attrs["steps"] == whole.attrs["steps"]
+    for name in ("n", "ux", "uy", "T"):
+        assert np.array_equal(resumed[name].values, whole[name].values), name
+    assert np.array_equal(resumed["residual"].values, whole["residual"].values)
+    with pytest.raises(GrainflowInputError, match="other method"):
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), checkpoint=ckpt, method="march")

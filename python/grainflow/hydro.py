@@ -156,7 +156,12 @@ class Spectral:
         ky = 2 * np.pi * sfft.rfftfreq(self.ny, self.Ly / self.ny)
         kx[self.nx // 2] = 0.0  # Nyquist: zero derivative (keeps D skew-symmetric on real fields)
         ky[-1] = 0.0 if self.ny % 2 == 0 else ky[-1]
-        self.ikx, self.iky = 1j * kx[:, None], 1j * ky[None, :]
+        # derivatives have no content on the Nyquist lines (kx = nx/2 row, ky = ny/2
+        # column), so every rate lives in the projected space the state lives in
+        keep = np.ones((self.nx, self.ny // 2 + 1))
+        keep[self.nx // 2, :] = 0.0
+        keep[:, -1] = 0.0
+        self.ikx, self.iky = 1j * kx[:, None] * keep, 1j * ky[None, :] * keep
         self.k2 = kx[:, None] ** 2 + ky[None, :] ** 2
 
     def fwd(self, f):
@@ -270,7 +275,7 @@ class _Solver:
         fyx, fyy = jy_f * ux_f - ex_yx, jy_f * uy_f + p_f - ex_yy
         RJX = -(sp.dx(sp.from_fine(fxx)) + sp.dy(sp.from_fine(fxy))) - sp.from_fine(n_f * self.dWx_f)
         RJY = -(sp.dx(sp.from_fine(fyx)) + sp.dy(sp.from_fine(fyy))) - sp.from_fine(n_f * self.dWy_f)
-        RN = -(sp.dx(JX) + sp.dy(JY))  # Eq. (contfull): linear in j, mass conserved exactly
+        RN = -(sp.dx(JX) + sp.dy(JY)) / m  # Eq. (contfull), j = m n u: linear in j, mass conserved exactly
         # temperature, Eq. (tempfull) divided by (D/2) n; the kappa part is implicit
         qx, qy = -(kappa_f * dT_dx + mu_f * dn_dx), -(kappa_f * dT_dy + mu_f * dn_dy)
         div_qmu = sp.to_fine(sp.dx(sp.from_fine(-mu_f * dn_dx)) + sp.dy(sp.from_fine(-mu_f * dn_dy)))
@@ -329,6 +334,291 @@ class _Solver:
         return _State(P(n_new), P(a * new_u[0]), P(a * new_u[1]), P(T_new))
 
 
+def _colour_period(n: int) -> int:
+    """The smallest period >= 3 that divides n: grid points of one colour are then at
+    least 3 apart, so their 3 x 3 stencils never overlap (periodic wrap included)."""
+    return next(p for p in range(3, n + 1) if n % p == 0)
+
+
+class _LogForm:
+    """The steady equations in the variables the Newton iteration works with:
+    s = ln(n/n0), ux/c, uy/c, th = ln(T/T0) (c = sqrt(T0/m)), plus a multiplier lam.
+
+    Why the log form: at the paper's W0 = 2 the density spans e^8.5, and a Fourier
+    series of n itself carries truncation errors of ~1e-5 n_max, which is the whole
+    density in the sparse cells (the conservative form then stalls there). ln n, u and
+    T are smooth everywhere, n = n0 exp(s) is positive on every grid, and
+    grad p / n = grad(p/n) + (p/n) grad s, mu grad n = (mu n) grad s stay smooth too.
+
+    Rows (all evaluated on the 3/2-padded grid, Galerkin-truncated):
+      ds/dt = -(u.grad s + div u)                                   Eq. (contfull) / n
+      (n/n0) du/dt / c                                              Eq. (velfull) / (m n0 c)
+      (n/n0) dT/dt / T0                                             Eq. (tempfull) / ((D/2) n0 T0)
+    The momentum and temperature rows are weighted by n: their 1/n-amplified terms
+    (div Sigma / n, div q / n) are then linear in s, which keeps Newton's quadratic
+    term small in the sparse cells (unweighted, a 0.1 change of s there made the
+    full step 1000x worse than its linear prediction).
+
+    State space: Fourier modes with |kx| < (2/3) nx/2 and |ky| < (2/3) ny/2. On those the
+    second-order finite-difference Jacobian that preconditions GMRES differs from the
+    spectral one by a bounded factor (the central difference of a mode at k h = 2 pi/3
+    is 0.41 of its spectral value; at the Nyquist mode it is 0), which keeps GMRES at
+    3-40 iterations on any grid; with every mode kept it stalled at 128 x 32.
+    The modes outside are pinned to zero by their own rows (-x), and the total mass by
+    the last row, mean(n)/n0 - 1 = 0, with lam a uniform source in the s rows that
+    makes the system square (it comes out 0: the s rows integrate to zero by mass
+    conservation).
+    """
+
+    def __init__(self, solver: _Solver, n0: float, T0: float, keep: float = 2.0 / 3.0):
+        sp = self.sp = solver.sp
+        self.solver, self.tm, self.m = solver, solver.tm, solver.m
+        self.shape = (sp.nx, sp.ny)
+        self.N = sp.nx * sp.ny
+        self.n0, self.T0, self.c = n0, T0, math.sqrt(T0 / solver.m)
+        self.hx, self.hy = sp.Lx / sp.nx, sp.Ly / sp.ny
+        self.dWx, self.dWy = sp.inv(sp.dx(solver.W_hat)), sp.inv(sp.dy(solver.W_hat))
+        kx = np.abs(sfft.fftfreq(sp.nx, 1.0 / sp.nx))[:, None]
+        ky = sfft.rfftfreq(sp.ny, 1.0 / sp.ny)[None, :]
+        self.keep = ((kx < keep * sp.nx / 2) & (ky < keep * sp.ny / 2)).astype(float)
+        self.evaluations = 0
+        self.krylov_iterations = 0
+        self._pattern = self._jacobian_pattern()
+
+    # -- state <-> unknowns
+    def filter(self, f):
+        return self.sp.inv(self.sp.fwd(f) * self.keep)
+
+    def fields(self, y):
+        N = self.N
+        return [y[i * N:(i + 1) * N].reshape(self.shape) for i in range(4)]
+
+    def pack(self, st: _State) -> np.ndarray:
+        f = (np.log(st.n / self.n0), st.jx / (self.m * st.n * self.c), st.jy / (self.m * st.n * self.c),
+             np.log(st.T / self.T0))
+        return np.concatenate([self.filter(g).ravel() for g in f] + [np.zeros(1)])
+
+    def unpack(self, y) -> _State:
+        s, ux, uy, th = (self.filter(f) for f in self.fields(y))
+        n = self.n0 * np.exp(s)
+        return _State(n, self.m * n * ux * self.c, self.m * n * uy * self.c, self.T0 * np.exp(th))
+
+    def weights(self, y):
+        """d(row)/d(unknown) of the time derivatives: the pseudo-time 'mass matrix'."""
+        s, _, _, th = (self.filter(f) for f in self.fields(y))
+        w = np.exp(s).ravel()
+        return np.concatenate([np.ones(self.N), w, w, w * np.exp(th).ravel(), np.zeros(1)])
+
+    # -- the spectral residual
+    def rows(self, y, diagnostics=False):
+        sp, tm, m, c = self.sp, self.tm, self.m, self.c
+        S, UX, UY, TH = (sp.fwd(f) * self.keep for f in self.fields(y))
+        UX, UY = UX * c, UY * c
+        fine = sp.to_fine
+        s_f, ux_f, uy_f, th_f = fine(S), fine(UX), fine(UY), fine(TH)
+        ds_x, ds_y = fine(sp.dx(S)), fine(sp.dy(S))
+        dux_x, dux_y, duy_x, duy_y = fine(sp.dx(UX)), fine(sp.dy(UX)), fine(sp.dx(UY)), fine(sp.dy(UY))
+        dth_x, dth_y = fine(sp.dx(TH)), fine(sp.dy(TH))
+        w = np.exp(s_f)
+        n_f, T_f = self.n0 * w, self.T0 * np.exp(th_f)
+        p_f = tm.p(n_f, T_f)
+        eta, kappa, mu = tm.eta(n_f, T_f), tm.kappa(n_f, T_f), tm.mu(n_f, T_f)
+        p_over_n = p_f / n_f
+        PN = sp.from_fine(p_over_n)
+        dpn_x, dpn_y = fine(sp.dx(PN)), fine(sp.dy(PN))
+        div_u = dux_x + duy_y
+        sxx, sxy = eta * (dux_x - duy_y), eta * (dux_y + duy_x)  # Sigma for D = 2 (syy = -sxx)
+        SXX, SXY = sp.from_fine(sxx), sp.from_fine(sxy)
+        divS_x, divS_y = fine(sp.dx(SXX) + sp.dy(SXY)), fine(sp.dx(SXY) - sp.dy(SXX))
+        qx = -(kappa * T_f * dth_x + mu * n_f * ds_x)  # q = -kappa grad T - mu grad n
+        qy = -(kappa * T_f * dth_y + mu * n_f * ds_y)
+        QX, QY = sp.from_fine(qx), sp.from_fine(qy)
+        div_q = fine(sp.dx(QX) + sp.dy(QY))
+        r_s = -(ux_f * ds_x + uy_f * ds_y + div_u)
+        # (n/n0) du/dt = (n/n0) [-(u.grad) u - grad(p)/(m n) - grad W/m] + div Sigma/(m n0)
+        r_ux = (w * (-(ux_f * dux_x + uy_f * dux_y) - (dpn_x + p_over_n * ds_x) / m - self.solver.dWx_f / m)
+                + divS_x / (m * self.n0)) / c
+        r_uy = (w * (-(ux_f * duy_x + uy_f * duy_y) - (dpn_y + p_over_n * ds_y) / m - self.solver.dWy_f / m)
+                + divS_y / (m * self.n0)) / c
+        heating = sxx * (dux_x - duy_y) + sxy * (dux_y + duy_x)
+        r_T = (w * (-T_f * (ux_f * dth_x + uy_f * dth_y) - tm.G(n_f, T_f))
+               + (2 / (D * self.n0)) * (-p_f * div_u + heating - div_q)) / self.T0
+        out = [sp.inv(sp.from_fine(f) * self.keep) for f in (r_s, r_ux, r_uy, r_T)]
+        if not diagnostics:
+            return out
+        return out, {"p": sp.inv(sp.from_fine(p_f)), "qx": sp.inv(QX), "qy": sp.inv(QY)}
+
+    def residual(self, y):
+        self.evaluations += 1
+        N = self.N
+        out = np.empty_like(y)
+        for i, (x, r) in enumerate(zip(self.fields(y), self.rows(y))):
+            out[i * N:(i + 1) * N] = (r - (x - self.filter(x))).ravel()
+        out[:N] += y[4 * N]
+        out[4 * N] = np.mean(np.exp(self.filter(self.fields(y)[0]))) - 1.0
+        return out
+
+    def physical_residual(self, y) -> float:
+        """max of |dn/dt|/n0, |dj/dt|/(n0 c), |dT/dt|/T0 of the discrete steady equations
+        (the same measure as the march's), lam included: the log form conserves mass only
+        to truncation error, and lam is that defect (reported as `mass_source_rate`)."""
+        r_s, r_ux, r_uy, r_T = self.rows(y)
+        s, ux, uy, _ = (self.filter(f) for f in self.fields(y))
+        w = np.exp(s)
+        dn = w * (r_s + y[4 * self.N])  # (dn/dt)/n0
+        return float(max(np.abs(dn).max(), np.abs(self.m * r_ux + ux * dn).max(),
+                         np.abs(self.m * r_uy + uy * dn).max(), np.abs(r_T / w).max()))
+
+    # -- the finite-difference preconditioner
+    def fd_rows(self, y):
+        """The same rows with second-order central differences (compact div(b grad f))."""
+        tm, m, hx, hy, c = self.tm, self.m, self.hx, self.hy, self.c
+        s, ux, uy, th = self.fields(y)
+        ux, uy = ux * c, uy * c
+
+        def sh(f, k, axis):
+            return np.roll(f, -k, axis)
+
+        def cx(f):
+            return (sh(f, 1, 0) - sh(f, -1, 0)) / (2 * hx)
+
+        def cy(f):
+            return (sh(f, 1, 1) - sh(f, -1, 1)) / (2 * hy)
+
+        def div_b_grad(b, f):
+            return sum((0.5 * (b + sh(b, 1, a)) * (sh(f, 1, a) - f) - 0.5 * (b + sh(b, -1, a)) * (f - sh(f, -1, a))) / h**2
+                       for a, h in ((0, hx), (1, hy)))
+        w = np.exp(s)
+        n, T = self.n0 * w, self.T0 * np.exp(th)
+        p, eta, kappa, mu = tm.p(n, T), tm.eta(n, T), tm.kappa(n, T), tm.mu(n, T)
+        pn = p / n
+        dux_x, dux_y, duy_x, duy_y = cx(ux), cy(ux), cx(uy), cy(uy)
+        div_u = dux_x + duy_y
+        r_s = -(ux * cx(s) + uy * cy(s) + div_u)
+        r_ux = (w * (-(ux * dux_x + uy * dux_y) - (cx(pn) + pn * cx(s)) / m - self.dWx / m)
+                + (div_b_grad(eta, ux) - cx(eta * duy_y) + cy(eta * duy_x)) / (m * self.n0)) / c
+        r_uy = (w * (-(ux * duy_x + uy * duy_y) - (cy(pn) + pn * cy(s)) / m - self.dWy / m)
+                + (div_b_grad(eta, uy) + cx(eta * dux_y) - cy(eta * dux_x)) / (m * self.n0)) / c
+        sxx, sxy = eta * (dux_x - duy_y), eta * (dux_y + duy_x)
+        heating = sxx * (dux_x - duy_y) + sxy * (dux_y + duy_x)
+        r_T = (w * (-(ux * cx(T) + uy * cy(T)) - tm.G(n, T))
+               + (2 / (D * self.n0)) * (-p * div_u + heating + div_b_grad(kappa, T) + div_b_grad(mu * n, s))) / self.T0
+        return np.concatenate([f.ravel() for f in (r_s, r_ux, r_uy, r_T)])
+
+    def _jacobian_pattern(self):
+        """For each (field, colour): the perturbed unknowns and the rows they reach (a
+        3 x 3 neighbourhood in all four rows), so that one evaluation per colour gives
+        all those columns (graph colouring of the stencil)."""
+        nx, ny = self.shape
+        N, px, py = self.N, _colour_period(nx), _colour_period(ny)
+        I, J = np.meshgrid(np.arange(nx), np.arange(ny), indexing="ij")
+        pattern = []
+        for f in range(4):
+            for a in range(px):
+                for b in range(py):
+                    ii, jj = I[a::px, b::py].ravel(), J[a::px, b::py].ravel()
+                    rows, cols = [], []
+                    for di in (-1, 0, 1):
+                        for dj in (-1, 0, 1):
+                            r = ((ii + di) % nx) * ny + (jj + dj) % ny
+                            for g in range(4):
+                                rows.append(g * N + r)
+                                cols.append(f * N + ii * ny + jj)
+                    pattern.append((f * N + ii * ny + jj, np.concatenate(rows), np.concatenate(cols)))
+        return pattern
+
+    def fd_jacobian(self, y, eps=1e-7):
+        import scipy.sparse as sps
+        base = self.fd_rows(y)
+        vals, rows, cols = [], [], []
+        for perturbed, r, c in self._pattern:
+            yp = y.copy()
+            yp[perturbed] += eps
+            vals.append(((self.fd_rows(yp) - base) / eps)[r])
+            rows.append(r)
+            cols.append(c)
+        return sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                              shape=(4 * self.N, 4 * self.N))
+
+    def preconditioner(self, y, tau):
+        """(weights/tau - J_FD)^-1, bordered with the mass row and the lam column, by sparse
+        LU, applied inside the kept modes (the pinned modes have the exact inverse)."""
+        import scipy.sparse as sps
+        import scipy.sparse.linalg as spla
+        N = self.N
+        A = self.fd_jacobian(y)
+        w = np.exp(self.fields(y)[0]).ravel()
+        lam_col = sps.csc_matrix((np.ones(N), (np.arange(N), np.zeros(N, dtype=int))), shape=(4 * N, 1))
+        mass_row = sps.csc_matrix((w / N, (np.zeros(N, dtype=int), np.arange(N))), shape=(1, 4 * N))
+        bordered = sps.bmat([[A, lam_col], [mass_row, None]], format="csc")
+        weights = self.weights(y)
+        lu = spla.splu((sps.diags(weights) / tau - bordered).tocsc())
+
+        def apply(r):
+            kept = np.concatenate([self.filter(f).ravel() for f in self.fields(r)])
+            z = lu.solve(np.concatenate([kept, r[4 * N:]]))
+            out = np.concatenate([self.filter(f).ravel() for f in self.fields(z)] + [z[4 * N:]])
+            out[:4 * N] += (r[:4 * N] - kept) / (1.0 + weights[:4 * N] / tau)
+            return out
+        return apply
+
+
+def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_iteration=None):
+    """Pseudo-transient continuation (implicit Euler steps of growing size tau, Newton in
+    the limit) on the log-form rows, with GMRES preconditioned by the finite-difference
+    Jacobian. A step is accepted when it lowers |residual| (full step, else halved up
+    to 3 times); after a full step tau grows (x2 to x10, by the residual ratio), and a
+    step with no decrease at any length is retried with tau/4.
+    Returns (y, converged, reason)."""
+    import scipy.sparse.linalg as spla
+    size = y.size
+    G = system.residual(y)
+    for it in range(maxiter + 1):
+        res = system.physical_residual(y)
+        if on_iteration is not None:
+            on_iteration(it, y, tau, res)
+        if res < tol:
+            return y, True, ""
+        if it == maxiter:
+            break
+        g0 = float(np.linalg.norm(G))
+        weights = system.weights(y)
+        scale = 1e-7 * (1.0 + float(np.linalg.norm(y)))
+
+        def jv(v, y=y, G=G, weights=weights, scale=scale):
+            nv = float(np.linalg.norm(v))
+            if nv == 0.0:
+                return np.zeros_like(v)
+            e = scale / nv
+            return weights * v / tau - (system.residual(y + e * v) - G) / e
+
+        step = None
+        while step is None:
+            M = system.preconditioner(y, tau)
+            count = [0]
+
+            def tally(_, count=count):
+                count[0] += 1
+            d, _ = spla.gmres(spla.LinearOperator((size, size), matvec=jv), G,
+                              M=spla.LinearOperator((size, size), matvec=M), rtol=krylov_rtol, restart=60,
+                              maxiter=3, callback=tally, callback_type="pr_norm")
+            system.krylov_iterations += count[0]
+            for alpha in (1.0, 0.5, 0.25, 0.125):
+                trial = y + alpha * d
+                G_trial = system.residual(trial)
+                if np.all(np.isfinite(G_trial)) and np.linalg.norm(G_trial) < g0:
+                    step = alpha
+                    break
+            if step is None:
+                tau /= 4.0
+                if tau < 1e-8:
+                    return y, False, "the pseudo-time step fell below 1e-8: no decrease of the residual in any direction"
+        if step == 1.0:
+            tau *= min(10.0, max(2.0, g0 / float(np.linalg.norm(G_trial))))
+        y, G = trial, G_trial
+    return y, False, f"no convergence in {maxiter} Newton iterations"
+
+
 def _as_dataset(solver: _Solver, s: _State, extras, history, attrs) -> xr.Dataset:
     sp = solver.sp
     x = np.arange(sp.nx) * sp.Lx / sp.nx
@@ -367,17 +657,26 @@ def initial_state(W, model_tm, n0: float, T0: float) -> _State:
 def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = None, tol: float = 1e-8,
                  checkpoint=None, checkpoint_every: float = 60.0, T0: float | None = None, cfl: float = 0.4,
                  cg_rtol: float = 1e-12, initial: xr.Dataset | None = None, progress: bool = False,
-                 max_steps: int = 1_000_000, method: str = "newton", newton_from: float = 1e-3,
-                 newton_maxiter: int = 60, newton_inner: int = 50) -> xr.Dataset:
-    """March Eqs. (contfull)-(Gfull) to the steady state on a 2D periodic box.
+                 max_steps: int = 1_000_000, method: str = "newton", newton_maxiter: int = 100,
+                 tau0: float = 1.0) -> xr.Dataset:
+    """Steady state of Eqs. (contfull)-(Gfull) on a 2D periodic box.
+
+    method="newton" (default): pseudo-transient continuation to Newton on the log form
+    of the steady equations (`_LogForm`, `_newton_ptc`): implicit Euler steps of size
+    tau0, 2 tau0, ... that become Newton steps; GMRES preconditioned by the sparse LU of
+    a finite-difference Jacobian. Converges at the paper's W0 = 2 (density contrast e^8.5).
+    method="march": the conservative IMEX Euler march (exact mass conservation at every
+    step, CFL-limited), for checks and for models with extra neutral directions (an
+    elastic gas, G = 0, conserves energy, so every temperature level is steady).
 
     W: callable W(x, y) or an array of shape `shape` on x_i = i Lx/nx (conventions.md);
     model: DeltaModel or an object with callables p, G, eta, kappa, mu of (n, T);
     n0: mean density; T0: initial temperature (default: the model's steady temperature
-    if it has one, else 1). Returns an xarray Dataset (n, ux, uy, T, p, heat flux,
-    vorticity; residual history; u_kin, density contrast, steps, wall time in attrs).
+    if it has one, else 1). Stops when max(|dn/dt|/n0, |dj/dt|/(n0 c), |dT/dt|/T0) < tol,
+    c = sqrt(T0/m). Returns an xarray Dataset (n, ux, uy, T, p, heat flux, vorticity;
+    residual history; u_kin, density contrast, steps, wall time in attrs).
     Raises SolverError (with `.result`, the last good state) on n <= 0, T <= 0, NaN,
-    or no convergence within t_max.
+    no convergence within t_max (march) or newton_maxiter (Newton).
     """
     from .grids import sample_potential
 
@@ -387,9 +686,9 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     shape = tuple(int(s) for s in shape)
     if len(shape) != 2 or min(shape) < 8 or any(s % 2 for s in shape):
         raise GrainflowInputError(f"shape must be two even sizes >= 8, got {shape}")
-    n0, tol = positive("n0", n0), positive("tol", tol)
+    n0, tol, tau0 = positive("n0", n0), positive("tol", tol), positive("tau0", tau0)
     if method not in ("newton", "march"):
-        raise GrainflowInputError(f"method must be 'newton' (march, then Newton-Krylov) or 'march', got {method!r}")
+        raise GrainflowInputError(f"method must be 'newton' (pseudo-transient Newton-Krylov) or 'march', got {method!r}")
     W_arr = np.asarray(sample_potential(W, lengths, shape), dtype=float)
     solver = _Solver(W_arr, lengths, model, shape)
     if T0 is None:
@@ -400,15 +699,20 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     sp = solver.sp
     dx = min(sp.Lx / sp.nx, sp.Ly / sp.ny)
     t, step, history = 0.0, 0, []
-    state = None
+    state, y_resume, tau = None, None, tau0
     ckpt = Path(checkpoint) if checkpoint is not None else None
     if ckpt is not None and ckpt.exists():
         with np.load(ckpt) as z:
             if tuple(z["n"].shape) != shape:
                 raise GrainflowInputError(f"checkpoint {ckpt} is for a {tuple(z['n'].shape)} grid, not {shape}")
+            if ("y" in z) != (method == "newton"):
+                raise GrainflowInputError(f"checkpoint {ckpt} was written by the other method "
+                                          f"({'newton' if 'y' in z else 'march'}); pass that method or remove it")
             state = _State(z["n"].copy(), z["jx"].copy(), z["jy"].copy(), z["T"].copy())
             t, step = float(z["t"]), int(z["step"])
             history = [tuple(h) for h in z["history"].tolist()]
+            if "y" in z:
+                y_resume, tau = z["y"].copy(), float(z["tau"])
     if state is None:
         if initial is not None:
             state = _State(initial["n"].values.copy(), (m * initial["n"] * initial["ux"]).values.copy(),
@@ -416,22 +720,61 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         else:
             state = initial_state(W_arr, solver.tm, n0, T0)
         state = _State(*(sp.project(f) for f in (state.n, state.jx, state.jy, state.T)))
-    attrs = {"tol": tol, "n0": n0, "T0_initial": T0, "cfl": cfl, "method": method,
-             "scheme": "Fourier pseudo-spectral (3/2 rule), IMEX Euler with PCG implicit diffusion"}
+    scheme = ("Fourier pseudo-spectral (3/2 rule), log form (ln n, u, ln T) on the modes |k| < 2/3 of Nyquist; "
+              "pseudo-transient Newton-GMRES, finite-difference LU preconditioner" if method == "newton" else
+              "Fourier pseudo-spectral (3/2 rule), conservative (n, j, T), IMEX Euler with PCG implicit diffusion")
+    attrs = {"tol": tol, "n0": n0, "T0_initial": T0, "cfl": cfl, "method": method, "scheme": scheme}
     t0 = last_ckpt = time.perf_counter()
+    system = _LogForm(solver, n0, T0) if method == "newton" else None
+    extra_ckpt = {}
 
     def save_checkpoint():
         buf = io.BytesIO()
         np.savez(buf, n=state.n, jx=state.jx, jy=state.jy, T=state.T, t=t, step=step,
-                 history=np.asarray(history, dtype=float).reshape(-1, 3))
+                 history=np.asarray(history, dtype=float).reshape(-1, 3), **extra_ckpt)
         atomic_write_bytes(ckpt, buf.getvalue())
 
-    def result(converged):
-        extras = solver.rhs(state, diagnostics=True)[2]  # p and q of the state returned
+    def result(converged, y=None):
+        if y is not None:  # p and q of the state returned, in the form that was solved
+            extras = system.rows(y, diagnostics=True)[1]
+        else:
+            extras = solver.rhs(state, diagnostics=True)[2]
+        more = ({"newton_iterations": step, "krylov_iterations": system.krylov_iterations,
+                 "residual_evaluations": system.evaluations, "pseudo_time_step": tau,
+                 "mass_source_rate": float(y[-1])} if y is not None else {})
         return _as_dataset(solver, state, extras, history,
                            {**attrs, "converged": int(converged), "steps": step, "time": t,
                             "wall_seconds": time.perf_counter() - t0, "cg_iterations": solver.cg_iterations,
-                            "final_residual": history[-1][2] if history else float("nan")})
+                            "final_residual": history[-1][2] if history else float("nan"), **more})
+
+    from rich.progress import Progress
+    if method == "newton":
+        y = y_resume if y_resume is not None else system.pack(state)
+        with Progress(transient=True, disable=not progress) as bar:
+            task = bar.add_task("hydro Newton", total=None)
+
+            def on_iteration(it, y_it, tau_it, res):
+                nonlocal state, step, t, tau, last_ckpt
+                if it > 0 or not history:
+                    if it > 0:
+                        step += 1
+                        t += tau
+                    history.append((step, t, res))
+                state, tau = system.unpack(y_it), tau_it
+                bar.update(task, description=f"hydro Newton {step}: residual {res:.2e} (tol {tol:g}), "
+                                             f"pseudo-time step {tau_it:.3g}")
+                if ckpt is not None and time.perf_counter() - last_ckpt >= checkpoint_every:
+                    extra_ckpt.update(y=y_it, tau=tau_it)
+                    save_checkpoint()
+                    last_ckpt = time.perf_counter()
+
+            y, converged, reason = _newton_ptc(system, y, tol=tol, maxiter=newton_maxiter, tau=tau,
+                                               on_iteration=on_iteration)
+        state = system.unpack(y)
+        if not converged:
+            raise SolverError(f"Newton did not reach tol {tol:g}: {reason} (residual {history[-1][2]:.3e}); "
+                              "the last state is in .result", result(False, y))
+        return result(True, y)
 
     def advance(st, dt):
         explicit, coeffs = solver.rhs(st)
@@ -455,10 +798,9 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         ux, uy = st.jx / (m * st.n), st.jy / (m * st.n)
         return cfl * dx / float(np.max(np.sqrt(ux**2 + uy**2) + np.sqrt(2 * st.T / m)))
 
-    from rich.progress import Progress
     with Progress(transient=True, disable=not progress) as bar:
         task = bar.add_task("hydro", total=None)
-        # 1. march (IMEX Euler, CFL step) until the slow modes dominate
+        # the march (IMEX Euler, CFL step)
         while True:
             dt = cfl_step(state)
             if t_max is not None:
@@ -475,67 +817,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
             if ckpt is not None and time.perf_counter() - last_ckpt >= checkpoint_every:
                 save_checkpoint()
                 last_ckpt = time.perf_counter()
-            if method == "newton" and residual < newton_from:
-                break
             if (t_max is not None and t >= t_max) or step >= max_steps:
                 raise SolverError(f"no steady state within t_max = {t_max} ({step} steps): residual "
                                   f"{residual:.3e} > tol {tol:g}; the last state is in .result",
                                   result(False))
-        # 2. Newton-Krylov on the fixed point of the step map x -> Phi(x) (same steady state):
-        #    the slow modes (temperature relaxation at rate G_T, long-wave viscous decay)
-        #    that make marching slow are what Newton removes in a few iterations.
-        from scipy.optimize import NoConvergence, newton_krylov
-        dt = cfl_step(state)
-        k = state.n.size
-
-        # Newton works on ln(n/n0), j/scale, ln(T/T0): positivity is built in (a Newton
-        # step in n itself can make the sparse cells of a deep well negative, and the
-        # line search then stalls)
-        def pack(st):
-            return np.concatenate([np.log(st.n / n0).ravel(), (st.jx / scale[1]).ravel(),
-                                   (st.jy / scale[2]).ravel(), np.log(st.T / T0).ravel()])
-
-        mass = float(np.mean(state.n))
-
-        def unpack(x):
-            # the total mass is a conserved quantity, so every mass has its own steady
-            # state: pin it (ln n is not mass-preserving at second order)
-            f = [x[i * k:(i + 1) * k].reshape(shape) for i in range(4)]
-            w = np.exp(f[0])
-            return _State(mass * w / w.mean(), f[1] * scale[1], f[2] * scale[2], T0 * np.exp(f[3]))
-
-        def F(x):
-            st = unpack(x)
-            new = advance(st, dt)
-            if new.n.min() <= 0 or new.T.min() <= 0:
-                return np.full_like(x, 1e3)
-            return (pack(new) - x) / dt
-
-        def callback(x, f):
-            nonlocal step
-            step += 1
-            history.append((step, t, float(np.max(np.abs(f)))))
-            if progress:
-                bar.update(task, description=f"hydro Newton: residual {history[-1][2]:.2e} (tol {tol:g})")
-
-        try:
-            x = newton_krylov(F, pack(state), f_tol=tol, method="lgmres", maxiter=newton_maxiter,
-                              inner_maxiter=newton_inner, callback=callback)
-        except NoConvergence as exc:
-            x = np.asarray(exc.args[0])
-            cand = unpack(x)
-            if cand.n.min() > 0 and cand.T.min() > 0:
-                state = cand
-            raise SolverError(f"Newton-Krylov did not reach tol {tol:g} in {newton_maxiter} iterations "
-                              f"(residual {history[-1][2]:.3e}); the last state is in .result",
-                              result(False)) from None
-        new_state = unpack(x)
-        check(new_state, "after Newton")
-        state = new_state
-        new = advance(state, dt)
-        residual = rate_of(state, new, dt)
-        history.append((step + 1, t, residual))
-        if residual >= tol * 10:
-            raise SolverError(f"Newton-Krylov stopped at residual {residual:.3e} > tol {tol:g}",
-                              result(False))
-        return result(True)
