@@ -217,8 +217,7 @@ class Reproduction:
             shape = (2 * max(4, round(8 * r)), 16)
             from .theory.periodic import two_mode_potential
             try:
-                ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape,
-                                  t_max=3000.0)
+                ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
                 values.append(ds.attrs["u_kin"])
                 status.append("converged")
             except SolverError as exc:
