@@ -238,7 +238,7 @@ def test_newton_checkpoint_resumes_to_the_identical_state(tmp_path):
     ckpt = tmp_path / "newton.npz"
     with pytest.raises(SolverError, match="no convergence in 3 Newton iterations") as info:
         steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-10, newton_maxiter=3, checkpoint=ckpt,
-                     checkpoint_every=0.0)
+                     checkpoint_every=0.0, continuation=False)
     assert info.value.result.attrs["converged"] == 0 and info.value.result["residual"].size == 4
     resumed = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-10, checkpoint=ckpt)
     assert resumed.attrs["steps"] == whole.attrs["steps"]
@@ -247,3 +247,31 @@ def test_newton_checkpoint_resumes_to_the_identical_state(tmp_path):
     assert np.array_equal(resumed["residual"].values, whole["residual"].values)
     with pytest.raises(GrainflowInputError, match="other method"):
         steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), checkpoint=ckpt, method="march")
+
+
+def test_continuation_in_the_amplitude_rescues_a_strong_potential():
+    # W0 = 2.6: the hill holds n_max/n_min = 7.7e5 and the direct Newton from the
+    # barometric start stalls; ramping W in (0.5 W, then W) converges
+    W = two_mode_potential(BOX, 2.6)
+    with pytest.raises(SolverError, match="stalled"):
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(64, 16), continuation=False)
+    ds = steady_state(W, BOX, MODEL, n0=0.028, shape=(64, 16))
+    assert ds.attrs["converged"] == 1 and list(ds.attrs["continuation"])[-1] == 1.0
+    assert float(ds["n"].max() / ds["n"].min()) > 1e5
+    # the flow keeps growing with W0, sublinearly: between W0 = 2 (3.09e-4) and W0^2 scaling
+    assert 3.1e-4 < ds.attrs["u_kin"] < 3.09e-4 * (2.6 / 2) ** 2
+
+
+def test_bad_initial_states_are_refused():
+    W = two_mode_potential(BOX, 0.5)
+    good = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8))
+    bad = good.copy(deep=True)
+    bad["T"][0, 0] = -1.0
+    with pytest.raises(GrainflowInputError, match="n > 0 and T > 0"):
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), initial=bad)
+    with pytest.raises(GrainflowInputError, match="grid"):
+        steady_state(W, BOX, MODEL, n0=0.028, shape=(32, 8), initial=good)
+    # a converged state is its own steady state: Newton accepts it at once
+    again = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), initial=good)
+    assert again.attrs["steps"] <= 1
+    assert again.attrs["u_kin"] == pytest.approx(good.attrs["u_kin"], rel=1e-6)

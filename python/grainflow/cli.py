@@ -568,6 +568,7 @@ def hydro(
     method: Annotated[str, typer.Option(help="newton (pseudo-transient Newton-GMRES on the log form) or march "
                                               "(conservative IMEX march)")] = "newton",
     checkpoint: Annotated[Optional[Path], typer.Option(help="checkpoint (atomic; resumed if present)")] = None,
+    continuation: Annotated[bool, typer.Option(help="newton: if the direct solve fails, ramp the potential in")] = True,
     plot: PLOT = None,
     out: OUT = None,
     as_json: JSON = False,
@@ -584,7 +585,8 @@ def hydro(
         model = DeltaModel(alpha, delta, density)
         try:
             ds = steady_state(two_mode_potential((lx, ly), w0), (lx, ly), model, n0=density, shape=(nx, ny),
-                              tol=tol, t_max=t_max, method=method, checkpoint=checkpoint, progress=not as_json)
+                              tol=tol, t_max=t_max, method=method, checkpoint=checkpoint, progress=not as_json,
+                              continuation=continuation)
             failure = None
         except SolverError as exc:
             ds, failure = exc.result, str(exc)
@@ -641,10 +643,13 @@ def hydro_scan(
         model = DeltaModel(alpha, delta, density)
         nonlinear, perturbative, converged = [], [], []
         from rich.progress import track
+        previous = None
         for v in track(values, description="hydro scan", disable=as_json):
             try:
+                # each W0 starts from the last converged state: a continuation along the scan
                 ds = steady_state(two_mode_potential((lx, ly), v), (lx, ly), model, n0=density, shape=(nx, ny),
-                                  tol=tol)
+                                  tol=tol, initial=previous)
+                previous = ds
                 converged.append(True)
             except SolverError as exc:
                 ds = exc.result

@@ -563,24 +563,30 @@ class _LogForm:
         return apply
 
 
-def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_iteration=None):
+def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_iteration=None,
+                stall_window=40):
     """Pseudo-transient continuation (implicit Euler steps of growing size tau, Newton in
     the limit) on the log-form rows, with GMRES preconditioned by the finite-difference
     Jacobian. A step is accepted when it lowers |residual| (full step, else halved up
     to 3 times); after a full step tau grows (x2 to x10, by the residual ratio), and a
-    step with no decrease at any length is retried with tau/4.
+    step with no decrease at any length is retried with tau/4. Stops as stalled when
+    `stall_window` iterations have not halved the residual.
     Returns (y, converged, reason)."""
     import scipy.sparse.linalg as spla
     size = y.size
     G = system.residual(y)
+    residuals = []
     for it in range(maxiter + 1):
         res = system.physical_residual(y)
+        residuals.append(res)
         if on_iteration is not None:
             on_iteration(it, y, tau, res)
         if res < tol:
             return y, True, ""
         if it == maxiter:
             break
+        if it >= stall_window and res > 0.5 * residuals[it - stall_window]:
+            return y, False, f"stalled ({stall_window} iterations without halving the residual)"
         g0 = float(np.linalg.norm(G))
         weights = system.weights(y)
         scale = 1e-7 * (1.0 + float(np.linalg.norm(y)))
@@ -658,13 +664,15 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
                  checkpoint=None, checkpoint_every: float = 60.0, T0: float | None = None, cfl: float = 0.4,
                  cg_rtol: float = 1e-12, initial: xr.Dataset | None = None, progress: bool = False,
                  max_steps: int = 1_000_000, method: str = "newton", newton_maxiter: int = 100,
-                 tau0: float = 1.0) -> xr.Dataset:
+                 tau0: float = 1.0, continuation: bool = True) -> xr.Dataset:
     """Steady state of Eqs. (contfull)-(Gfull) on a 2D periodic box.
 
     method="newton" (default): pseudo-transient continuation to Newton on the log form
     of the steady equations (`_LogForm`, `_newton_ptc`): implicit Euler steps of size
     tau0, 2 tau0, ... that become Newton steps; GMRES preconditioned by the sparse LU of
     a finite-difference Jacobian. Converges at the paper's W0 = 2 (density contrast e^8.5).
+    If that fails and `continuation`, the potential is ramped in, lam W with lam -> 1,
+    each stage from the last converged one (attrs["continuation"] lists the stages).
     method="march": the conservative IMEX Euler march (exact mass conservation at every
     step, CFL-limited), for checks and for models with extra neutral directions (an
     elastic gas, G = 0, conserves energy, so every temperature level is steady).
@@ -717,9 +725,15 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         if initial is not None:
             state = _State(initial["n"].values.copy(), (m * initial["n"] * initial["ux"]).values.copy(),
                            (m * initial["n"] * initial["uy"]).values.copy(), initial["T"].values.copy())
+            if not (all(np.all(np.isfinite(f)) for f in (state.n, state.jx, state.jy, state.T))
+                    and state.n.min() > 0 and state.T.min() > 0):
+                raise GrainflowInputError("the initial state must be finite with n > 0 and T > 0 everywhere")
+            if state.n.shape != shape:
+                raise GrainflowInputError(f"the initial state is on a {state.n.shape} grid, not {shape}")
         else:
             state = initial_state(W_arr, solver.tm, n0, T0)
-        state = _State(*(sp.project(f) for f in (state.n, state.jx, state.jy, state.T)))
+        if method == "march":  # the conservative form lives on all modes but Nyquist
+            state = _State(*(sp.project(f) for f in (state.n, state.jx, state.jy, state.T)))
     scheme = ("Fourier pseudo-spectral (3/2 rule), log form (ln n, u, ln T) on the modes |k| < 2/3 of Nyquist; "
               "pseudo-transient Newton-GMRES, finite-difference LU preconditioner" if method == "newton" else
               "Fourier pseudo-spectral (3/2 rule), conservative (n, j, T), IMEX Euler with PCG implicit diffusion")
@@ -770,6 +784,34 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
 
             y, converged, reason = _newton_ptc(system, y, tol=tol, maxiter=newton_maxiter, tau=tau,
                                                on_iteration=on_iteration)
+            if not converged and continuation:
+                # homotopy in the potential's amplitude: lam W for lam -> 1, each stage
+                # started from the last converged one (a strong potential's sparse cells
+                # are far from the barometric start)
+                bar.update(task, description=f"hydro: direct Newton failed ({reason}); continuation in W")
+                saving, lam_done, y_done, dlam, stages, last = ckpt, 0.0, None, 0.5, [], ""
+                ckpt = None  # intermediate amplitudes are not the problem asked: not checkpointed
+                while lam_done < 1.0 and dlam >= 1.0 / 64:
+                    lam = min(1.0, lam_done + dlam)
+                    stage = _LogForm(_Solver(lam * W_arr, lengths, model, shape), n0, T0)
+                    start = y_done if y_done is not None else stage.pack(initial_state(lam * W_arr, solver.tm, n0, T0))
+                    y_try, ok, why = _newton_ptc(stage, start, tol=tol, maxiter=newton_maxiter, tau=tau0,
+                                                 on_iteration=on_iteration)
+                    system.krylov_iterations += stage.krylov_iterations
+                    system.evaluations += stage.evaluations
+                    if ok:
+                        lam_done, y_done, dlam = lam, y_try, dlam * 1.5
+                        stages.append(lam)
+                    else:
+                        dlam /= 2
+                        last = why
+                ckpt = saving
+                attrs["continuation"] = stages
+                if lam_done < 1.0:
+                    reason = (f"{reason}; the continuation in W reached {lam_done:.4g} of W and stopped there "
+                              f"({last})")
+                if lam_done == 1.0:
+                    y, converged = y_done, True
         state = system.unpack(y)
         if not converged:
             raise SolverError(f"Newton did not reach tol {tol:g}: {reason} (residual {history[-1][2]:.3e}); "
