@@ -38,6 +38,16 @@ def test_fig1_and_figC_smoke(tmp_path):
     assert again["fig1"]["u_kin_md"] == f1["u_kin_md"]
     assert again["figC"]["u_kin_md"] == pytest.approx(f1["u_kin_md"][0])
     assert (out / "figC_flow_square_box.pdf").exists()
+    # the nonlinear-hydrodynamics column (off in smoke by default; on in quick and paper):
+    # deterministic, so checked against the values measured at the MD's densities
+    with_hydro = reproduce("fig1", preset="smoke", out=out, progress=False, hydro=True)["fig1"]
+    assert with_hydro["u_kin_md"] == f1["u_kin_md"]
+    h = with_hydro["u_kin_hydro"]
+    assert all(status == "converged" for status in with_hydro["hydro_status"])
+    assert h[-1] == pytest.approx(3.0274e-4, rel=1e-4) and h[1] == pytest.approx(4.8263e-5, rel=1e-4)
+    assert h[0] < 1e-2 * h[-1]  # the square box: no O(W^2) flow, only a higher-order one
+    assert all(u < t for u, t in zip(h[1:], with_hydro["u_kin_theory"][1:]))  # below the O(W0^2) theory
+    assert "Nonlinear hydrodynamics" in (out / "summary.md").read_text()
 
 
 def test_reproduce_cli_and_bad_input(tmp_path):

@@ -751,7 +751,8 @@ def reproduce(
     scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address for the MD ensembles")] = None,
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)")] = None,
     seed: Annotated[int, typer.Option(help="master seed of the MD ensembles")] = 1,
-    hydro: Annotated[bool, typer.Option("--hydro", help="add the nonlinear-hydrodynamics column to fig1")] = False,
+    hydro: Annotated[Optional[bool], typer.Option("--hydro/--no-hydro", help="fig1's nonlinear-hydrodynamics "
+                                                   "column (default: on for quick and paper, off for smoke)")] = None,
     as_json: JSON = False,
 ):
     """Regenerate the paper's figures (PNG, PDF), their data (NetCDF) and summary.json / summary.md."""

@@ -107,7 +107,7 @@ def plot_flow_and_density(flow, density, path, *, suptitle: str = "") -> Path:
 
 
 def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *, md_mode=None,
-              md_mode_err=None, noise_floor=None, note: str = "") -> Path:
+              md_mode_err=None, noise_floor=None, note: str = "", hydro=None) -> Path:
     """The paper's Fig. 1: u_kin versus Lx/Ly (MD with error bars, theory in the same
     absolute units), and the MD flow beside the perturbative one for one aspect ratio."""
     fig = plt.figure(figsize=(12, 8))
@@ -119,6 +119,9 @@ def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *,
                     label="MD: component along the theory's mode shape")
     r, u = theory_curve
     ax.plot(r, u, "-", label="perturbative theory, Eq. (ukinpart), kinetic-theory coefficients")
+    if hydro is not None:  # None entries: boxes where the solver did not converge
+        h = np.array([np.nan if v is None else v for v in hydro], dtype=float)
+        ax.plot(aspect, h, "D--", ms=5, label="nonlinear hydrodynamics, steady state (grainflow.hydro)")
     if noise_floor is not None:
         ax.axhspan(0, noise_floor, color="0.85", label="MD square box (no O(W^2) flow by symmetry)")
     ax.set_xlabel(r"$L_x/L_y$")

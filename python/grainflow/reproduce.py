@@ -47,6 +47,7 @@ class Preset:
     duration: float
     block: float
     description: str
+    hydro: bool = True  # fig1's nonlinear-hydrodynamics column (about 20 s for the five boxes)
 
 
 PRESETS = {
@@ -54,7 +55,7 @@ PRESETS = {
     "quick": Preset(8, 1e4, 1e6, 1e4, "8 realisations x (1e4 transient + 1e6 measured) per aspect ratio"),
     "paper": Preset(100, 1e7, 1e7, 1e5, "the paper's protocol: 100 realisations x (1e7 transient + 1e7 measured)"),
     # a seconds-long run of the whole pipeline, for tests (numbers are noise)
-    "smoke": Preset(3, 200.0, 2000.0, 200.0, "pipeline check only: 3 realisations x 2e3"),
+    "smoke": Preset(3, 200.0, 2000.0, 200.0, "pipeline check only: 3 realisations x 2e3", hydro=False),
 }
 
 
@@ -84,11 +85,12 @@ def _mode_shape(x, y, lx, ly):
 
 class Reproduction:
     def __init__(self, out, preset: str = "quick", *, scheduler: str | None = None, workers: int | None = None,
-                 seed: int = 1, progress: bool = True, hydro: bool = False):
+                 seed: int = 1, progress: bool = True, hydro: bool | None = None):
         if preset not in PRESETS:
             raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
         self.out = Path(out)
         self.preset_name, self.preset = preset, PRESETS[preset]
+        hydro = self.preset.hydro if hydro is None else bool(hydro)
         self.seed, self.workers, self.progress, self.hydro = seed, workers, progress, hydro
         self.say = print if progress else (lambda *a, **k: None)
         self.client = None
@@ -197,7 +199,7 @@ class Reproduction:
             (x, y, r4["ux"], r4["uy"], r4["estimates"]["u_kin_cells"], "MD simulations, Lx/Ly = 4, N = 100"),
             (x, y, tx, ty, r4["theory"], "perturbative theory, Lx/Ly = 4"),
             stem=self.out / "fig1_ukin_vs_aspect", md_mode=get("u_kin_mode"), md_mode_err=get("u_kin_mode_err"),
-            noise_floor=floor, note=note)
+            noise_floor=floor, note=note, hydro=summary["u_kin_hydro"])
         write_netcdf(xr.Dataset(
             {k: ("aspect_ratio", np.asarray(v, dtype=float)) for k, v in summary.items()
              if isinstance(v, list) and k != "aspect_ratios" and all(isinstance(e, int | float) for e in v)},
@@ -377,7 +379,7 @@ def _markdown(summary: dict) -> str:
 
 
 def reproduce(figure: str = "all", *, preset: str = "quick", out="results", scheduler: str | None = None,
-              workers: int | None = None, seed: int = 1, progress: bool = True, hydro: bool = False) -> dict:
+              workers: int | None = None, seed: int = 1, progress: bool = True, hydro: bool | None = None) -> dict:
     """Regenerate `figure` (one of FIGURES, or "all") under `out`; returns the summary
     (also written to summary.json / summary.md, merged with earlier runs' entries)."""
     wanted = FIGURES if figure == "all" else (figure,)
