@@ -275,3 +275,28 @@ def test_bad_initial_states_are_refused():
     again = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), initial=good)
     assert again.attrs["steps"] <= 1
     assert again.attrs["u_kin"] == pytest.approx(good.attrs["u_kin"], rel=1e-6)
+
+
+def test_a_user_transport_model_gives_the_same_state_as_the_built_in_one():
+    # any object with callables p, G, eta, kappa, mu of (n, T) and a mass (here the
+    # Delta model's own functions, scalar-only, so the element-wise fallback is used)
+    tm = DeltaTransport(MODEL)
+
+    class UserModel:
+        mass = 1.0
+        T0 = MODEL.steady_temperature
+
+        @staticmethod
+        def p(n, T):
+            return float(tm.p(float(n), float(T)))
+
+        G = staticmethod(lambda n, T: float(tm.G(float(n), float(T))))
+        eta = staticmethod(lambda n, T: float(tm.eta(float(n), float(T))))
+        kappa = staticmethod(lambda n, T: float(tm.kappa(float(n), float(T))))
+        mu = staticmethod(lambda n, T: float(tm.mu(float(n), float(T))))
+
+    W = two_mode_potential(BOX, 0.5)
+    built_in = steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), tol=1e-11)
+    user = steady_state(W, BOX, UserModel(), n0=0.028, shape=(16, 8), tol=1e-11)
+    assert user.attrs["u_kin"] == pytest.approx(built_in.attrs["u_kin"], rel=1e-9)
+    assert float(np.abs(user["T"] - built_in["T"]).max()) < 1e-10
