@@ -458,14 +458,15 @@ class _LogForm:
         out[4 * N] = np.mean(np.exp(self.filter(self.fields(y)[0]))) - 1.0
         return out
 
-    def physical_residual(self, y) -> float:
+    def physical_residual(self, y, G) -> float:
         """max of |dn/dt|/n0, |dj/dt|/(n0 c), |dT/dt|/T0 of the discrete steady equations
         (the same measure as the march's), lam included: the log form conserves mass only
-        to truncation error, and lam is that defect (reported as `mass_source_rate`)."""
-        r_s, r_ux, r_uy, r_T = self.rows(y)
+        to truncation error, and lam is that defect (reported as `mass_source_rate`).
+        G = residual(y): its kept modes are the rows (lam is a k = 0 term, so kept too)."""
+        r_s, r_ux, r_uy, r_T = (self.filter(f) for f in self.fields(G))
         s, ux, uy, _ = (self.filter(f) for f in self.fields(y))
         w = np.exp(s)
-        dn = w * (r_s + y[4 * self.N])  # (dn/dt)/n0
+        dn = w * r_s  # (dn/dt)/n0
         return float(max(np.abs(dn).max(), np.abs(self.m * r_ux + ux * dn).max(),
                          np.abs(self.m * r_uy + uy * dn).max(), np.abs(r_T / w).max()))
 
@@ -540,18 +541,21 @@ class _LogForm:
         return sps.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
                               shape=(4 * self.N, 4 * self.N))
 
-    def preconditioner(self, y, tau):
-        """(weights/tau - J_FD)^-1, bordered with the mass row and the lam column, by sparse
-        LU, applied inside the kept modes (the pinned modes have the exact inverse)."""
+    def bordered_jacobian(self, y):
+        """The finite-difference Jacobian bordered with the mass row and the lam column."""
         import scipy.sparse as sps
-        import scipy.sparse.linalg as spla
         N = self.N
-        A = self.fd_jacobian(y)
         w = np.exp(self.fields(y)[0]).ravel()
         lam_col = sps.csc_matrix((np.ones(N), (np.arange(N), np.zeros(N, dtype=int))), shape=(4 * N, 1))
         mass_row = sps.csc_matrix((w / N, (np.zeros(N, dtype=int), np.arange(N))), shape=(1, 4 * N))
-        bordered = sps.bmat([[A, lam_col], [mass_row, None]], format="csc")
-        weights = self.weights(y)
+        return sps.bmat([[self.fd_jacobian(y), lam_col], [mass_row, None]], format="csc")
+
+    def preconditioner(self, bordered, weights, tau):
+        """(weights/tau - J_FD)^-1 by sparse LU, applied inside the kept modes (the pinned
+        modes have the exact inverse)."""
+        import scipy.sparse as sps
+        import scipy.sparse.linalg as spla
+        N = self.N
         lu = spla.splu((sps.diags(weights) / tau - bordered).tocsc())
 
         def apply(r):
@@ -577,7 +581,7 @@ def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_
     G = system.residual(y)
     residuals = []
     for it in range(maxiter + 1):
-        res = system.physical_residual(y)
+        res = system.physical_residual(y, G)
         residuals.append(res)
         if on_iteration is not None:
             on_iteration(it, y, tau, res)
@@ -598,9 +602,10 @@ def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_
             e = scale / nv
             return weights * v / tau - (system.residual(y + e * v) - G) / e
 
+        bordered = system.bordered_jacobian(y)  # once per iteration: a retry only changes tau
         step = None
         while step is None:
-            M = system.preconditioner(y, tau)
+            M = system.preconditioner(bordered, weights, tau)
             count = [0]
 
             def tally(_, count=count):
@@ -623,6 +628,25 @@ def _newton_ptc(system: _LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_
             tau *= min(10.0, max(2.0, g0 / float(np.linalg.norm(G_trial))))
         y, G = trial, G_trial
     return y, False, f"no convergence in {maxiter} Newton iterations"
+
+
+def _continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64):
+    """Homotopy in the potential's amplitude: solve for lam W with lam -> 1, each stage
+    from the last converged state (None: the stage's own barometric start); the step in
+    lam grows by `growth` after a success and halves after a failure, down to `smallest`.
+    stage_solve(lam, start) -> (y, converged, reason). Returns (y, lam reached, the lams
+    solved, the last failure's reason)."""
+    lam_done, y_done, dlam, stages, last = 0.0, None, first, [], ""
+    while lam_done < 1.0 and dlam >= smallest:
+        lam = min(1.0, lam_done + dlam)
+        y_try, ok, why = stage_solve(lam, y_done)
+        if ok:
+            lam_done, y_done, dlam = lam, y_try, dlam * growth
+            stages.append(lam)
+        else:
+            dlam /= 2
+            last = why
+    return y_done, lam_done, stages, last
 
 
 def _as_dataset(solver: _Solver, s: _State, extras, history, attrs) -> xr.Dataset:
@@ -789,22 +813,19 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
                 # started from the last converged one (a strong potential's sparse cells
                 # are far from the barometric start)
                 bar.update(task, description=f"hydro: direct Newton failed ({reason}); continuation in W")
-                saving, lam_done, y_done, dlam, stages, last = ckpt, 0.0, None, 0.5, [], ""
-                ckpt = None  # intermediate amplitudes are not the problem asked: not checkpointed
-                while lam_done < 1.0 and dlam >= 1.0 / 64:
-                    lam = min(1.0, lam_done + dlam)
+                saving, ckpt = ckpt, None  # intermediate amplitudes are not the problem asked: not checkpointed
+
+                def stage_solve(lam, start):
                     stage = _LogForm(_Solver(lam * W_arr, lengths, model, shape), n0, T0)
-                    start = y_done if y_done is not None else stage.pack(initial_state(lam * W_arr, solver.tm, n0, T0))
-                    y_try, ok, why = _newton_ptc(stage, start, tol=tol, maxiter=newton_maxiter, tau=tau0,
-                                                 on_iteration=on_iteration)
+                    if start is None:
+                        start = stage.pack(initial_state(lam * W_arr, solver.tm, n0, T0))
+                    out = _newton_ptc(stage, start, tol=tol, maxiter=newton_maxiter, tau=tau0,
+                                      on_iteration=on_iteration)
                     system.krylov_iterations += stage.krylov_iterations
                     system.evaluations += stage.evaluations
-                    if ok:
-                        lam_done, y_done, dlam = lam, y_try, dlam * 1.5
-                        stages.append(lam)
-                    else:
-                        dlam /= 2
-                        last = why
+                    return out
+
+                y_done, lam_done, stages, last = _continue_in_amplitude(stage_solve)
                 ckpt = saving
                 attrs["continuation"] = stages
                 if lam_done < 1.0:
