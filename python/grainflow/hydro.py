@@ -356,14 +356,14 @@ class _LogForm:
       (n/n0) dT/dt / T0                                             Eq. (tempfull) / ((D/2) n0 T0)
     The momentum and temperature rows are weighted by n: their 1/n-amplified terms
     (div Sigma / n, div q / n) are then linear in s, which keeps Newton's quadratic
-    term small in the sparse cells (unweighted, a 0.1 change of s there made the
-    full step 1000x worse than its linear prediction).
+    term small in the sparse cells (unweighted, a full Newton step that changed s by
+    0.1 there raised the residual from 3.8e-4 to 0.40, where the linear model predicts 0).
 
     State space: Fourier modes with |kx| < (2/3) nx/2 and |ky| < (2/3) ny/2. On those the
     second-order finite-difference Jacobian that preconditions GMRES differs from the
     spectral one by a bounded factor (the central difference of a mode at k h = 2 pi/3
     is 0.41 of its spectral value; at the Nyquist mode it is 0), which keeps GMRES at
-    3-40 iterations on any grid; with every mode kept it stalled at 128 x 32.
+    2-40 iterations on any grid; with every mode kept it stalled at 128 x 32.
     The modes outside are pinned to zero by their own rows (-x), and the total mass by
     the last row, mean(n)/n0 - 1 = 0, with lam a uniform source in the s rows that
     makes the system square (it comes out 0: the s rows integrate to zero by mass
