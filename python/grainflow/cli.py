@@ -725,6 +725,72 @@ def md_ensemble(
     _emit(_run(work), as_json, "MD ensemble")
 
 
+@app.command()
+def compare(
+    lx: Annotated[float, typer.Option(help="box length Lx (a whole number of MD cells)")] = 120.0,
+    ly: Annotated[float, typer.Option(help="box height Ly")] = 30.0,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution")] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection")] = 0.1643,
+    density: Annotated[Optional[float], typer.Option(help="number density: N = round(density Lx Ly)")] = None,
+    n_particles: Annotated[Optional[int], typer.Option(help="N instead of --density")] = None,
+    w0: Annotated[float, typer.Option(help="amplitude of the two-mode potential")] = 2.0,
+    realisations: Annotated[int, typer.Option(help="independent MD realisations (>= 3)")] = 4,
+    duration: Annotated[float, typer.Option(help="measured time per realisation")] = 1e4,
+    equilibrate: Annotated[Optional[float], typer.Option(
+        help="transient per realisation (default: measured from pilot runs)")] = None,
+    seed: Annotated[int, typer.Option(help="master seed")] = 0,
+    target_error: Annotated[Optional[float], typer.Option(
+        help="extend the ensemble until the MD mode amplitude's relative error is at most this")] = None,
+    max_realisations: Annotated[int, typer.Option(help="cap for --target-error")] = 64,
+    hydro_nx: Annotated[Optional[int], typer.Option(help="hydro grid nx (default 16 per Ly of Lx)")] = None,
+    hydro_ny: Annotated[Optional[int], typer.Option(help="hydro grid ny (default 16)")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)")] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="folder: MD store, pilot, hydro state, "
+                                                "comparison.json, fields.nc (resumable)")] = None,
+    as_json: JSON = False,
+):
+    """MD against the perturbative theory and the nonlinear hydrodynamics in one box,
+    with the same estimators (u_kin, mode amplitudes, density and temperature ranges)."""
+    from .compare import compare as run
+
+    if workers is not None and workers < 1:
+        _fail(f"--workers must be at least 1, got {workers}")
+    if (hydro_nx is None) != (hydro_ny is None):
+        _fail("give both --hydro-nx and --hydro-ny, or neither")
+
+    def work():
+        client = executor = None
+        if scheduler is not None:
+            from .md.ensemble import connect
+            client = connect(scheduler)
+            executor = client.get_executor()
+        try:
+            c = run((lx, ly), alpha=alpha, delta=delta, density=density, n_particles=n_particles, w0=w0,
+                    realisations=realisations, duration=duration, equilibrate=equilibrate, seed=seed,
+                    executor=executor, workers=workers, out=out, progress=not as_json,
+                    target_error=target_error, max_realisations=max(max_realisations, realisations),
+                    hydro_shape=(hydro_nx, hydro_ny) if hydro_nx is not None else None)
+        finally:
+            if client is not None:
+                client.close()
+        return c.to_dict()
+
+    result = _run(work)
+    if as_json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return
+    flat = {k: v for k, v in result.items() if not isinstance(v, dict)}
+    for side in ("md", "perturbative", "hydro"):
+        est = result.get(side) or {}
+        for key in ("u_kin", "mode_amplitude", "hydro_field_amplitude", "density_contrast", "temperature_range"):
+            err = est.get(f"{key}_err")
+            value = est.get(key)
+            flat[f"{side}.{key}"] = ("-" if value is None else f"{value:.4g}") + (
+                f" +- {err:.2g}" if isinstance(err, float) else "")
+    _emit(flat, False, "MD against both theories")
+
+
 class Figure(str, Enum):
     fig1 = "fig1"
     fig2 = "fig2"
@@ -733,6 +799,7 @@ class Figure(str, Enum):
     figC = "figC"
     figE = "figE"
     kinetics = "kinetics"
+    figK = "figK"
     all = "all"
 
 

@@ -208,3 +208,109 @@ def plot_kinetics_scan(alphas, table: dict, path, *, title: str = "") -> Path:
     fig.suptitle(title)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | None, path, *,
+              title: str = "") -> Path:
+    """Fig. K, the hydrodynamic limit: u_kin of MD and both theories against Kn; the MD/theory
+    ratios of the mode amplitudes with their Kn -> 0 extrapolation; MD and hydro flows in the
+    largest box; density and temperature along the cut y = 0 through the well."""
+    import textwrap
+
+    fig = plt.figure(figsize=(13, 11))
+    grid = fig.add_gridspec(3, 2, height_ratios=(1.0, 0.8, 0.8), hspace=0.45, wspace=0.25)
+    markers = {2.0: "o", 0.5: "s"}
+    colours = {"md": "C0", "perturbative": "C1", "hydro": "C2"}
+    w0s = sorted({r["w0"] for r in records}, reverse=True)
+    ax = fig.add_subplot(grid[0, 0])
+    for w0 in w0s:
+        sel = sorted((r for r in records if r["w0"] == w0), key=lambda r: r["knudsen"])
+        kn = np.array([r["knudsen"] for r in sel])
+        mk = markers.get(w0, "^")
+        md = np.array([r["md"]["u_kin"] for r in sel], dtype=float)
+        md_err = np.array([r["md"]["u_kin_err"] or 0.0 for r in sel], dtype=float)
+        ax.errorbar(kn, md, yerr=md_err, fmt=mk, color=colours["md"], capsize=3, label=f"MD, W0 = {w0:g}")
+        ax.plot(kn, [r["perturbative"]["u_kin"] for r in sel], mk + "--", color=colours["perturbative"], mfc="none",
+                label=f"O(W0^2) theory, W0 = {w0:g}")
+        hy = [np.nan if r["hydro"] is None else r["hydro"]["u_kin"] for r in sel]
+        ax.plot(kn, hy, mk + ":", color=colours["hydro"], mfc="none", label=f"nonlinear hydro, W0 = {w0:g}")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("Knudsen number  l / Ly")
+    ax.set_ylabel(r"$u_\mathrm{kin}\ /\ \sqrt{T_\mathrm{init}/m}$")
+    ax.set_title("flow speed (same estimator for all three)", fontsize=9)
+    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+
+    axr = fig.add_subplot(grid[0, 1])
+    texts = []
+    for w0 in w0s:
+        sel = sorted((r for r in records if r["w0"] == w0 and abs(r["lengths"][0] / r["lengths"][1] - 4) < 1e-9),
+                     key=lambda r: r["knudsen"])
+        kn = np.array([r["knudsen"] for r in sel])
+        mk = markers.get(w0, "^")
+        for key, colour, label in (("ratio_md_hydro", colours["hydro"], "MD / hydro"),
+                                   ("ratio_md_perturbative", colours["perturbative"], "MD / O(W0^2)")):
+            val = np.array([np.nan if r[key] is None else r[key] for r in sel], dtype=float)
+            err = np.array([np.nan if r[key + "_err"] is None else r[key + "_err"] for r in sel], dtype=float)
+            axr.errorbar(kn, val, yerr=err, fmt=mk, color=colour, capsize=3, label=f"{label}, W0 = {w0:g}")
+            ex = extrapolations.get(key, {}).get(f"{w0:g}")
+            if ex and ex.get("value") is not None:
+                kk = np.linspace(0, kn.max() * 1.05, 20)
+                axr.plot(kk, ex["value"] + ex["slope"] * kk, "-", color=colour, lw=0.8, alpha=0.7)
+                axr.errorbar([0], [ex["value"]], yerr=[ex["err"]], fmt=mk, mfc="none", color=colour, capsize=4)
+                texts.append(f"{label}, W0 = {w0:g}: Kn -> 0: {ex['value']:.2f} +- {ex['err']:.2f}")
+    axr.axhline(1.0, color="0.5", lw=0.8)
+    axr.set_xlim(left=-0.01)
+    axr.set_yscale("log")
+    axr.set_xlabel("Knudsen number  l / Ly")
+    axr.set_ylabel("MD / theory (mode amplitudes)")
+    axr.set_title("ratio and linear extrapolation r0 + r1 Kn (open: Kn -> 0)", fontsize=9)
+    axr.legend(fontsize=7, loc="lower right", framealpha=0.9)
+    if texts:
+        axr.text(0.02, 0.98, "\n".join(texts), transform=axr.transAxes, fontsize=7, va="top", ha="left",
+                 bbox=dict(boxstyle="round", fc="white", ec="0.8"))
+    if fields is not None:
+        x, y = fields["x"].values, fields["y"].values
+        lx, ly = float(x[-1] + x[0]), float(y[-1] + y[0])
+        from scipy.ndimage import gaussian_filter
+        smooth = lambda f: gaussian_filter(np.nan_to_num(f), max(1.0, ly / 60), mode="wrap")  # noqa: E731
+        n_s = smooth(fields["md_n"].values)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mux, muy = smooth(fields["md_jx"].values) / n_s, smooth(fields["md_jy"].values) / n_s
+        ref = float(np.sqrt(np.nanmean(mux**2 + muy**2)))
+        flow_panel(fig.add_subplot(grid[1, 0]), x, y, mux, muy, ref,
+                   title=f"MD flow, {lx:g} x {ly:g} (smoothed over {max(1.0, ly / 60):.0f} cells)")
+        if "hydro_ux" in fields:
+            hx, hy = fields["hydro_ux"].values, fields["hydro_uy"].values
+            flow_panel(fig.add_subplot(grid[1, 1]), x, y, hx, hy, float(np.sqrt(np.mean(hx**2 + hy**2))),
+                       title=f"nonlinear hydrodynamics, {lx:g} x {ly:g}")
+        # the cut y = 0 through the well (cell rows either side of y = 0, averaged), well centred
+        rows = [0, len(y) - 1]
+        xs = x - x[len(x) // 2]
+        cut = lambda f: np.roll(np.nanmean(f[:, rows], axis=1), len(x) // 2)  # noqa: E731
+        axn = fig.add_subplot(grid[2, 0])
+        axn.semilogy(xs, cut(fields["md_n"].values), ".", ms=2, color=colours["md"], label="MD")
+        if "hydro_n" in fields:
+            axn.semilogy(xs, cut(fields["hydro_n"].values), "-", color=colours["hydro"], label="nonlinear hydro")
+        axn.set_xlabel("x / sigma (well at 0), cut along y = 0")
+        axn.set_ylabel("number density")
+        axn.legend(fontsize=7, loc="lower center")
+        axt = fig.add_subplot(grid[2, 1])
+        # temperature from blocks of 4 cells along x: single cells on the hill are rarely visited
+        nT = cut(fields["md_n"].values * fields["md_T"].values)
+        nn = cut(fields["md_n"].values)
+        k = 4
+        m = len(xs) // k
+        with np.errstate(invalid="ignore", divide="ignore"):
+            Tb = nT[: m * k].reshape(m, k).sum(1) / nn[: m * k].reshape(m, k).sum(1)
+        axt.plot(xs[: m * k].reshape(m, k).mean(1), Tb, ".", ms=3, color=colours["md"], label="MD (4-cell bins)")
+        if "hydro_T" in fields:
+            axt.plot(xs, cut(fields["hydro_T"].values), "-", color=colours["hydro"], label="nonlinear hydro")
+        axt.plot(xs, cut(fields["perturbative_T"].values), "--", color=colours["perturbative"],
+                 label="T0 + T1 (linear)")
+        axt.set_xlabel("x / sigma (well at 0), cut along y = 0")
+        axt.set_ylabel("granular temperature")
+        axt.legend(fontsize=7, loc="upper center")
+    if title:
+        fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
+    return _save(fig, path)

@@ -9,7 +9,9 @@ Figures (PNG and PDF), data (NetCDF) and `summary.json` + `summary.md` under `ou
   square box (no flow at O(W^2) by symmetry; what MD measures there is higher order);
 - figA: u_kin versus xi for the two-mode potential with its asymptotic slopes;
 - fig2, figE: self-phoretic speed of the Janus intruder and of the active particle;
-- kinetics: the Delta model's steady state and transport coefficients versus alpha.
+- kinetics: the Delta model's steady state and transport coefficients versus alpha;
+- figK: the hydrodynamic limit, MD against both theories as the box grows (Kn 0.4 to
+  0.03), with the MD/theory ratios extrapolated to Kn -> 0 (`knudsen_scan`).
 
 MD ensembles are stored under `out/md/` (one resumable store per aspect ratio): a
 rerun skips finished realisations, so an interrupted `--preset paper` continues.
@@ -35,7 +37,7 @@ from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
 from .theory.periodic import two_mode_flow, two_mode_ukin
 
-FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics")
+FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figK")
 ALPHA, DELTA, W0, LY = 0.85, 0.1643, 2.0, 30.0
 ASPECT_RATIOS = (1.0, 1.6, 2.0, 3.0, 4.0)
 
@@ -298,6 +300,40 @@ class Reproduction:
         return {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent, "xi_at_max": float(xis[i]),
                 "u_kin_max": float(scan["u_kin"][i]), "figures": figs}
 
+    def figK(self) -> dict:
+        from .knudsen_scan import run_scan
+        from .plotting import plot_figK
+        scan = run_scan(self.preset_name, self.out / "figK", executor=self.executor, workers=self.workers,
+                        progress=self.progress, say=self.say)
+        result = scan.to_dict()
+        records = result["records"]
+        # the flow fields of the largest W0 = 2 box (or the largest box)
+        big = max(scan.comparisons, key=lambda c: (c.w0 == max(r["w0"] for r in records), c.lengths[1]))
+        extrap = {"ratio_md_hydro": result["extrapolated_ratio_md_hydro"],
+                  "ratio_md_perturbative": result["extrapolated_ratio_md_perturbative"]}
+        events = sum(r["events"] for r in records)
+        title = (f"Fig. K (no counterpart in the paper): the hydrodynamic limit. The paper's gas (alpha 0.85, "
+                 f"Delta 0.1643, n 0.028) in Lx/Ly = 4 boxes, MD ({self.preset_name} preset, {events:.2g} events) "
+                 "against the O(W0^2) theory and the nonlinear hydrodynamics, one estimator for all three")
+        result["figures"] = _save_both(plot_figK, records, extrap, big.fields, stem=self.out / "figK_hydrodynamic_limit",
+                                       title=title)
+        rows = [{"key": f"W{r['w0']:g}_Ly{r['lengths'][1]:g}", "knudsen": r["knudsen"], "w0": r["w0"],
+                 "ly": r["lengths"][1]} for r in records]
+        write_netcdf(xr.Dataset(
+            {k: ("box", np.array([_nan(v) for v in vals], dtype=float)) for k, vals in {
+                "knudsen": [r["knudsen"] for r in records], "w0": [r["w0"] for r in records],
+                "ly": [r["lengths"][1] for r in records], "lx": [r["lengths"][0] for r in records],
+                "u_kin_md": [r["md"]["u_kin"] for r in records], "u_kin_md_err": [r["md"]["u_kin_err"] for r in records],
+                "u_kin_perturbative": [r["perturbative"]["u_kin"] for r in records],
+                "u_kin_hydro": [r["hydro"]["u_kin"] if r["hydro"] else None for r in records],
+                "ratio_md_hydro": [r["ratio_md_hydro"] for r in records],
+                "ratio_md_hydro_err": [r["ratio_md_hydro_err"] for r in records],
+                "ratio_md_perturbative": [r["ratio_md_perturbative"] for r in records],
+                "ratio_md_perturbative_err": [r["ratio_md_perturbative_err"] for r in records]}.items()},
+            coords={"box": ("box", [r["key"] for r in rows])},
+            attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "figK_hydrodynamic_limit.nc")
+        return result
+
     def _phoresis(self, name: str, fig: str) -> dict:
         from .demo import phoresis_scan
         return phoresis_scan(name, self.out, f"{fig}_phoresis_{name}", formats=(".png", ".pdf"))
@@ -323,6 +359,46 @@ class Reproduction:
         figs = _save_both(plot_kinetics_scan, alphas, table, stem=self.out / "kinetics_alpha_scan",
                           title=f"Delta model, Delta = {DELTA}, n = 0.028")
         return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}
+
+
+def _nan(v):
+    return float("nan") if v is None else v
+
+
+def _figK_markdown(fk: dict) -> list[str]:
+    def pm(v, e, f=".3g"):
+        return "-" if v is None else (f"{v:{f}}" + ("" if e is None else f" +- {e:.2g}"))
+
+    lines = ["## Fig. K: the hydrodynamic limit (MD against both theories as the box grows)", "",
+             "Mode amplitudes A = sum(j . s) / sum(n |s|^2) on the MD cells, the same function for MD and "
+             "both theories; MD errors from the spread between realisations (jackknife). Durations: each "
+             "box starts with the preset's realisations and is extended (same seeds) until the measured "
+             "relative error of the MD mode amplitude reaches the target (the count is set by the spread "
+             "measured in the first realisations, never by the theory). Equilibration: measured by pilot "
+             "runs (slowest exponential relaxation tau of density, temperature and flow; discarded until "
+             "exp(-6) of the initial excursion is left).", "",
+             "| W0 | Lx x Ly | N | Kn | Kn hill (hydro) | R x duration | equilibrate (tau) | u_kin MD | O(W0^2) | hydro "
+             "| A_MD rel. err | MD/hydro | MD/O(W0^2) | corr(MD, hydro) |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in fk["records"]:
+        md, hy = r["md"], r["hydro"] or {}
+        tau = r["relaxation_time"]
+        lines.append(
+            f"| {r['w0']:g} | {r['lengths'][0]:g} x {r['lengths'][1]:g} | {r['n_particles']} | {r['knudsen']:.3f} | "
+            f"{pm(hy.get('knudsen_hill'), None)} | {r['realisations']} x {r['duration']:g} | "
+            f"{r['equilibrate_used']:g} ({'-' if tau is None else f'{tau:.3g}'}) | "
+            f"{pm(md['u_kin'], md['u_kin_err'])} | {r['perturbative']['u_kin']:.3g} | {pm(hy.get('u_kin'), None)} | "
+            f"{100 * (md.get('mode_amplitude_relative_err') or float('nan')):.1f} % | "
+            f"{pm(r['ratio_md_hydro'], r['ratio_md_hydro_err'])} | "
+            f"{pm(r['ratio_md_perturbative'], r['ratio_md_perturbative_err'])} | "
+            f"{pm(md.get('correlation_hydro'), md.get('correlation_hydro_err'), '.2f')} |")
+    lines.append("")
+    for key, name in (("extrapolated_ratio_md_hydro", "MD / hydro"),
+                      ("extrapolated_ratio_md_perturbative", "MD / O(W0^2)")):
+        for w0, ex in fk.get(key, {}).items():
+            lines.append(f"- {name}, W0 = {w0}, Kn -> 0: {pm(ex['value'], ex['err'])} ({ex['fit']})")
+    lines.append("")
+    return lines
 
 
 def _markdown(summary: dict) -> str:
@@ -374,6 +450,8 @@ def _markdown(summary: dict) -> str:
         g = k["paper_gas"]
         lines += ["## Kinetic theory of the simulated gas", "",
                   ", ".join(f"{key} = {g[key]:.5g}" for key in ("T_st", "a2", "xi", "gamma", "eta0") if key in g), ""]
+    if summary.get("figK"):
+        lines += _figK_markdown(summary["figK"])
     lines += [f"Total wall time {summary['wall_seconds']:.0f} s.", ""]
     return "\n".join(lines)
 

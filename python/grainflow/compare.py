@@ -1,0 +1,456 @@
+"""MD against both theories in one box, with one set of estimators (`estimators`).
+
+    c = compare((480, 120), alpha=0.85, delta=0.1643, density=0.028, w0=2.0,
+                realisations=4, duration=2e4, out="runs/Ly120")
+    print(c.ratio_md_hydro, c.ratio_md_perturbative, c.to_dict()["md"]["u_kin"])
+
+1. The theories, sampled on the MD cell centres:
+   - perturbative, O(W0^2): `theory.periodic.solve` with the Delta model's
+     first-Sonine coefficients at the gas's density (Eqs. heatlin - ukin, rhodef,
+     hydrostatic1); its flow is weighted by n0 (the order it is valid at), its
+     density and temperature ranges are those of n0 + n1, T0 + T1 (linear response);
+   - nonlinear: the steady state of `grainflow.hydro` (Eqs. contfull - Gfull) on
+     `hydro_shape`, interpolated spectrally (ln n, u, ln T) to the cell centres.
+     A failure leaves `hydro = None` with the reason (`hydro_status`); MD still runs.
+2. The equilibration, if not given, is measured (`md.relaxation`): pilot realisations
+   from the same initial state record the relaxation of the density, temperature and
+   flow; the slowest significant exponential time tau is reported as
+   `relaxation_time`, and `equilibrate_used` is the time by which every observable has
+   decayed to exp(-6) of its initial excursion (the pilot doubles until it sees that).
+3. MD through `run_ensemble` (resumable store `out/md`); the same estimator function on
+   the realisations (errors from their spread) and on both theories.
+
+Units: sigma, m, T_init (velocities in sqrt(T_init/m)).
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import math
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .errors import GrainflowInputError
+from .estimators import coarse_blocks, default_block, flow_estimators, theory_energy_density, two_mode_shape
+from .io import write_json, write_netcdf
+from .kinetics import DeltaModel
+from .md import MDConfig, run_ensemble
+from .md.ensemble import realization_seed
+from .md.relaxation import Relaxation, relaxation_series, relaxation_time
+from .validation import finite, positive
+
+#: the largest W0 the nonlinear solver reaches at the paper's gas (by continuation)
+HYDRO_W0_MAX = 2.6
+PILOT_REALISATIONS = 2
+PILOT_FIRST_DURATION = 2000.0
+PILOT_DOUBLINGS = 5
+PILOT_SEED_OFFSET = 1_000_000  # pilot k uses realisation seed index 1e6 + k: never a production one
+SETTLE_MULTIPLE = 6.0
+ESTIMATOR_KEYS = ("u_kin", "mode_amplitude", "hydro_field_amplitude", "density_contrast", "temperature_range")
+
+
+@dataclass
+class Comparison:
+    """MD and both theories in one box (JSON form: `to_dict()`)."""
+
+    lengths: tuple[float, float]
+    n_particles: int
+    density: float
+    knudsen: float
+    w0: float
+    alpha: float
+    delta: float
+    seed: int
+    realisations: int
+    duration: float
+    equilibrate_used: float
+    relaxation_time: float | None
+    events: int
+    wall_seconds: float
+    md: dict
+    perturbative: dict
+    hydro: dict | None
+    hydro_status: str
+    ratio_md_hydro: float | None
+    ratio_md_hydro_err: float | None
+    ratio_md_perturbative: float
+    ratio_md_perturbative_err: float
+    relaxation: dict | None = None
+    mean_free_path: float = float("nan")
+    fields: xr.Dataset | None = field(default=None, repr=False)
+
+    def to_dict(self) -> dict:
+        d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "fields"}
+        d["lengths"] = list(self.lengths)
+        return _json_clean(d)
+
+
+def _json_clean(obj):
+    """Standard JSON: NaN and infinities become null."""
+    if isinstance(obj, dict):
+        return {str(k): _json_clean(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [_json_clean(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+# --- validation -------------------------------------------------------------------------
+
+def _gas(lengths, density, n_particles, cell_size: float = 1.0) -> tuple[tuple[float, float], int]:
+    if isinstance(lengths, str) or not hasattr(lengths, "__len__") or len(lengths) != 2:
+        raise GrainflowInputError(f"lengths must be (Lx, Ly) (compare is 2D), got {lengths!r}")
+    L = tuple(positive(f"lengths[{i}]", v) for i, v in enumerate(lengths))
+    for name, v in zip(("lx", "ly"), L):
+        cells = v / cell_size
+        if abs(cells - round(cells)) > 1e-9 * cells:
+            raise GrainflowInputError(f"{name} = {v:g} is not a whole number of MD cells (cell size {cell_size:g})")
+    if (density is None) == (n_particles is None):
+        raise GrainflowInputError("give exactly one of density and n_particles")
+    if n_particles is None:
+        n = int(round(positive("density", density) * L[0] * L[1]))
+        if n < 2:
+            raise GrainflowInputError(f"density {density:g} gives {n} particles in a {L[0]:g} x {L[1]:g} box")
+    else:
+        if not isinstance(n_particles, int | np.integer) or n_particles < 2:
+            raise GrainflowInputError(f"n_particles must be an integer >= 2, got {n_particles!r}")
+        n = int(n_particles)
+    return L, n
+
+
+# --- theories on the MD cell grid --------------------------------------------------------
+
+def _spectral_sample(f: np.ndarray, lengths, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Evaluate the trigonometric interpolant of f (grid x_i = i L/n) at points x, y
+    (separable DFT matrices; the Nyquist modes are split symmetrically so that the
+    interpolant of a real field is real)."""
+    nx, ny = f.shape
+    F = np.fft.fft2(f) / (nx * ny)
+
+    def basis(n, L, pts):
+        k = np.fft.fftfreq(n, 1.0 / n)
+        E = np.exp(2j * np.pi * np.outer(pts, k) / L)
+        if n % 2 == 0:
+            E[:, n // 2] = np.cos(2 * np.pi * (n // 2) * pts / L)
+        return E
+
+    Ex, Ey = basis(nx, lengths[0], x), basis(ny, lengths[1], y)
+    return np.real(Ex @ F @ Ey.T)
+
+
+def _perturbative_fields(model: DeltaModel, lengths, w0: float, x, y) -> dict:
+    """The O(W0^2) theory at the cell centres: n0 + n1, T0 + T1 (Eqs. rhodef,
+    hydrostatic1) and u (Eq. upart via the periodic solver)."""
+    from .theory.periodic import solve, two_mode_potential
+
+    h = float(x[1] - x[0])
+    W = two_mode_potential(lengths, w0)
+    # the solver's grid is x_i = i L/n: shift W by half a cell so its grid points are the cell centres
+    ds = solve(lambda X, Y: W(X + x[0], Y + y[0]), lengths, shape=(len(x), len(y)),
+               state=model.reference_state())
+    assert abs(h - lengths[0] / len(x)) < 1e-12
+    n0, T0 = model.density, model.steady_temperature
+    return {"n": n0 + ds["n1"].values, "ux": ds["ux"].values, "uy": ds["uy"].values,
+            "T": T0 + ds["T1"].values, "u_kin_closed_form": float(ds.attrs["u_kin"]), "n0": n0, "T0": T0}
+
+
+def _hydro_fields(model: DeltaModel, lengths, w0: float, shape, x, y, store: Path | None) -> tuple[dict | None, str]:
+    """The nonlinear steady state at the cell centres, or (None, reason)."""
+    from .hydro import SolverError, steady_state
+    from .theory.periodic import two_mode_potential
+
+    path = store / "hydro.nc" if store is not None else None
+    ds = None
+    if path is not None and path.exists():
+        with xr.open_dataset(path) as old:
+            old = old.load()
+        same = (list(old["n"].shape) == list(shape) and abs(float(old.attrs.get("w0", -1)) - w0) < 1e-15
+                and abs(float(old.attrs.get("n0", -1)) - model.density) < 1e-15
+                and abs(float(old.attrs.get("alpha", -1)) - model.alpha) < 1e-15
+                and abs(float(old.attrs.get("delta", -1)) - model.delta) < 1e-15)
+        ds = old if same else None
+    if ds is None:
+        try:
+            ds = steady_state(two_mode_potential(lengths, w0), lengths, model, n0=model.density, shape=shape)
+        except SolverError as exc:
+            return None, f"hydro failed: {exc}"
+        ds.attrs.update(w0=w0, alpha=model.alpha, delta=model.delta)
+        if path is not None:
+            write_netcdf(ds, path)
+    sample = lambda f: _spectral_sample(f, lengths, x, y)  # noqa: E731
+    n = np.exp(sample(np.log(ds["n"].values)))
+    T = np.exp(sample(np.log(ds["T"].values)))
+    return ({"n": n, "ux": sample(ds["ux"].values), "uy": sample(ds["uy"].values), "T": T,
+             "u_kin_grid": float(ds.attrs["u_kin"]), "shape": list(shape),
+             "newton_iterations": int(ds.attrs.get("newton_iterations", ds.attrs.get("steps", 0))),
+             "wall_seconds": float(ds.attrs.get("wall_seconds", float("nan")))}, "converged")
+
+
+# --- the measured equilibration -------------------------------------------------------------
+
+def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | None = None,
+                       workers: int | None = None, first_duration: float = PILOT_FIRST_DURATION,
+                       multiple: float = SETTLE_MULTIPLE, store: Path | None = None,
+                       progress: bool = False) -> Relaxation:
+    """Pilot realisations from t = 0 (seeds 1e6 + k of `seed`), doubled in length until
+    the slowest relaxation is seen whole (settled before half of the pilot)."""
+    from .md.ensemble import _default_executor
+
+    x, y = config.grid.centres()
+    shape = two_mode_shape(x, y, config.lengths)
+    duration = positive("first_duration", first_duration)
+    cache = store / "pilot.json" if store is not None else None
+    own = executor is None
+    pool = _default_executor(workers) if own else executor
+    try:
+        for _ in range(PILOT_DOUBLINGS + 1):
+            interval = duration / 100
+            futures = [pool.submit(relaxation_series, config, realization_seed(seed, PILOT_SEED_OFFSET + k),
+                                   duration, interval, shape) for k in range(PILOT_REALISATIONS)]
+            series = [f.result() for f in futures]
+            try:
+                rel = relaxation_time(series, multiple=multiple)
+            except GrainflowInputError:
+                rel = None
+            too_short = rel is None or rel.settled > duration / 2 or any(
+                f.get("too_short") for f in rel.fits.values())
+            if progress:
+                print(f"  pilot {duration:g}: " + ("no relaxation seen" if rel is None else
+                      f"tau = {rel.tau:.3g}, settled at {rel.settled:.3g}") + (" -> longer" if too_short else ""))
+            if not too_short:
+                break
+            duration *= 2
+        else:
+            raise GrainflowInputError(f"the pilot did not see the relaxation end within {duration / 2:g} time "
+                                      "units; give equilibrate explicitly")
+    finally:
+        if own:
+            pool.shutdown(wait=True)
+    if cache is not None:
+        write_json(cache, {"relaxation": rel.to_dict(),
+                           "series": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in s.items()}
+                                      for s in series]})
+    return rel
+
+
+def _round_up(value: float) -> float:
+    """Up to two significant figures (a readable equilibration time, never shorter)."""
+    if value <= 0:
+        return 0.0
+    p = 10 ** (math.floor(math.log10(value)) - 1)
+    return math.ceil(value / p) * p
+
+
+# --- the comparison ------------------------------------------------------------------------------
+
+def compare(lengths, *, alpha: float, delta: float, density: float | None = None, w0: float,
+            potential: str = "two-mode", realisations: int, duration: float, equilibrate: float | None = None,
+            seed: int = 0, executor: cf.Executor | None = None, hydro_shape=None, n_particles: int | None = None,
+            out=None, workers: int | None = None, progress: bool = False, block: float | None = None,
+            target_error: float | None = None, max_realisations: int = 64) -> Comparison:
+    """MD against the perturbative theory and the nonlinear hydrodynamics (module docstring).
+
+    target_error: if given, the ensemble is extended (same seeds, same store) until the
+    relative standard error of the MD mode amplitude is at most this, or
+    `max_realisations` is reached; the achieved value is `md["mode_amplitude_relative_err"]`."""
+    t_start = time.perf_counter()
+    L, N = _gas(lengths, density, n_particles)
+    alpha, delta, w0 = finite("alpha", alpha), finite("delta", delta), finite("w0", w0)
+    if potential != "two-mode":
+        raise GrainflowInputError(f"potential must be 'two-mode' (the shape the mode amplitude is defined on), "
+                                  f"got {potential!r}")
+    if not 0 < w0 <= HYDRO_W0_MAX:
+        raise GrainflowInputError(f"w0 must lie in (0, {HYDRO_W0_MAX}] (the nonlinear solver's reach for the "
+                                  f"Delta-model gas), got {w0:g}")
+    if not isinstance(realisations, int | np.integer) or realisations < 3:
+        raise GrainflowInputError(f"realisations must be an integer >= 3 (errors come from their spread and a "
+                                  f"jackknife), got {realisations!r}")
+    duration = positive("duration", duration)
+    if equilibrate is not None and (not math.isfinite(float(equilibrate)) or float(equilibrate) < 0):
+        raise GrainflowInputError(f"equilibrate must be >= 0 (or None: measured), got {equilibrate!r}")
+    if not isinstance(seed, int | np.integer) or seed < 0:
+        raise GrainflowInputError(f"seed must be a non-negative integer, got {seed!r}")
+    if target_error is not None:
+        target_error = positive("target_error", target_error)
+    if not isinstance(max_realisations, int | np.integer) or max_realisations < realisations:
+        raise GrainflowInputError(f"max_realisations must be an integer >= realisations ({realisations}), "
+                                  f"got {max_realisations!r}")
+    store = Path(out) if out is not None else None
+    if store is not None:
+        if store.exists() and not store.is_dir():
+            raise GrainflowInputError(f"out {str(store)!r} exists and is not a folder")
+        store.mkdir(parents=True, exist_ok=True)
+    block = positive("block", block) if block is not None else duration / 20
+    density_used = N / (L[0] * L[1])
+    config = MDConfig(n_particles=N, lengths=L, alpha=alpha, delta=delta, potential="two-mode", w0=w0, block=block)
+    nx, ny = config.grid.shape
+    if hydro_shape is None:
+        ny_h = 16
+        nx_h = max(8, 2 * round(8 * L[0] / L[1]))
+        hydro_shape = (nx_h, ny_h) if L[0] >= L[1] else (16, max(8, 2 * round(8 * L[1] / L[0])))
+    hydro_shape = tuple(int(s) for s in hydro_shape)
+    if len(hydro_shape) != 2 or min(hydro_shape) < 8 or any(s % 2 for s in hydro_shape):
+        raise GrainflowInputError(f"hydro_shape must be two even sizes >= 8, got {hydro_shape}")
+    model = DeltaModel(alpha, delta, density_used)
+    x, y = config.grid.centres()
+    mode = two_mode_shape(x, y, L)
+    say = print if progress else (lambda *a, **k: None)
+
+    # 1. theories (seconds to a minute): before MD, so that a bad case fails early
+    pert = _perturbative_fields(model, L, w0, x, y)
+    hyd, hydro_status = _hydro_fields(model, L, w0, hydro_shape, x, y, store)
+    say(f"  theories done ({hydro_status})")
+
+    # 2. equilibration
+    relaxation = None
+    if equilibrate is None:
+        relaxation = measure_relaxation(config, seed=int(seed), executor=executor, workers=workers, store=store,
+                                        progress=progress)
+        equilibrate_used = _round_up(relaxation.settled)
+    else:
+        equilibrate_used = float(equilibrate)
+    say(f"  equilibrate {equilibrate_used:g}" + (f" (measured, tau = {relaxation.tau:.3g})" if relaxation else ""))
+
+    # 3. MD: realisations until the mode amplitude's standard error is below target_error
+    hydro_u = (hyd["ux"], hyd["uy"]) if hyd is not None else None
+    blk = default_block((nx, ny), L)
+    tmp = None
+    if store is None:
+        tmp = tempfile.TemporaryDirectory(prefix="grainflow-compare-")
+    md_store = (store if store is not None else Path(tmp.name)) / "md"
+    target = int(realisations)
+    try:
+        while True:
+            res = run_ensemble(config, target, seed=int(seed), equilibrate=equilibrate_used, duration=duration,
+                               executor=executor, store=md_store, workers=workers, progress=progress,
+                               description=f"MD {L[0]:g} x {L[1]:g} (N = {N})")
+            md_arrays = _md_arrays(res.datasets, config)
+            md = flow_estimators(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"], mode_shape=mode,
+                                 hydro_velocity=hydro_u, mass=config.mass, block=blk)
+            rel = abs(md["mode_amplitude_err"] / md["mode_amplitude"]) if md["mode_amplitude"] else math.inf
+            say(f"  {res.realizations} realisations: mode amplitude {md['mode_amplitude']:.4g} +- "
+                f"{md['mode_amplitude_err']:.2g} ({100 * rel:.1f} %)")
+            if target_error is None or rel <= target_error or res.realizations >= max_realisations:
+                break
+            # the error falls as 1/sqrt(R): ask for what the measured spread says is needed (+10 %)
+            target = min(int(max_realisations), max(res.realizations + 1,
+                                                    math.ceil(1.1 * res.realizations * (rel / target_error) ** 2)))
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    md["relative_error_target"] = target_error
+    md["mode_amplitude_relative_err"] = rel
+
+    n0 = np.full((nx, ny), model.density)
+    pe = flow_estimators(n0, n0 * pert["ux"], n0 * pert["uy"],
+                         theory_energy_density(n0, pert["ux"], pert["uy"], pert["T"]), mode_shape=mode,
+                         hydro_velocity=hydro_u, mass=config.mass, block=blk)
+    # its density and temperature ranges: those of the linear-response fields n0 + n1, T0 + T1
+    lin = flow_estimators(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"],
+                          theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"]), mode_shape=mode,
+                          mass=config.mass, block=blk)
+    for k in ("density_contrast", "density_ratio", "density_min", "density_max", "temperature_range",
+              "temperature_min", "temperature_max"):
+        pe[k] = lin[k]
+    pe["u_kin_closed_form"] = pert["u_kin_closed_form"]
+    he = None
+    if hyd is not None:
+        he = flow_estimators(hyd["n"], hyd["n"] * hyd["ux"], hyd["n"] * hyd["uy"],
+                             theory_energy_density(hyd["n"], hyd["ux"], hyd["uy"], hyd["T"]), mode_shape=mode,
+                             hydro_velocity=hydro_u, mass=config.mass, block=blk)
+        he.update({k: hyd[k] for k in ("u_kin_grid", "shape", "newton_iterations", "wall_seconds")})
+
+    lmin = min(L)
+    mfp = model.mean_free_path
+    T_md = float(np.mean([float(d.attrs["temperature"]) for d in res.datasets]))
+    for est, T in ((md, T_md), (pe, model.steady_temperature), (he, model.steady_temperature)):
+        if est is None:
+            continue
+        est["reynolds"] = est["u_kin"] * lmin * config.mass * model.density / model.eta0
+        est["mach"] = est["u_kin"] / math.sqrt(2 * T / config.mass)
+        est["knudsen"] = mfp / lmin
+        # the dilute mean free path goes as 1/n: at the hill, the block of lowest density
+        est["knudsen_hill"] = (mfp * model.density / est["density_min"] / lmin if est["density_min"] > 0
+                               else float("inf"))
+    md["temperature"] = T_md
+
+    def ratio(a, ea, b, eb):
+        if b is None or b == 0 or a is None:
+            return None, None
+        r = a / b
+        return r, abs(r) * math.sqrt((ea / a) ** 2 + ((eb or 0.0) / b) ** 2) if a else abs(ea / b)
+
+    r_h, r_h_err = ratio(md["mode_amplitude"], md["mode_amplitude_err"],
+                         he["mode_amplitude"] if he else None, 0.0)
+    r_p, r_p_err = ratio(md["mode_amplitude"], md["mode_amplitude_err"], pe["mode_amplitude"], 0.0)
+
+    fields = _fields_dataset(x, y, md_arrays, pert, hyd, config, model)
+    comparison = Comparison(
+        lengths=L, n_particles=N, density=density_used, knudsen=mfp / lmin, w0=w0, alpha=alpha, delta=delta,
+        seed=int(seed), realisations=res.realizations, duration=duration, equilibrate_used=equilibrate_used,
+        relaxation_time=relaxation.tau if relaxation else None, events=res.events,
+        wall_seconds=time.perf_counter() - t_start, md=md, perturbative=pe, hydro=he, hydro_status=hydro_status,
+        ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
+        ratio_md_perturbative_err=r_p_err, relaxation=relaxation.to_dict() if relaxation else None,
+        mean_free_path=mfp, fields=fields)
+    if store is not None:
+        write_json(store / "comparison.json", comparison.to_dict())
+        write_netcdf(fields, store / "fields.nc")
+    return comparison
+
+
+def _md_arrays(datasets, config: MDConfig) -> dict:
+    """Per-realisation n, j = n u and e = n (T + m u^2/2) per cell (exact time integrals)."""
+    h2 = config.cell_size**2
+    stack: dict[str, list] = {k: [] for k in ("n", "jx", "jy", "e")}
+    for ds in datasets:
+        s = 1.0 / (float(ds.attrs["measured_time"]) * h2)
+        stack["n"].append(ds["count_integral"].values * s)
+        stack["jx"].append(ds["px_integral"].values * s / config.mass)
+        stack["jy"].append(ds["py_integral"].values * s / config.mass)
+        stack["e"].append(ds["kinetic_integral"].values * s / config.mass)
+    return {k: np.asarray(v) for k, v in stack.items()}
+
+
+def _fields_dataset(x, y, md, pert, hyd, config: MDConfig, model: DeltaModel) -> xr.Dataset:
+    """MD ensemble means and both theories on the cell grid (one file to plot or check)."""
+    dims = ("x", "y")
+    n = md["n"].mean(0)
+    R = md["n"].shape[0]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        ux, uy = md["jx"].mean(0) / n, md["jy"].mean(0) / n
+        T = md["e"].mean(0) / n - 0.5 * config.mass * (ux**2 + uy**2)
+    data = {
+        "md_n": (dims, n, {"long_name": "MD number density (ensemble mean)"}),
+        "md_n_err": (dims, md["n"].std(0, ddof=1) / math.sqrt(R), {}),
+        "md_jx": (dims, md["jx"].mean(0), {"long_name": "MD momentum density x / m"}),
+        "md_jy": (dims, md["jy"].mean(0), {}),
+        "md_jx_err": (dims, md["jx"].std(0, ddof=1) / math.sqrt(R), {}),
+        "md_jy_err": (dims, md["jy"].std(0, ddof=1) / math.sqrt(R), {}),
+        "md_T": (dims, T, {"long_name": "MD granular temperature"}),
+        "perturbative_n": (dims, pert["n"], {"long_name": "n0 + n1, Eq. (rhodef)"}),
+        "perturbative_ux": (dims, pert["ux"], {"long_name": "Eq. (upart)"}),
+        "perturbative_uy": (dims, pert["uy"], {}),
+        "perturbative_T": (dims, pert["T"], {"long_name": "T0 + T1, Eq. (hydrostatic1)"}),
+        "W": (dims, config.cell_values(), {"long_name": "cell potential"}),
+    }
+    if hyd is not None:
+        data.update({"hydro_n": (dims, hyd["n"], {"long_name": "nonlinear steady state, Eqs. (contfull)-(Gfull)"}),
+                     "hydro_ux": (dims, hyd["ux"], {}), "hydro_uy": (dims, hyd["uy"], {}),
+                     "hydro_T": (dims, hyd["T"], {})})
+    attrs = {"grainflow_version": __version__, "realisations": R, "config": config.to_dict(),
+             "xi": model.xi, "gamma": model.gamma, "eta0": model.eta0, "units": "sigma, sqrt(T_init/m)"}
+    return xr.Dataset(data, coords={"x": ("x", x, {"units": "sigma"}), "y": ("y", y, {"units": "sigma"})},
+                      attrs=attrs)
+
+
+__all__ = ["Comparison", "compare", "measure_relaxation", "coarse_blocks"]

@@ -1,0 +1,177 @@
+"""Where the theory holds: `compare` over boxes of growing size (Knudsen number 0.4 to
+0.03) and the extrapolation of the MD/theory ratios to Kn -> 0 (Fig. K).
+
+The gas is the paper's (alpha 0.85, Delta 0.1643, n = 0.028) in Lx/Ly = 4 boxes; the
+flow predicted by either theory grows steeply with the box at fixed density, so the
+larger boxes resolve it with fewer events while Kn = l / Ly falls as 1/Ly.
+
+Durations: each box starts with `realisations` x `duration` and is extended (more
+realisations, same seeds) until the MD mode amplitude's relative standard error is at
+most `target_error`: the number of realisations follows from the spread measured in
+the first ones, never from the theory.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from .compare import Comparison, compare
+from .errors import GrainflowInputError
+
+ALPHA, DELTA, DENSITY = 0.85, 0.1643, 0.028
+
+
+@dataclass(frozen=True)
+class Box:
+    """One box of the scan: Ly, W0, aspect ratio, the first realisations and their length,
+    the relative error to reach on the mode amplitude and the cap on realisations."""
+
+    ly: float
+    w0: float
+    aspect: float = 4.0
+    realisations: int = 4
+    duration: float = 1e4
+    target_error: float = 0.1
+    max_realisations: int = 32
+
+    @property
+    def lengths(self) -> tuple[float, float]:
+        return (self.aspect * self.ly, self.ly)
+
+    @property
+    def key(self) -> str:
+        return f"W{self.w0:g}_Lx{self.aspect * self.ly:g}_Ly{self.ly:g}"
+
+
+@dataclass(frozen=True)
+class ScanPreset:
+    boxes: tuple[Box, ...]
+    description: str
+    seed: int = 1
+
+
+# The first durations come from pilot runs of this gas (docs/physics.md, "Knudsen scan"):
+# the block-to-block spread of the mode amplitude falls as 1/Ly^2 while the signal stays
+# about 1e-5, so the small boxes need ~1e7 time units and the large ones ~1e4.
+QUICK = ScanPreset(
+    boxes=(
+        Box(30, 2.0, realisations=8, duration=5e5, max_realisations=24),
+        Box(60, 2.0, realisations=8, duration=1e5, max_realisations=24),
+        Box(120, 2.0, realisations=4, duration=2.5e4),
+        Box(240, 2.0, realisations=4, duration=6e3),
+        Box(120, 0.5, realisations=4, duration=1.2e5, target_error=0.2, max_realisations=12),
+        Box(240, 0.5, realisations=4, duration=6e3, target_error=0.2, max_realisations=16),
+    ),
+    description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20 %)",
+)
+PAPER = ScanPreset(
+    boxes=tuple(
+        [Box(ly, 2.0, realisations=16, duration=d, target_error=0.03, max_realisations=256)
+         for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4), (480, 4e3))]
+        + [Box(ly, 0.5, realisations=16, duration=d, target_error=0.05, max_realisations=256)
+           for ly, d in ((60, 1e6), (120, 2e5), (240, 2e4), (480, 4e3))]
+        + [Box(ly, 2.0, aspect=2.0, realisations=16, duration=d, target_error=0.05, max_realisations=256)
+           for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4))]),
+    description="the quick boxes plus Ly = 60, 480 at W0 = 0.5, Ly = 480 at W0 = 2 and Lx/Ly = 2; "
+                "3 - 5 % errors (meant for a Dask cluster)",
+)
+SMOKE = ScanPreset(
+    boxes=(Box(30, 2.0, realisations=3, duration=400.0, target_error=10.0, max_realisations=3),
+           Box(60, 2.0, realisations=3, duration=200.0, target_error=10.0, max_realisations=3)),
+    description="pipeline check only (numbers are noise)",
+)
+PRESETS = {"quick": QUICK, "paper": PAPER, "smoke": SMOKE}
+
+
+@dataclass
+class Extrapolation:
+    """ratio(Kn) = r0 + r1 Kn by weighted least squares; `value` = r0 with its error."""
+
+    value: float | None
+    err: float | None
+    slope: float | None
+    fit: str
+    points: int = 0
+
+    def to_dict(self) -> dict:
+        return {"value": self.value, "err": self.err, "slope": self.slope, "fit": self.fit, "points": self.points}
+
+
+def extrapolate(kn, ratio, err) -> Extrapolation:
+    """The linear form suits the first correction beyond Navier-Stokes (Burnett terms are
+    one order higher in Kn than the Navier-Stokes fluxes). Errors: the covariance of the
+    weighted fit, scaled by the reduced chi^2 when that exceeds 1 (then the scatter, not
+    the error bars, sets the uncertainty)."""
+    pts = [(k, r, e) for k, r, e in zip(kn, ratio, err)
+           if r is not None and e is not None and math.isfinite(r) and math.isfinite(e) and e > 0]
+    if len(pts) < 2:
+        return Extrapolation(None, None, None, f"r0 + r1 Kn: needs 2 points with errors, has {len(pts)}", len(pts))
+    k, r, e = (np.array(v, dtype=float) for v in zip(*pts))
+    A = np.stack([np.ones_like(k), k], axis=1) / e[:, None]
+    b = r / e
+    coef, *_ = np.linalg.lstsq(A, b, rcond=None)
+    cov = np.linalg.inv(A.T @ A)
+    dof = len(k) - 2
+    chi2 = float(np.sum((A @ coef - b) ** 2))
+    scale = max(1.0, chi2 / dof) if dof > 0 else 1.0
+    err0 = math.sqrt(cov[0, 0] * scale)
+    desc = (f"r0 + r1 Kn, weighted least squares over Kn = {k.min():.3g}..{k.max():.3g} ({len(k)} points"
+            + (f", chi2/dof = {chi2 / dof:.2g}" if dof > 0 else ", exact through 2 points") + ")")
+    return Extrapolation(float(coef[0]), err0, float(coef[1]), desc, len(k))
+
+
+@dataclass
+class KnudsenScan:
+    comparisons: list[Comparison]
+    extrapolated_md_hydro: dict = field(default_factory=dict)
+    extrapolated_md_perturbative: dict = field(default_factory=dict)
+
+    def records(self) -> list[dict]:
+        return [c.to_dict() for c in self.comparisons]
+
+    def to_dict(self) -> dict:
+        return {"records": self.records(),
+                "extrapolated_ratio_md_hydro": {k: v.to_dict() for k, v in self.extrapolated_md_hydro.items()},
+                "extrapolated_ratio_md_perturbative": {k: v.to_dict()
+                                                       for k, v in self.extrapolated_md_perturbative.items()}}
+
+
+def run_scan(preset: str | ScanPreset, out, *, executor=None, workers: int | None = None, seed: int | None = None,
+             progress: bool = True, say: Callable[[str], None] = print) -> KnudsenScan:
+    """`compare` for every box of the preset (stores under out/<box key>), then the
+    extrapolations per W0 (Lx/Ly = 4 boxes only)."""
+    if isinstance(preset, str):
+        if preset not in PRESETS:
+            raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+        preset = PRESETS[preset]
+    out = Path(out)
+    seed = preset.seed if seed is None else seed
+    comps = []
+    for box in preset.boxes:
+        say(f"compare {box.key}")
+        c = compare(box.lengths, alpha=ALPHA, delta=DELTA, density=DENSITY, w0=box.w0,
+                    realisations=box.realisations, duration=box.duration, seed=seed, executor=executor,
+                    workers=workers, out=out / box.key, progress=progress, target_error=box.target_error,
+                    max_realisations=box.max_realisations)
+        say(f"  Kn {c.knudsen:.3f}: MD/hydro {_fmt(c.ratio_md_hydro, c.ratio_md_hydro_err)}, "
+            f"MD/perturbative {_fmt(c.ratio_md_perturbative, c.ratio_md_perturbative_err)} "
+            f"({c.realisations} x {c.duration:g}, {c.wall_seconds:.0f} s)")
+        comps.append(c)
+    scan = KnudsenScan(comps)
+    for w0 in sorted({c.w0 for c in comps}, reverse=True):
+        sel = [c for c in comps if c.w0 == w0 and abs(c.lengths[0] / c.lengths[1] - 4.0) < 1e-9]
+        kn = [c.knudsen for c in sel]
+        scan.extrapolated_md_hydro[f"{w0:g}"] = extrapolate(
+            kn, [c.ratio_md_hydro for c in sel], [c.ratio_md_hydro_err for c in sel])
+        scan.extrapolated_md_perturbative[f"{w0:g}"] = extrapolate(
+            kn, [c.ratio_md_perturbative for c in sel], [c.ratio_md_perturbative_err for c in sel])
+    return scan
+
+
+def _fmt(v, e) -> str:
+    return "-" if v is None else f"{v:.3g} +- {e:.2g}"

@@ -1,0 +1,154 @@
+"""MD against both theories (`grainflow.compare`, `estimators`, `md.relaxation`,
+`knudsen_scan`): the estimators on exact fields, their noise correction on synthetic
+ensembles, the measured relaxation, the comparison's contract and its refusals."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from grainflow.cli import app
+from grainflow.compare import _spectral_sample, compare
+from grainflow.errors import GrainflowInputError
+from grainflow.estimators import flow_estimators, theory_energy_density, two_mode_shape
+from grainflow.kinetics import DeltaModel
+from grainflow.knudsen_scan import extrapolate
+from grainflow.md.relaxation import relaxation_time
+from grainflow.theory.periodic import two_mode_flow, two_mode_ukin
+
+LX, LY = 40.0, 10.0
+
+
+def _cells(lx, ly):
+    return np.arange(int(lx)) + 0.5, np.arange(int(ly)) + 0.5
+
+
+def test_mode_amplitude_of_the_closed_form_flow_is_its_prefactor():
+    # Eq. (upart): u = P (Lx s_x c_y, -Ly c_x s_y) with P = 2 u_kin / hypot(Lx, Ly); any
+    # density weighting returns P, and u_kin with uniform n is the closed form Eq. (ukinpart)
+    x, y = _cells(120, 30)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    ux, uy = two_mode_flow(X, Y, 120, 30, 3.0, 1.0, 1.0, 1.0)
+    pref = 2 * two_mode_ukin(120, 30, 3.0, 1.0, 1.0, 1.0) / math.hypot(120, 30)
+    shape = two_mode_shape(x, y, (120, 30))
+    rng = np.random.default_rng(0)
+    n = 0.5 + rng.random(X.shape)
+    est = flow_estimators(n, n * ux, n * uy, n * 1.0, mode_shape=shape, hydro_velocity=(ux, uy))
+    assert est["mode_amplitude"] == pytest.approx(pref, rel=1e-12)
+    assert est["hydro_field_amplitude"] == pytest.approx(1.0, rel=1e-12)
+    assert est["correlation_mode"] == pytest.approx(1.0, rel=1e-12)
+    one = np.ones_like(n)
+    uniform = flow_estimators(one, ux, uy, theory_energy_density(one, ux, uy, one), mode_shape=shape)
+    assert uniform["u_kin"] == pytest.approx(two_mode_ukin(120, 30, 3.0, 1.0, 1.0, 1.0), rel=1e-3)  # cell sums
+    # T of a block = its e/n - (block-mean u)^2/2: the flow inside a block (3 x 3 cells
+    # here) counts as heat, a small fraction of the flow's kinetic energy
+    assert uniform["temperature_range"] < 0.5 * np.max(ux**2 + uy**2) * 0.1
+
+
+def test_noise_correction_removes_the_bias_of_u_kin():
+    # 40 realisations of a known flow plus noise much larger than it per cell: the raw
+    # |mean j|^2 is biased high by the noise variance, the corrected one is not
+    x, y = _cells(LX, LY)
+    shape = two_mode_shape(x, y, (LX, LY))
+    ux, uy = 1e-3 * shape[0], 1e-3 * shape[1]
+    true = math.sqrt(np.mean(ux**2 + uy**2))
+    rng = np.random.default_rng(1)
+    R, sigma = 40, 0.1
+    n = np.ones((R, *ux.shape))
+    jx = ux + sigma * rng.standard_normal(n.shape)
+    jy = uy + sigma * rng.standard_normal(n.shape)
+    est = flow_estimators(n, jx, jy, n, mode_shape=shape)
+    raw = math.sqrt(np.mean(jx.mean(0) ** 2 + jy.mean(0) ** 2))
+    assert raw > true * 1.2  # the bias is real
+    assert abs(est["u_kin"] - true) < 3 * est["u_kin_err"]
+    assert abs(est["mode_amplitude"] - 1e-3) < 3 * est["mode_amplitude_err"]
+    assert est["mode_amplitude_err"] == pytest.approx(sigma / math.sqrt(R * np.sum(shape[0]**2 + shape[1]**2)),
+                                                      rel=0.3)
+
+
+def test_spectral_sampling_is_exact_for_a_trigonometric_polynomial():
+    nx, ny = 16, 8
+    L = (20.0, 10.0)
+    xg, yg = np.arange(nx) * L[0] / nx, np.arange(ny) * L[1] / ny
+    f = lambda X, Y: 1 + np.cos(2 * np.pi * X / L[0]) * np.sin(4 * np.pi * Y / L[1]) + 0.3 * np.sin(6 * np.pi * X / L[0])  # noqa: E731
+    X, Y = np.meshgrid(xg, yg, indexing="ij")
+    x, y = _cells(*L)
+    Xc, Yc = np.meshgrid(x, y, indexing="ij")
+    assert np.allclose(_spectral_sample(f(X, Y), L, x, y), f(Xc, Yc), atol=1e-12)
+
+
+def test_relaxation_time_recovers_a_known_exponential():
+    rng = np.random.default_rng(2)
+    t = np.linspace(10, 3000, 100)
+    series = [{"time": t, "density_mode": -2 + 1.5 * np.exp(-t / 150) + 0.01 * rng.standard_normal(t.size),
+               "temperature": 1 + 0.4 * np.exp(-t / 60) + 0.005 * rng.standard_normal(t.size),
+               "flow_mode": 1e-3 * rng.standard_normal(t.size)} for _ in range(3)]
+    rel = relaxation_time(series, multiple=6)
+    assert rel.tau == pytest.approx(150, rel=0.1)
+    assert rel.settled == pytest.approx(10 + 6 * 150, rel=0.1)
+    assert not rel.fits["flow_mode"]["ok"]  # pure noise is not a relaxation
+
+
+def test_extrapolation_is_exact_on_a_line_and_states_its_form():
+    ex = extrapolate([0.4, 0.2, 0.1], [2.0 + 3 * 0.4, 2.0 + 3 * 0.2, 2.0 + 3 * 0.1], [0.1, 0.1, 0.1])
+    assert ex.value == pytest.approx(2.0) and ex.slope == pytest.approx(3.0)
+    assert "r0 + r1 Kn" in ex.fit and ex.err > 0
+    assert extrapolate([0.4], [1.0], [0.1]).value is None
+
+
+def test_compare_small_box_contract(tmp_path):
+    c = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
+                equilibrate=None, seed=2, out=tmp_path / "c")
+    d = c.to_dict()
+    for key in ("lengths", "n_particles", "knudsen", "w0", "alpha", "delta", "density", "equilibrate_used",
+                "relaxation_time", "realisations", "duration", "events", "wall_seconds", "md", "perturbative",
+                "hydro", "ratio_md_hydro", "ratio_md_hydro_err", "ratio_md_perturbative",
+                "ratio_md_perturbative_err"):
+        assert key in d, key
+    assert d["n_particles"] == 40 and d["density"] == pytest.approx(0.1)
+    for side in ("md", "perturbative", "hydro"):
+        for key in ("u_kin", "mode_amplitude", "hydro_field_amplitude", "density_contrast", "temperature_range"):
+            assert key in d[side], (side, key)
+    for key in ("u_kin_err", "mode_amplitude_err", "hydro_field_amplitude_err"):
+        assert key in d["md"]
+    assert d["hydro"]["hydro_field_amplitude"] == pytest.approx(1.0, rel=1e-9)
+    # the perturbative flow sampled on the cells is the closed form's
+    model = DeltaModel(0.85, 0.1643, 0.1)
+    pref = 2 * two_mode_ukin(LX, LY, model.xi, model.gamma, model.eta0, 1.0) / math.hypot(LX, LY)
+    assert d["perturbative"]["mode_amplitude"] == pytest.approx(pref, rel=1e-9)
+    assert d["relaxation_time"] > 0 and d["equilibrate_used"] >= d["relaxation_time"]
+    assert d["knudsen"] == pytest.approx(model.mean_free_path / LY)
+    json.dumps(d, allow_nan=False)  # standard JSON
+    assert (tmp_path / "c" / "comparison.json").exists() and (tmp_path / "c" / "fields.nc").exists()
+    # resumable: the same call reads the store, the hydro state and reruns nothing
+    again = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
+                    equilibrate=d["equilibrate_used"], seed=2, out=tmp_path / "c")
+    assert again.md["mode_amplitude"] == c.md["mode_amplitude"]
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(lengths=(40.5, 10.0)), "lx"),
+    (dict(w0=3.0), "w0"),
+    (dict(realisations=2), "realisations"),
+    (dict(equilibrate=-1.0), "equilibrate"),
+    (dict(density=None), "density"),
+    (dict(potential="gaussian"), "potential"),
+])
+def test_compare_refuses_bad_input_before_running(kwargs, word, tmp_path):
+    args = dict(lengths=(LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=100.0)
+    args.update(kwargs)
+    with pytest.raises(GrainflowInputError, match=word):
+        compare(args.pop("lengths"), **args)
+
+
+def test_compare_cli_json(tmp_path):
+    result = CliRunner().invoke(app, ["compare", "--lx", "40", "--ly", "10", "--density", "0.1", "--w0", "1",
+                                      "--realisations", "3", "--duration", "200", "--equilibrate", "200",
+                                      "--out", str(tmp_path / "c"), "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.stdout)
+    assert d["equilibrate_used"] == 200 and d["relaxation_time"] is None
+    bad = CliRunner().invoke(app, ["compare", "--lx", "40.5", "--ly", "10", "--density", "0.1", "--json"])
+    assert bad.exit_code == 2 and "lx" in bad.output
