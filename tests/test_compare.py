@@ -152,3 +152,47 @@ def test_compare_cli_json(tmp_path):
     assert d["equilibrate_used"] == 200 and d["relaxation_time"] is None
     bad = CliRunner().invoke(app, ["compare", "--lx", "40.5", "--ly", "10", "--density", "0.1", "--json"])
     assert bad.exit_code == 2 and "lx" in bad.output
+
+
+def test_reproduce_figK_smoke(tmp_path):
+    from grainflow.reproduce import reproduce
+
+    out = tmp_path / "res"
+    summary = reproduce("figK", preset="smoke", out=out, progress=False)
+    fk = summary["figK"]
+    assert len(fk["records"]) == 2
+    assert set(fk["extrapolated_ratio_md_hydro"]) == {"2"}
+    for key in ("value", "err", "fit"):
+        assert key in fk["extrapolated_ratio_md_hydro"]["2"]
+        assert key in fk["extrapolated_ratio_md_perturbative"]["2"]
+    for ext in (".png", ".pdf"):
+        assert (out / f"figK_hydrodynamic_limit{ext}").stat().st_size > 1000
+    assert (out / "figK_hydrodynamic_limit.nc").exists()
+    assert "Fig. K" in (out / "summary.md").read_text()
+    json.dumps(json.loads((out / "summary.json").read_text()), allow_nan=False)
+
+
+def test_response_of_the_perturbative_fields_returns_the_kinetic_xi_and_gamma():
+    # Eqs. (rhodef), (hydrostatic1), (heatlin) inverted: the linear fields of the theory
+    # must give back the coefficients they were made with
+    from grainflow.compare import _perturbative_fields
+    from grainflow.estimators import response_coefficients
+
+    model = DeltaModel(0.85, 0.1643, 0.028)
+    x, y = _cells(480, 120)
+    pert = _perturbative_fields(model, (480.0, 120.0), 0.5, x, y)
+    e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
+    r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,
+                              lengths=(480, 120), w0=0.5, state=model.reference_state())
+    assert r["xi"] == pytest.approx(model.xi, rel=1e-6)
+    assert r["gamma"] == pytest.approx(model.gamma, rel=1e-6)
+    kx, ky = 2 * np.pi / 480, 2 * np.pi / 120
+    assert r["g_kx"] == pytest.approx(model.gamma / (1 + model.xi**2 * kx**2), rel=1e-6)
+    assert r["g_ky"] == pytest.approx(model.gamma / (1 + model.xi**2 * ky**2), rel=1e-6)
+
+
+def test_extrapolation_with_four_points_is_quadratic():
+    kn = np.array([0.05, 0.1, 0.2, 0.4])
+    ex = extrapolate(kn, 1.5 + 2 * kn + 10 * kn**2, np.full(4, 0.05))
+    assert ex.value == pytest.approx(1.5) and "Kn^2" in ex.fit
+    assert ex(0.3) == pytest.approx(1.5 + 0.6 + 0.9)

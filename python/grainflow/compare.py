@@ -26,6 +26,7 @@ Units: sigma, m, T_init (velocities in sqrt(T_init/m)).
 from __future__ import annotations
 
 import concurrent.futures as cf
+import json
 import math
 import tempfile
 import time
@@ -37,7 +38,8 @@ import xarray as xr
 
 from . import __version__
 from .errors import GrainflowInputError
-from .estimators import coarse_blocks, default_block, flow_estimators, theory_energy_density, two_mode_shape
+from .estimators import (coarse_blocks, default_block, flow_estimators, response_coefficients, theory_energy_density,
+                         two_mode_shape)
 from .io import write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
@@ -81,6 +83,12 @@ class Comparison:
     ratio_md_hydro_err: float | None
     ratio_md_perturbative: float
     ratio_md_perturbative_err: float
+    #: (g_kx - g_ky) of the MD gas over the kinetic theory's: the measured baroclinic source
+    response_ratio_md_kinetic: float | None = None
+    response_ratio_md_kinetic_err: float | None = None
+    #: MD mode amplitude over the O(W0^2) flow predicted with the MD gas's own response
+    ratio_md_perturbative_fitted: float | None = None
+    ratio_md_perturbative_fitted_err: float | None = None
     relaxation: dict | None = None
     mean_free_path: float = float("nan")
     fields: xr.Dataset | None = field(default=None, repr=False)
@@ -209,6 +217,17 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
     shape = two_mode_shape(x, y, config.lengths)
     duration = positive("first_duration", first_duration)
     cache = store / "pilot.json" if store is not None else None
+    identity = {"config": _jsonable(config.to_dict()), "seed": int(seed), "first_duration": duration,
+                "multiple": float(multiple), "realisations": PILOT_REALISATIONS}
+    if cache is not None and cache.exists():
+        try:
+            old = json.loads(cache.read_text())
+        except ValueError:
+            old = {}
+        if old.get("identity") == identity:  # the pilot is deterministic: reuse it
+            r = old["relaxation"]
+            return Relaxation(tau=r["tau"], settled=r["settled"], multiple=r["multiple"], fits=r["fits"],
+                              pilot_duration=r["pilot_duration"], pilot_realisations=r["pilot_realisations"])
     own = executor is None
     pool = _default_executor(workers) if own else executor
     try:
@@ -236,10 +255,14 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
         if own:
             pool.shutdown(wait=True)
     if cache is not None:
-        write_json(cache, {"relaxation": rel.to_dict(),
+        write_json(cache, {"identity": identity, "relaxation": rel.to_dict(),
                            "series": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in s.items()}
                                       for s in series]})
     return rel
+
+
+def _jsonable(obj):
+    return json.loads(json.dumps(obj, default=float))
 
 
 def _round_up(value: float) -> float:
@@ -369,6 +392,28 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
                              hydro_velocity=hydro_u, mass=config.mass, block=blk)
         he.update({k: hyd[k] for k in ("u_kin_grid", "shape", "newton_iterations", "wall_seconds")})
 
+    # the coefficients: the MD gas's own response to the two modes (xi, gamma fitted),
+    # the same function on both theories (the perturbative one returns the kinetic xi, gamma)
+    state = model.reference_state()
+    resp = lambda n_, jx_, jy_, e_: response_coefficients(n_, jx_, jy_, e_, x=x, y=y, lengths=L, w0=w0,  # noqa: E731
+                                                          state=state, mass=config.mass)
+    md["response"] = resp(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"])
+    pe["response"] = resp(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"],
+                          theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"]))
+    if he is not None:
+        he["response"] = resp(hyd["n"], hyd["n"] * hyd["ux"], hyd["n"] * hyd["uy"],
+                              theory_energy_density(hyd["n"], hyd["ux"], hyd["uy"], hyd["T"]))
+    # the O(W0^2) flow is proportional to g_kx - g_ky (Eq. ukinpart: gamma xi^2 (ky^2 - kx^2) /
+    # ((1 + xi^2 kx^2)(1 + xi^2 ky^2))): the flow it predicts with the MD gas's measured response
+    g_md, g_kt = md["response"]["g_difference"], pe["response"]["g_difference"]
+    response_ratio = g_md / g_kt if g_kt else float("nan")
+    response_ratio_err = abs(md["response"]["g_difference_err"] / g_kt) if g_kt else float("nan")
+    a_fit = pe["mode_amplitude"] * response_ratio
+    r_f, r_f_err = (md["mode_amplitude"] / a_fit if a_fit else float("nan"), float("nan"))
+    if a_fit and md["mode_amplitude"]:
+        r_f_err = abs(r_f) * math.hypot(md["mode_amplitude_err"] / md["mode_amplitude"],
+                                        response_ratio_err / response_ratio)
+
     lmin = min(L)
     mfp = model.mean_free_path
     T_md = float(np.mean([float(d.attrs["temperature"]) for d in res.datasets]))
@@ -400,7 +445,9 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         relaxation_time=relaxation.tau if relaxation else None, events=res.events,
         wall_seconds=time.perf_counter() - t_start, md=md, perturbative=pe, hydro=he, hydro_status=hydro_status,
         ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
-        ratio_md_perturbative_err=r_p_err, relaxation=relaxation.to_dict() if relaxation else None,
+        ratio_md_perturbative_err=r_p_err, response_ratio_md_kinetic=response_ratio,
+        response_ratio_md_kinetic_err=response_ratio_err, ratio_md_perturbative_fitted=r_f,
+        ratio_md_perturbative_fitted_err=r_f_err, relaxation=relaxation.to_dict() if relaxation else None,
         mean_free_path=mfp, fields=fields)
     if store is not None:
         write_json(store / "comparison.json", comparison.to_dict())

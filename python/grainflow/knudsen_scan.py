@@ -55,17 +55,18 @@ class ScanPreset:
     seed: int = 1
 
 
-# The first durations come from pilot runs of this gas (docs/physics.md, "Knudsen scan"):
-# the block-to-block spread of the mode amplitude falls as 1/Ly^2 while the signal stays
-# about 1e-5, so the small boxes need ~1e7 time units and the large ones ~1e4.
+# The first durations come from pilot ensembles of this gas (docs/physics.md, "Knudsen
+# scan"): the spread of the mode amplitude between realisations falls about as 1/Ly^2
+# at fixed duration while the signal stays near 1e-5 (W0 = 2), so the small boxes need
+# ~1e6 time units and the large ones ~1e4; target_error then decides the count.
 QUICK = ScanPreset(
     boxes=(
-        Box(30, 2.0, realisations=8, duration=5e5, max_realisations=24),
-        Box(60, 2.0, realisations=8, duration=1e5, max_realisations=24),
-        Box(120, 2.0, realisations=4, duration=2.5e4),
-        Box(240, 2.0, realisations=4, duration=6e3),
-        Box(120, 0.5, realisations=4, duration=1.2e5, target_error=0.2, max_realisations=12),
-        Box(240, 0.5, realisations=4, duration=6e3, target_error=0.2, max_realisations=16),
+        Box(30, 2.0, realisations=6, duration=2e5, max_realisations=24),
+        Box(60, 2.0, realisations=4, duration=5e4, max_realisations=16),
+        Box(120, 2.0, realisations=4, duration=3e4, max_realisations=16),
+        Box(240, 2.0, realisations=4, duration=5e3, max_realisations=16),
+        Box(120, 0.5, realisations=4, duration=1.5e5, target_error=0.2, max_realisations=10),
+        Box(240, 0.5, realisations=4, duration=1e4, target_error=0.2, max_realisations=12),
     ),
     description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20 %)",
 )
@@ -90,21 +91,31 @@ PRESETS = {"quick": QUICK, "paper": PAPER, "smoke": SMOKE}
 
 @dataclass
 class Extrapolation:
-    """ratio(Kn) = r0 + r1 Kn by weighted least squares; `value` = r0 with its error."""
+    """ratio(Kn) = r0 + r1 Kn (+ r2 Kn^2) by weighted least squares; `value` = r0 with its error."""
 
     value: float | None
     err: float | None
     slope: float | None
     fit: str
     points: int = 0
+    coefficients: tuple[float, ...] = ()
 
     def to_dict(self) -> dict:
-        return {"value": self.value, "err": self.err, "slope": self.slope, "fit": self.fit, "points": self.points}
+        return {"value": self.value, "err": self.err, "slope": self.slope, "fit": self.fit, "points": self.points,
+                "coefficients": list(self.coefficients)}
+
+    def __call__(self, kn):
+        kn = np.asarray(kn, dtype=float)
+        return sum(c * kn**i for i, c in enumerate(self.coefficients))
 
 
 def extrapolate(kn, ratio, err) -> Extrapolation:
-    """The linear form suits the first correction beyond Navier-Stokes (Burnett terms are
-    one order higher in Kn than the Navier-Stokes fluxes). Errors: the covariance of the
+    """A polynomial in Kn through the measured ratios, evaluated at Kn = 0.
+
+    The form is fixed by the number of points, not by the data: linear (r0 + r1 Kn, the
+    first correction beyond Navier-Stokes: Burnett terms are one order higher in Kn than
+    the Navier-Stokes fluxes) for 2 or 3 points, quadratic for 4 or more (the next order,
+    which keeps one degree of freedom to test the form). Errors: the covariance of the
     weighted fit, scaled by the reduced chi^2 when that exceeds 1 (then the scatter, not
     the error bars, sets the uncertainty)."""
     pts = [(k, r, e) for k, r, e in zip(kn, ratio, err)
@@ -112,17 +123,19 @@ def extrapolate(kn, ratio, err) -> Extrapolation:
     if len(pts) < 2:
         return Extrapolation(None, None, None, f"r0 + r1 Kn: needs 2 points with errors, has {len(pts)}", len(pts))
     k, r, e = (np.array(v, dtype=float) for v in zip(*pts))
-    A = np.stack([np.ones_like(k), k], axis=1) / e[:, None]
+    degree = 1 if len(k) <= 3 else 2
+    A = np.stack([k**i for i in range(degree + 1)], axis=1) / e[:, None]
     b = r / e
     coef, *_ = np.linalg.lstsq(A, b, rcond=None)
     cov = np.linalg.inv(A.T @ A)
-    dof = len(k) - 2
+    dof = len(k) - degree - 1
     chi2 = float(np.sum((A @ coef - b) ** 2))
     scale = max(1.0, chi2 / dof) if dof > 0 else 1.0
     err0 = math.sqrt(cov[0, 0] * scale)
-    desc = (f"r0 + r1 Kn, weighted least squares over Kn = {k.min():.3g}..{k.max():.3g} ({len(k)} points"
-            + (f", chi2/dof = {chi2 / dof:.2g}" if dof > 0 else ", exact through 2 points") + ")")
-    return Extrapolation(float(coef[0]), err0, float(coef[1]), desc, len(k))
+    form = "r0 + r1 Kn" if degree == 1 else "r0 + r1 Kn + r2 Kn^2"
+    desc = (f"{form}, weighted least squares over Kn = {k.min():.3g}..{k.max():.3g} ({len(k)} points"
+            + (f", chi2/dof = {chi2 / dof:.2g}" if dof > 0 else ", exact") + ")")
+    return Extrapolation(float(coef[0]), err0, float(coef[1]), desc, len(k), tuple(float(c) for c in coef))
 
 
 @dataclass

@@ -36,7 +36,7 @@ def _centred(x, y, ux, uy, center_well: bool):
 
 
 def flow_panel(ax, x, y, ux, uy, u_kin: float | None = None, *, title: str = "", center_well: bool = True,
-               colorbar: bool = True):
+               colorbar: bool = True, colorbar_label: str = r"$|u|/u_\mathrm{kin}$"):
     """Streamlines over a colour map of |u|/u_kin on `ax` (one panel of a flow figure)."""
     ux, uy = np.nan_to_num(np.asarray(ux, dtype=float)), np.nan_to_num(np.asarray(uy, dtype=float))
     if u_kin is None:
@@ -54,7 +54,7 @@ def flow_panel(ax, x, y, ux, uy, u_kin: float | None = None, *, title: str = "",
     if title:
         ax.set_title(title, fontsize=9)
     if colorbar:
-        ax.figure.colorbar(mesh, ax=ax, label=r"$|u|/u_\mathrm{kin}$", shrink=0.8)
+        ax.figure.colorbar(mesh, ax=ax, label=colorbar_label, shrink=0.8)
     return mesh
 
 
@@ -210,6 +210,14 @@ def plot_kinetics_scan(alphas, table: dict, path, *, title: str = "") -> Path:
     return _save(fig, path)
 
 
+def _lowpass(f: np.ndarray, mx: int, my: int) -> np.ndarray:
+    """Keep the Fourier modes |m_x| <= mx, |m_y| <= my of a periodic cell field."""
+    F = np.fft.fft2(f)
+    ax = np.abs(np.fft.fftfreq(f.shape[0], 1.0 / f.shape[0]))[:, None]
+    ay = np.abs(np.fft.fftfreq(f.shape[1], 1.0 / f.shape[1]))[None, :]
+    return np.real(np.fft.ifft2(np.where((ax <= mx) & (ay <= my), F, 0)))
+
+
 def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | None, path, *,
               title: str = "") -> Path:
     """Fig. K, the hydrodynamic limit: u_kin of MD and both theories against Kn; the MD/theory
@@ -217,8 +225,11 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
     largest box; density and temperature along the cut y = 0 through the well."""
     import textwrap
 
-    fig = plt.figure(figsize=(13, 11))
-    grid = fig.add_gridspec(3, 2, height_ratios=(1.0, 0.8, 0.8), hspace=0.45, wspace=0.25)
+    fig = plt.figure(figsize=(13, 13))
+    # row 1 is a spacer for the legends and the fit text under the first row
+    outer = fig.add_gridspec(4, 2, height_ratios=(1.0, 0.42, 0.5, 0.7), hspace=0.35, wspace=0.25)
+    grid = {(0, 0): outer[0, 0], (0, 1): outer[0, 1], (1, 0): outer[2, 0], (1, 1): outer[2, 1],
+            (2, 0): outer[3, 0], (2, 1): outer[3, 1]}
     markers = {2.0: "o", 0.5: "s"}
     colours = {"md": "C0", "perturbative": "C1", "hydro": "C2"}
     w0s = sorted({r["w0"] for r in records}, reverse=True)
@@ -239,7 +250,8 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
     ax.set_xlabel("Knudsen number  l / Ly")
     ax.set_ylabel(r"$u_\mathrm{kin}\ /\ \sqrt{T_\mathrm{init}/m}$")
     ax.set_title("flow speed (same estimator for all three)", fontsize=9)
-    ax.legend(fontsize=7, loc="lower left", framealpha=0.9)
+    # legends below the axes: never over the data
+    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
 
     axr = fig.add_subplot(grid[0, 1])
     texts = []
@@ -255,8 +267,9 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
             axr.errorbar(kn, val, yerr=err, fmt=mk, color=colour, capsize=3, label=f"{label}, W0 = {w0:g}")
             ex = extrapolations.get(key, {}).get(f"{w0:g}")
             if ex and ex.get("value") is not None:
-                kk = np.linspace(0, kn.max() * 1.05, 20)
-                axr.plot(kk, ex["value"] + ex["slope"] * kk, "-", color=colour, lw=0.8, alpha=0.7)
+                kk = np.linspace(0, kn.max() * 1.05, 40)
+                curve = sum(c * kk**i for i, c in enumerate(ex.get("coefficients") or (ex["value"], ex["slope"])))
+                axr.plot(kk, curve, "-", color=colour, lw=0.8, alpha=0.7)
                 axr.errorbar([0], [ex["value"]], yerr=[ex["err"]], fmt=mk, mfc="none", color=colour, capsize=4)
                 texts.append(f"{label}, W0 = {w0:g}: Kn -> 0: {ex['value']:.2f} +- {ex['err']:.2f}")
     axr.axhline(1.0, color="0.5", lw=0.8)
@@ -264,26 +277,28 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
     axr.set_yscale("log")
     axr.set_xlabel("Knudsen number  l / Ly")
     axr.set_ylabel("MD / theory (mode amplitudes)")
-    axr.set_title("ratio and linear extrapolation r0 + r1 Kn (open: Kn -> 0)", fontsize=9)
-    axr.legend(fontsize=7, loc="lower right", framealpha=0.9)
+    axr.set_title("ratio and its polynomial extrapolation (open symbols: Kn -> 0)", fontsize=9)
+    axr.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     if texts:
-        axr.text(0.02, 0.98, "\n".join(texts), transform=axr.transAxes, fontsize=7, va="top", ha="left",
-                 bbox=dict(boxstyle="round", fc="white", ec="0.8"))
+        fits = sorted({ex["fit"].split(",")[0] for key in extrapolations.values() for ex in key.values()
+                       if ex and ex.get("value") is not None})
+        axr.text(0.5, -0.36, "\n".join(texts + ["fit: " + "; ".join(fits) + " (weighted least squares)"]),
+                 transform=axr.transAxes, fontsize=7, va="top", ha="center")
     if fields is not None:
         x, y = fields["x"].values, fields["y"].values
         lx, ly = float(x[-1] + x[0]), float(y[-1] + y[0])
-        from scipy.ndimage import gaussian_filter
-        smooth = lambda f: gaussian_filter(np.nan_to_num(f), max(1.0, ly / 60), mode="wrap")  # noqa: E731
-        n_s = smooth(fields["md_n"].values)
-        with np.errstate(invalid="ignore", divide="ignore"):
-            mux, muy = smooth(fields["md_jx"].values) / n_s, smooth(fields["md_jy"].values) / n_s
-        ref = float(np.sqrt(np.nanmean(mux**2 + muy**2)))
-        flow_panel(fig.add_subplot(grid[1, 0]), x, y, mux, muy, ref,
-                   title=f"MD flow, {lx:g} x {ly:g} (smoothed over {max(1.0, ly / 60):.0f} cells)")
+        # single cells are noise: keep the wavelengths >= Ly/3 of n and j (the flows live there)
+        mx, my = 3 * max(1, round(lx / ly)), 3
+        lowpass = lambda f: _lowpass(np.nan_to_num(f), mx, my)  # noqa: E731
+        # the momentum density j = n u (what the amplitudes weigh), in units of its rms
+        mjx, mjy = lowpass(fields["md_jx"].values), lowpass(fields["md_jy"].values)
+        flow_panel(fig.add_subplot(grid[1, 0]), x, y, mjx, mjy, None, colorbar_label="|n u| / rms",
+                   title=f"MD n u, {lx:g} x {ly:g} (modes |m_x| <= {mx}, |m_y| <= {my})")
         if "hydro_ux" in fields:
-            hx, hy = fields["hydro_ux"].values, fields["hydro_uy"].values
-            flow_panel(fig.add_subplot(grid[1, 1]), x, y, hx, hy, float(np.sqrt(np.mean(hx**2 + hy**2))),
-                       title=f"nonlinear hydrodynamics, {lx:g} x {ly:g}")
+            hn = fields["hydro_n"].values
+            hx, hy = hn * fields["hydro_ux"].values, hn * fields["hydro_uy"].values
+            flow_panel(fig.add_subplot(grid[1, 1]), x, y, hx, hy, None, colorbar_label="|n u| / rms",
+                       title=f"nonlinear hydrodynamics n u, {lx:g} x {ly:g}")
         # the cut y = 0 through the well (cell rows either side of y = 0, averaged), well centred
         rows = [0, len(y) - 1]
         xs = x - x[len(x) // 2]
@@ -294,7 +309,7 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
             axn.semilogy(xs, cut(fields["hydro_n"].values), "-", color=colours["hydro"], label="nonlinear hydro")
         axn.set_xlabel("x / sigma (well at 0), cut along y = 0")
         axn.set_ylabel("number density")
-        axn.legend(fontsize=7, loc="lower center")
+        axn.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=2, frameon=False)
         axt = fig.add_subplot(grid[2, 1])
         # temperature from blocks of 4 cells along x: single cells on the hill are rarely visited
         nT = cut(fields["md_n"].values * fields["md_T"].values)
@@ -307,10 +322,10 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
         if "hydro_T" in fields:
             axt.plot(xs, cut(fields["hydro_T"].values), "-", color=colours["hydro"], label="nonlinear hydro")
         axt.plot(xs, cut(fields["perturbative_T"].values), "--", color=colours["perturbative"],
-                 label="T0 + T1 (linear)")
+                 label="linear response T0 + T1")
         axt.set_xlabel("x / sigma (well at 0), cut along y = 0")
         axt.set_ylabel("granular temperature")
-        axt.legend(fontsize=7, loc="upper center")
+        axt.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, frameon=False)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
     return _save(fig, path)
