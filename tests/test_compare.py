@@ -79,16 +79,25 @@ def test_spectral_sampling_is_exact_for_a_trigonometric_polynomial():
     assert np.allclose(_spectral_sample(f(X, Y), L, x, y), f(Xc, Yc), atol=1e-12)
 
 
-def test_relaxation_time_recovers_a_known_exponential():
+def test_relaxation_time_recovers_a_known_exponential_and_an_oscillating_envelope():
     rng = np.random.default_rng(2)
-    t = np.linspace(10, 3000, 100)
+    t = np.linspace(10, 6000, 300)
     series = [{"time": t, "density_mode": -2 + 1.5 * np.exp(-t / 150) + 0.01 * rng.standard_normal(t.size),
                "temperature": 1 + 0.4 * np.exp(-t / 60) + 0.005 * rng.standard_normal(t.size),
                "flow_mode": 1e-3 * rng.standard_normal(t.size)} for _ in range(3)]
-    rel = relaxation_time(series, multiple=6)
-    assert rel.tau == pytest.approx(150, rel=0.1)
-    assert rel.settled == pytest.approx(10 + 6 * 150, rel=0.1)
+    rel = relaxation_time(series, multiple=2)
+    assert rel.tau == pytest.approx(150, rel=0.25)
+    fit = rel.fits["density_mode"]
+    # settled where 1.5 exp(-t/150) meets the band of 3 sigma of the batch means
+    band = 3 * 0.01 / math.sqrt(3 * 5)
+    assert fit["t_settle"] == pytest.approx(150 * math.log(1.5 / band), abs=2 * fit["batch_width"])
+    assert rel.settled == pytest.approx(fit["t_settle"] + 2 * fit["tau"])
     assert not rel.fits["flow_mode"]["ok"]  # pure noise is not a relaxation
+    # a damped oscillation (the sloshing gas): the envelope, not the first fast decay
+    for s in series:
+        s["flow_mode"] = 1e-3 * np.exp(-t / 400) * np.cos(2 * np.pi * t / 500) + 2e-6 * rng.standard_normal(t.size)
+    rel = relaxation_time(series, multiple=2)
+    assert rel.fits["flow_mode"]["ok"] and rel.fits["flow_mode"]["tau"] == pytest.approx(400, rel=0.35)
 
 
 def test_extrapolation_is_exact_on_a_line_and_states_its_form():
@@ -189,6 +198,9 @@ def test_response_of_the_perturbative_fields_returns_the_kinetic_xi_and_gamma():
     kx, ky = 2 * np.pi / 480, 2 * np.pi / 120
     assert r["g_kx"] == pytest.approx(model.gamma / (1 + model.xi**2 * kx**2), rel=1e-6)
     assert r["g_ky"] == pytest.approx(model.gamma / (1 + model.xi**2 * ky**2), rel=1e-6)
+    # the coefficient-free density route and the temperature route agree for the theory
+    assert r["g_difference"] == pytest.approx(r["g_kx"] - r["g_ky"], rel=1e-6)
+    assert r["g_difference_temperature"] == pytest.approx(r["g_difference"], rel=1e-6)
 
 
 def test_extrapolation_with_four_points_is_quadratic():
@@ -196,3 +208,32 @@ def test_extrapolation_with_four_points_is_quadratic():
     ex = extrapolate(kn, 1.5 + 2 * kn + 10 * kn**2, np.full(4, 0.05))
     assert ex.value == pytest.approx(1.5) and "Kn^2" in ex.fit
     assert ex(0.3) == pytest.approx(1.5 + 0.6 + 0.9)
+
+
+def test_response_is_exact_for_the_theory_even_where_its_linear_density_is_negative():
+    from grainflow.compare import _perturbative_fields
+    from grainflow.estimators import response_coefficients
+
+    model = DeltaModel(0.85, 0.1643, 0.028)
+    x, y = _cells(120, 30)
+    pert = _perturbative_fields(model, (120.0, 30.0), 2.0, x, y)
+    assert pert["n"].min() < 0  # n0 + n1 at W0 = 2
+    e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
+    r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,
+                              lengths=(120, 30), w0=2.0, state=model.reference_state())
+    assert r["xi"] == pytest.approx(model.xi, rel=1e-6) and r["gamma"] == pytest.approx(model.gamma, rel=1e-6)
+
+
+def test_a_hydro_failure_keeps_the_md_results(tmp_path, monkeypatch):
+    import grainflow.hydro as hydro
+
+    def fail(*args, **kwargs):
+        raise hydro.SolverError("no convergence within newton_maxiter (test)")
+
+    monkeypatch.setattr(hydro, "steady_state", fail)
+    c = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=200.0,
+                equilibrate=100.0, seed=1, workers=1)
+    d = c.to_dict()
+    assert d["hydro"] is None and "no convergence" in d["hydro_status"]
+    assert d["ratio_md_hydro"] is None and d["md"]["mode_amplitude"] is not None
+    assert d["md"]["hydro_field_amplitude"] is None

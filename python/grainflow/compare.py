@@ -12,11 +12,13 @@
    - nonlinear: the steady state of `grainflow.hydro` (Eqs. contfull - Gfull) on
      `hydro_shape`, interpolated spectrally (ln n, u, ln T) to the cell centres.
      A failure leaves `hydro = None` with the reason (`hydro_status`); MD still runs.
-2. The equilibration, if not given, is measured (`md.relaxation`): pilot realisations
-   from the same initial state record the relaxation of the density, temperature and
-   flow; the slowest significant exponential time tau is reported as
-   `relaxation_time`, and `equilibrate_used` is the time by which every observable has
-   decayed to exp(-6) of its initial excursion (the pilot doubles until it sees that).
+2. The equilibration, if not given, is measured (`md.relaxation`): four pilot
+   realisations from the same kind of initial state record the relaxation of the
+   density, temperature and flow (the gas falls into the well, heats, cools and sloshes);
+   for each, the settling time after which it stays in the noise band of its plateau and
+   the e-folding time tau of the envelope. `relaxation_time` is the slowest tau and
+   `equilibrate_used` = max(t_settle + 2 tau) (the pilot doubles until every observable
+   settles in its first half).
 3. MD through `run_ensemble` (resumable store `out/md`); the same estimator function on
    the realisations (errors from their spread) and on both theories.
 
@@ -49,11 +51,12 @@ from .validation import finite, positive
 
 #: the largest W0 the nonlinear solver reaches at the paper's gas (by continuation)
 HYDRO_W0_MAX = 2.6
-PILOT_REALISATIONS = 2
-PILOT_FIRST_DURATION = 2000.0
+PILOT_REALISATIONS = 4
+PILOT_FIRST_DURATION = 2000.0  # the first pilot is max(this, PILOT_LENGTH_PER_LY x Ly): only a start
+PILOT_LENGTH_PER_LY = 32.0
 PILOT_DOUBLINGS = 5
 PILOT_SEED_OFFSET = 1_000_000  # pilot k uses realisation seed index 1e6 + k: never a production one
-SETTLE_MULTIPLE = 6.0
+SETTLE_MULTIPLE = 2.0
 ESTIMATOR_KEYS = ("u_kin", "mode_amplitude", "hydro_field_amplitude", "density_contrast", "temperature_range")
 
 
@@ -89,6 +92,10 @@ class Comparison:
     #: MD mode amplitude over the O(W0^2) flow predicted with the MD gas's own response
     ratio_md_perturbative_fitted: float | None = None
     ratio_md_perturbative_fitted_err: float | None = None
+    #: the hydrodynamics with the Enskog pressure (enskog_check=True)
+    hydro_enskog: dict | None = None
+    ratio_md_hydro_enskog: float | None = None
+    ratio_md_hydro_enskog_err: float | None = None
     relaxation: dict | None = None
     mean_free_path: float = float("nan")
     fields: xr.Dataset | None = field(default=None, repr=False)
@@ -176,7 +183,8 @@ def _hydro_fields(model: DeltaModel, lengths, w0: float, shape, x, y, store: Pat
     from .hydro import SolverError, steady_state
     from .theory.periodic import two_mode_potential
 
-    path = store / "hydro.nc" if store is not None else None
+    name = "hydro.nc" if model.pressure == "ideal" else f"hydro_{model.pressure}.nc"
+    path = store / name if store is not None else None
     ds = None
     if path is not None and path.exists():
         with xr.open_dataset(path) as old:
@@ -184,14 +192,15 @@ def _hydro_fields(model: DeltaModel, lengths, w0: float, shape, x, y, store: Pat
         same = (list(old["n"].shape) == list(shape) and abs(float(old.attrs.get("w0", -1)) - w0) < 1e-15
                 and abs(float(old.attrs.get("n0", -1)) - model.density) < 1e-15
                 and abs(float(old.attrs.get("alpha", -1)) - model.alpha) < 1e-15
-                and abs(float(old.attrs.get("delta", -1)) - model.delta) < 1e-15)
+                and abs(float(old.attrs.get("delta", -1)) - model.delta) < 1e-15
+                and old.attrs.get("pressure", "ideal") == model.pressure)
         ds = old if same else None
     if ds is None:
         try:
             ds = steady_state(two_mode_potential(lengths, w0), lengths, model, n0=model.density, shape=shape)
         except SolverError as exc:
             return None, f"hydro failed: {exc}"
-        ds.attrs.update(w0=w0, alpha=model.alpha, delta=model.delta)
+        ds.attrs.update(w0=w0, alpha=model.alpha, delta=model.delta, pressure=model.pressure)
         if path is not None:
             write_netcdf(ds, path)
     sample = lambda f: _spectral_sample(f, lengths, x, y)  # noqa: E731
@@ -210,7 +219,7 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
                        multiple: float = SETTLE_MULTIPLE, store: Path | None = None,
                        progress: bool = False) -> Relaxation:
     """Pilot realisations from t = 0 (seeds 1e6 + k of `seed`), doubled in length until
-    the slowest relaxation is seen whole (settled before half of the pilot)."""
+    every observable has settled within the first half of the pilot (`md.relaxation`)."""
     from .md.ensemble import _default_executor
 
     x, y = config.grid.centres()
@@ -240,8 +249,7 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
                 rel = relaxation_time(series, multiple=multiple)
             except GrainflowInputError:
                 rel = None
-            too_short = rel is None or rel.settled > duration / 2 or any(
-                f.get("too_short") for f in rel.fits.values())
+            too_short = rel is None or any(f.get("too_short") for f in rel.fits.values())
             if progress:
                 print(f"  pilot {duration:g}: " + ("no relaxation seen" if rel is None else
                       f"tau = {rel.tau:.3g}, settled at {rel.settled:.3g}") + (" -> longer" if too_short else ""))
@@ -279,12 +287,16 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
             potential: str = "two-mode", realisations: int, duration: float, equilibrate: float | None = None,
             seed: int = 0, executor: cf.Executor | None = None, hydro_shape=None, n_particles: int | None = None,
             out=None, workers: int | None = None, progress: bool = False, block: float | None = None,
-            target_error: float | None = None, max_realisations: int = 64) -> Comparison:
+            target_error: float | None = None, max_realisations: int = 64, enskog_check: bool = False) -> Comparison:
     """MD against the perturbative theory and the nonlinear hydrodynamics (module docstring).
 
     target_error: if given, the ensemble is extended (same seeds, same store) until the
     relative standard error of the MD mode amplitude is at most this, or
-    `max_realisations` is reached; the achieved value is `md["mode_amplitude_relative_err"]`."""
+    `max_realisations` is reached; the achieved value is `md["mode_amplitude_relative_err"]`.
+    enskog_check: also solve the hydrodynamics with the Enskog hard-disk pressure
+    (`DeltaModel(pressure="enskog")`, transport still dilute) and report it as
+    `hydro_enskog` with `ratio_md_hydro_enskog`: how much of a gap is the equation of state
+    of the dense well."""
     t_start = time.perf_counter()
     L, N = _gas(lengths, density, n_particles)
     alpha, delta, w0 = finite("alpha", alpha), finite("delta", delta), finite("w0", w0)
@@ -337,7 +349,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     relaxation = None
     if equilibrate is None:
         relaxation = measure_relaxation(config, seed=int(seed), executor=executor, workers=workers, store=store,
-                                        progress=progress)
+                                        progress=progress,
+                                        first_duration=max(PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY * min(L)))
         equilibrate_used = _round_up(relaxation.settled)
     else:
         equilibrate_used = float(equilibrate)
@@ -414,6 +427,21 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         r_f_err = abs(r_f) * math.hypot(md["mode_amplitude_err"] / md["mode_amplitude"],
                                         response_ratio_err / response_ratio)
 
+    he_enskog, r_he, r_he_err = None, None, None
+    if enskog_check:
+        dense = DeltaModel(alpha, delta, density_used, pressure="enskog")
+        hyd_e, status_e = _hydro_fields(dense, L, w0, hydro_shape, x, y, store)
+        if hyd_e is not None:
+            he_enskog = flow_estimators(hyd_e["n"], hyd_e["n"] * hyd_e["ux"], hyd_e["n"] * hyd_e["uy"],
+                                        theory_energy_density(hyd_e["n"], hyd_e["ux"], hyd_e["uy"], hyd_e["T"]),
+                                        mode_shape=mode, hydro_velocity=hydro_u, mass=config.mass, block=blk)
+            he_enskog["status"] = status_e
+            if he_enskog["mode_amplitude"]:
+                r_he = md["mode_amplitude"] / he_enskog["mode_amplitude"]
+                r_he_err = abs(md["mode_amplitude_err"] / he_enskog["mode_amplitude"])
+        else:
+            he_enskog = {"status": status_e}
+
     lmin = min(L)
     mfp = model.mean_free_path
     T_md = float(np.mean([float(d.attrs["temperature"]) for d in res.datasets]))
@@ -447,7 +475,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
         ratio_md_perturbative_err=r_p_err, response_ratio_md_kinetic=response_ratio,
         response_ratio_md_kinetic_err=response_ratio_err, ratio_md_perturbative_fitted=r_f,
-        ratio_md_perturbative_fitted_err=r_f_err, relaxation=relaxation.to_dict() if relaxation else None,
+        ratio_md_perturbative_fitted_err=r_f_err, hydro_enskog=he_enskog, ratio_md_hydro_enskog=r_he,
+        ratio_md_hydro_enskog_err=r_he_err, relaxation=relaxation.to_dict() if relaxation else None,
         mean_free_path=mfp, fields=fields)
     if store is not None:
         write_json(store / "comparison.json", comparison.to_dict())

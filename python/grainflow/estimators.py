@@ -174,8 +174,17 @@ def response_coefficients(n, jx, jy, e, *, x, y, lengths, w0: float, state, mass
     rho_k = -g_k W_k with g_k = gamma / (1 + xi^2 k^2), W_k = -W0. Two modes give g_kx,
     g_ky, hence xi^2 = (g_kx - g_ky) / (g_ky ky^2 - g_kx kx^2) and gamma = g_kx (1 + xi^2 kx^2).
     The flow depends on W only through g_kx - g_ky (the constant part of rho is
-    baroclinically inert). p_n, p_T, kappa, mu come from `state` (the equation of state
-    and the ratio mu/kappa only: mu/kappa ~ a2 is small, so g_k is nearly p_T T_k/(p_n W0)).
+    baroclinically inert), and by the first form of Eq. (rhodef), rho_k = n_k - c W0 with
+    c = n0 kappa / (p_n kappa - p_T mu), the same for both modes, so
+
+        g_difference = (n_kx - n_ky) / W0
+
+    is coefficient-free: the baroclinic source measured from the density alone (the
+    barometric nonlinearity exp(-W/T) is the same for both modes and cancels too). The
+    individual g_k, xi and gamma go through the temperature (second form of Eq. rhodef),
+    which needs the equation of state p_n, p_T and mu/kappa of `state`;
+    `g_difference_temperature` = g_kx - g_ky that way. The two agree for any field that
+    obeys Eq. (hydrostatic1) with that equation of state.
 
     Fields (R, nx, ny) or (nx, ny); errors by jackknife over realisations (R >= 3)."""
     n, jx, jy, e = (_stack(a, k) for a, k in ((n, "n"), (jx, "jx"), (jy, "jy"), (e, "e")))
@@ -192,7 +201,9 @@ def response_coefficients(n, jx, jy, e, *, x, y, lengths, w0: float, state, mass
 
     def coeffs(s):
         nb, jxb, jyb, eb = (s[:, k].mean(0) for k in range(4))
-        visited = nb > 0
+        # n != 0, not n > 0: a linear-response theory field may be negative somewhere, and
+        # e/n still returns its T there exactly
+        visited = nb != 0
         with np.errstate(invalid="ignore", divide="ignore"):
             T = np.where(visited, eb / nb - 0.5 * mass * (jxb**2 + jyb**2) / nb**2, 0.0)
         T_bar = float(T[visited].mean())
@@ -209,9 +220,11 @@ def response_coefficients(n, jx, jy, e, *, x, y, lengths, w0: float, state, mass
         xi2 = (gx - gy) / den if den != 0 else float("nan")
         gamma = gx * (1 + xi2 * kx**2)
         return np.array([out["x"][0], out["y"][0], out["x"][1], out["y"][1], gx, gy,
-                         math.sqrt(xi2) if xi2 > 0 else float("nan"), gamma])
+                         math.sqrt(xi2) if xi2 > 0 else float("nan"), gamma,
+                         (out["x"][0] - out["y"][0]) / w0, gx - gy])
 
-    names = ("n_kx", "n_ky", "T_kx", "T_ky", "g_kx", "g_ky", "xi", "gamma")
+    names = ("n_kx", "n_ky", "T_kx", "T_ky", "g_kx", "g_ky", "xi", "gamma", "g_difference",
+             "g_difference_temperature")
     full = coeffs(stacked)
     R = stacked.shape[0]
     if R >= 3:
@@ -223,10 +236,4 @@ def response_coefficients(n, jx, jy, e, *, x, y, lengths, w0: float, state, mass
     for k, v, s in zip(names, full, err):
         result[k] = float(v)
         result[f"{k}_err"] = float(s)
-    result["g_difference"] = result["g_kx"] - result["g_ky"]
-    if R >= 3:
-        loo_d = loo[:, 4] - loo[:, 5]
-        result["g_difference_err"] = float(np.sqrt((R - 1) / R * np.sum((loo_d - loo_d.mean()) ** 2)))
-    else:
-        result["g_difference_err"] = float("nan")
     return result

@@ -45,7 +45,8 @@ class Box:
 
     @property
     def key(self) -> str:
-        return f"W{self.w0:g}_Lx{self.aspect * self.ly:g}_Ly{self.ly:g}"
+        # the duration is part of the ensemble's identity: another duration, another store
+        return f"W{self.w0:g}_Lx{self.aspect * self.ly:g}_Ly{self.ly:g}_T{self.duration:g}"
 
 
 @dataclass(frozen=True)
@@ -61,12 +62,12 @@ class ScanPreset:
 # ~1e6 time units and the large ones ~1e4; target_error then decides the count.
 QUICK = ScanPreset(
     boxes=(
-        Box(30, 2.0, realisations=6, duration=2e5, max_realisations=24),
-        Box(60, 2.0, realisations=4, duration=5e4, max_realisations=16),
-        Box(120, 2.0, realisations=4, duration=3e4, max_realisations=16),
-        Box(240, 2.0, realisations=4, duration=5e3, max_realisations=16),
-        Box(120, 0.5, realisations=4, duration=1.5e5, target_error=0.2, max_realisations=10),
-        Box(240, 0.5, realisations=4, duration=1e4, target_error=0.2, max_realisations=12),
+        Box(30, 2.0, realisations=8, duration=1.5e5, max_realisations=24),
+        Box(60, 2.0, realisations=8, duration=4e4, max_realisations=24),
+        Box(120, 2.0, realisations=8, duration=2e4, max_realisations=24),
+        Box(240, 2.0, realisations=8, duration=4e3, max_realisations=24),
+        Box(120, 0.5, realisations=8, duration=6e4, target_error=0.2, max_realisations=12),
+        Box(240, 0.5, realisations=8, duration=1e4, target_error=0.2, max_realisations=12),
     ),
     description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20 %)",
 )
@@ -170,7 +171,7 @@ def run_scan(preset: str | ScanPreset, out, *, executor=None, workers: int | Non
         c = compare(box.lengths, alpha=ALPHA, delta=DELTA, density=DENSITY, w0=box.w0,
                     realisations=box.realisations, duration=box.duration, seed=seed, executor=executor,
                     workers=workers, out=out / box.key, progress=progress, target_error=box.target_error,
-                    max_realisations=box.max_realisations)
+                    max_realisations=box.max_realisations, enskog_check=True)
         say(f"  Kn {c.knudsen:.3f}: MD/hydro {_fmt(c.ratio_md_hydro, c.ratio_md_hydro_err)}, "
             f"MD/perturbative {_fmt(c.ratio_md_perturbative, c.ratio_md_perturbative_err)} "
             f"({c.realisations} x {c.duration:g}, {c.wall_seconds:.0f} s)")

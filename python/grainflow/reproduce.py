@@ -393,6 +393,41 @@ def _figK_markdown(fk: dict) -> list[str]:
             f"{pm(r['ratio_md_perturbative'], r['ratio_md_perturbative_err'])} | "
             f"{pm(md.get('correlation_hydro'), md.get('correlation_hydro_err'), '.2f')} |")
     lines.append("")
+    lines += ["### The coefficients: the gas's own response to the two modes", "",
+              "Eq. (heatlin) gives rho_k = g_k W0 with g_k = gamma / (1 + xi^2 k^2), and the O(W0^2) flow is "
+              "proportional to g_kx - g_ky. By the first form of Eq. (rhodef) rho_k = n_k - c W0 with c the "
+              "same for both modes, so g_kx - g_ky = (n_kx - n_ky) / W0 is measured from the density alone, "
+              "without any coefficient (n_k: cosine coefficients of n on the cells). The second form goes "
+              "through the temperature and needs the equation of state and mu/kappa (first Sonine); xi and "
+              "gamma come from it. The same function on the theories' fields (the perturbative ones return "
+              "the kinetic values exactly). 'refit' = MD mode amplitude / (O(W0^2) amplitude x the MD gas's "
+              "(g_kx - g_ky) / the kinetic one). Meaningful at weak W0.", "",
+              "| W0 | Ly | (g_kx - g_ky) MD | kinetic | hydro | MD/kinetic | MD via T | xi MD via T | xi kin. "
+              "| gamma MD via T | gamma kin. | MD / O(W0^2) | MD / O(W0^2) refit |",
+              "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for r in fk["records"]:
+        m, p = r["md"]["response"], r["perturbative"]["response"]
+        h = (r["hydro"] or {}).get("response") or {}
+        lines.append(
+            f"| {r['w0']:g} | {r['lengths'][1]:g} | {pm(m['g_difference'], m['g_difference_err'])} | "
+            f"{p['g_difference']:.3g} | {pm(h.get('g_difference'), None)} | "
+            f"{pm(r.get('response_ratio_md_kinetic'), r.get('response_ratio_md_kinetic_err'))} | "
+            f"{pm(m['g_difference_temperature'], m['g_difference_temperature_err'])} | "
+            f"{pm(m['xi'], m['xi_err'])} | {p['xi']:.3g} | {pm(m['gamma'], m['gamma_err'])} | {p['gamma']:.3g} | "
+            f"{pm(r['ratio_md_perturbative'], r['ratio_md_perturbative_err'])} | "
+            f"{pm(r.get('ratio_md_perturbative_fitted'), r.get('ratio_md_perturbative_fitted_err'))} |")
+    lines += ["", "### The equation of state of the well", "",
+              "The hydrodynamics with the Enskog hard-disk pressure (transport still dilute) against the ideal "
+              "gas, and the MD well:", "",
+              "| W0 | Ly | n_max MD | n_max hydro (ideal) | n_max hydro (Enskog) | MD/hydro (ideal) | "
+              "MD/hydro (Enskog) |", "|---|---|---|---|---|---|---|"]
+    for r in fk["records"]:
+        hy, he = r["hydro"] or {}, r.get("hydro_enskog") or {}
+        lines.append(f"| {r['w0']:g} | {r['lengths'][1]:g} | {r['md']['density_max']:.3g} | "
+                     f"{pm(hy.get('density_max'), None)} | {pm(he.get('density_max'), None)} | "
+                     f"{pm(r['ratio_md_hydro'], r['ratio_md_hydro_err'])} | "
+                     f"{pm(r.get('ratio_md_hydro_enskog'), r.get('ratio_md_hydro_enskog_err'))} |")
+    lines.append("")
     for key, name in (("extrapolated_ratio_md_hydro", "MD / hydro"),
                       ("extrapolated_ratio_md_perturbative", "MD / O(W0^2)")):
         for w0, ex in fk.get(key, {}).items():

@@ -10,9 +10,10 @@ three observables of the whole box:
   falls, then cools back);
 - `flow_mode`: the density-weighted amplitude of the flow along a given shape (noisy).
 
-`relaxation_time(series)` fits c + a exp(-t/tau) to each series after its largest
-excursion from its plateau and returns the slowest significant tau together with the
-time after which every observable is within exp(-k) of its plateau.
+`relaxation_time(series)` finds, for each observable of the pilots' mean series, the
+time after which it stays within the noise band of its plateau, and the e-folding time
+of the envelope of its relaxation (damped oscillations included: the gas sloshes in the
+well before it settles); it returns the slowest of them and the equilibration to discard.
 """
 
 from __future__ import annotations
@@ -88,51 +89,50 @@ class Relaxation:
                 "pilot_duration": self.pilot_duration, "pilot_realisations": self.pilot_realisations}
 
 
-def _fit_tail(t: np.ndarray, s: np.ndarray, noise: np.ndarray | None) -> dict:
-    """Fit c + a exp(-(t - t_peak)/tau) from the largest excursion on; significance
-    from the fit's covariance."""
-    from scipy.optimize import curve_fit
+def _settling(t: np.ndarray, s: np.ndarray, *, batch: int = 5, band: float = 3.0) -> dict:
+    """When a series stops relaxing, without assuming the form of the relaxation.
 
-    half = len(s) // 2
-    plateau = float(np.mean(s[half:]))
-    scatter = float(np.std(s[half:], ddof=1)) if len(s) - half > 1 else 0.0
-    k = int(np.argmax(np.abs(s - plateau)))
-    tt, ss = t[k:] - t[k], s[k:]
-    if len(tt) < 5:
-        return {"ok": False, "reason": "peak too late in the pilot"}
-    a0 = float(ss[0] - plateau)
-    # the first-guess tau: the time to fall to 1/e of the first excursion
-    below = np.nonzero(np.abs(ss - plateau) < abs(a0) / math.e)[0]
-    tau0 = float(tt[below[0]]) if len(below) and tt[below[0]] > 0 else float(tt[-1] / 4)
-    sigma = noise[k:] if noise is not None and np.all(noise[k:] > 0) else None
-    span = float(tt[-1])
-    tau0 = min(max(tau0, span / 1000), span * 10)
-    try:
-        popt, pcov = curve_fit(lambda x, c, a, tau: c + a * np.exp(-x / tau), tt, ss, p0=(plateau, a0, tau0),
-                               sigma=sigma, absolute_sigma=sigma is not None, maxfev=20000,
-                               bounds=([-np.inf, -np.inf, span / 1000], [np.inf, np.inf, span * 10]))
-    except (RuntimeError, ValueError) as exc:
-        return {"ok": False, "reason": f"fit failed: {exc}"}
-    c, a, tau = (float(v) for v in popt)
-    err = np.sqrt(np.clip(np.diag(pcov), 0, None))
-    significant = bool(np.isfinite(err[1]) and abs(a) > 3 * err[1] and abs(a) > 3 * scatter / math.sqrt(2)
-                       and tau > 0 and np.isfinite(err[2]))
-    fit = {"ok": significant, "t_peak": float(t[k]), "tau": tau, "tau_err": float(err[2]), "amplitude": a,
-           "amplitude_err": float(err[1]), "plateau": c, "scatter": scatter}
-    if not significant:
-        fit["reason"] = "relaxation not significant against the noise"
-    elif tau > (t[-1] - t[k]) / 3:
-        fit["ok"] = False
-        fit["reason"] = "tau longer than a third of the pilot after the peak"
-        fit["too_short"] = True
+    Batch means of `batch` intervals; the plateau and the noise sigma from the second half.
+    The settling time is the start of the first batch after which no batch leaves the
+    band |s - plateau| <= band x sigma (as in control theory: robust to the damped
+    oscillations that the density and flow show, which a single exponential misses).
+    The envelope relaxation time is tau = (t_settle - t_peak) / ln(excursion / (band sigma)),
+    the e-folding time of the envelope between the largest excursion and the band."""
+    nb = len(s) // batch
+    if nb < 6:
+        return {"ok": False, "reason": "series too short"}
+    dt = float(t[1] - t[0]) if len(t) > 1 else 1.0
+    tb = t[: nb * batch].reshape(nb, batch).mean(1)
+    sb = s[: nb * batch].reshape(nb, batch).mean(1)
+    half = nb // 2
+    plateau = float(sb[half:].mean())
+    sigma = float(sb[half:].std(ddof=1))
+    excess = np.abs(sb - plateau)
+    future_max = np.maximum.accumulate(excess[::-1])[::-1]
+    inside = np.nonzero(future_max <= band * sigma)[0]
+    i_settle = int(inside[0]) if len(inside) else nb
+    t_settle = float(tb[i_settle] - batch * dt / 2) if i_settle < nb else float(t[-1])
+    i_peak = int(np.argmax(excess[: max(i_settle, 1)]))
+    peak = float(excess[i_peak])
+    fit = {"plateau": plateau, "sigma": sigma, "t_peak": float(tb[i_peak]), "excursion": peak,
+           "t_settle": t_settle, "batch_width": batch * dt}
+    if peak <= band * sigma or i_settle == 0:
+        fit.update(ok=False, reason="no excursion beyond the noise band", tau=0.0)
+        return fit
+    tau = (t_settle - fit["t_peak"]) / math.log(peak / (band * sigma))
+    fit.update(ok=True, tau=float(tau))
+    if i_settle > half:
+        fit.update(ok=False, too_short=True, reason="still outside the band in the second half of the pilot")
     return fit
 
 
-def relaxation_time(series: list[dict], *, multiple: float = 6.0) -> Relaxation:
-    """The slowest relaxation of the pilot realisations' mean series (see module doc).
+def relaxation_time(series: list[dict], *, multiple: float = 2.0) -> Relaxation:
+    """The slowest relaxation of the pilot realisations' mean series (see `_settling`).
 
-    `settled` = max over significant observables of t_peak + multiple * tau: after it the
-    initial excursion has decayed to exp(-multiple) of its size."""
+    `tau` = the largest envelope relaxation time of the observables that leave the noise
+    band; `settled` = max over them of t_settle + multiple x tau: `multiple` further
+    e-foldings beyond the time at which the pilot stops seeing the relaxation (the pilot's
+    noise band is wider than a production ensemble's error bar)."""
     if not series:
         raise GrainflowInputError("no pilot series given")
     t = np.mean([s["time"] for s in series], axis=0)
@@ -141,15 +141,13 @@ def relaxation_time(series: list[dict], *, multiple: float = 6.0) -> Relaxation:
         stack = np.asarray([s[name] for s in series], dtype=float)
         if not np.all(np.isfinite(stack)):
             continue
-        mean = stack.mean(axis=0)
-        noise = stack.std(axis=0, ddof=1) / math.sqrt(len(series)) if len(series) > 2 else None
-        fit = _fit_tail(t, mean, noise)
+        fit = _settling(t, stack.mean(axis=0))
         fits[name] = fit
-        if fit["ok"]:
+        if fit["ok"] or fit.get("too_short"):
             taus.append(fit["tau"])
-            settled.append(fit["t_peak"] + multiple * fit["tau"])
+            settled.append(fit["t_settle"] + multiple * fit["tau"])
     if not taus:
-        raise GrainflowInputError("the pilot shows no significant relaxation of any observable; "
+        raise GrainflowInputError("the pilot shows no relaxation of any observable beyond its noise; "
                                   "give the equilibration time explicitly (equilibrate=...)")
     return Relaxation(tau=float(max(taus)), settled=float(max(settled)), multiple=float(multiple), fits=fits,
                       pilot_duration=float(t[-1]), pilot_realisations=len(series))
