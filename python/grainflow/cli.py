@@ -7,6 +7,7 @@ coordinates, units and all parameters in its attributes).
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import sys
@@ -90,6 +91,20 @@ def _run(func):
         return out
     except GrainflowInputError as exc:
         _fail(str(exc))
+
+
+@contextlib.contextmanager
+def _dask_executor(scheduler: str | None):
+    """The executor of a Dask scheduler (closed afterwards), or None: the local process pool."""
+    if scheduler is None:
+        yield None
+        return
+    from .md.ensemble import connect
+    client = connect(scheduler)
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
 
 
 def _potential_values(potential, potential_file, lengths, shape, w0):
@@ -700,17 +715,9 @@ def md_ensemble(
 
     def work():
         cfg = MDConfig.from_toml(config_file)
-        client = executor = None
-        if scheduler is not None:
-            from .md.ensemble import connect
-            client = connect(scheduler)
-            executor = client.get_executor()
-        try:
+        with _dask_executor(scheduler) as executor:
             res = run_ensemble(cfg, realizations, seed=seed, equilibrate=equilibrate, duration=duration,
                                executor=executor, store=store, add=add, workers=workers, progress=not as_json)
-        finally:
-            if client is not None:
-                client.close()
         result = {"realizations": res.realizations, "computed": res.computed, "events": res.events,
                   "wall_seconds": res.wall_seconds, "compute_seconds": res.compute_seconds, "store": str(store),
                   "temperature": float(np.mean([ds.attrs["temperature"] for ds in res.datasets]))}
@@ -760,20 +767,12 @@ def compare(
         _fail("give both --hydro-nx and --hydro-ny, or neither")
 
     def work():
-        client = executor = None
-        if scheduler is not None:
-            from .md.ensemble import connect
-            client = connect(scheduler)
-            executor = client.get_executor()
-        try:
+        with _dask_executor(scheduler) as executor:
             c = run((lx, ly), alpha=alpha, delta=delta, density=density, n_particles=n_particles, w0=w0,
                     realisations=realisations, duration=duration, equilibrate=equilibrate, seed=seed,
                     executor=executor, workers=workers, out=out, progress=not as_json,
                     target_error=target_error, max_realisations=max(max_realisations, realisations),
                     hydro_shape=(hydro_nx, hydro_ny) if hydro_nx is not None else None)
-        finally:
-            if client is not None:
-                client.close()
         return c.to_dict()
 
     result = _run(work)

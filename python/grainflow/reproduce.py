@@ -374,9 +374,12 @@ def _figK_markdown(fk: dict) -> list[str]:
              "both theories; MD errors from the spread between realisations (jackknife). Durations: each "
              "box starts with the preset's realisations and is extended (same seeds) until the measured "
              "relative error of the MD mode amplitude reaches the target (the count is set by the spread "
-             "measured in the first realisations, never by the theory). Equilibration: measured by pilot "
-             "runs (slowest exponential relaxation tau of density, temperature and flow; discarded until "
-             "exp(-6) of the initial excursion is left).", "",
+             "measured in the first realisations, never by the theory). Equilibration: measured by four pilot "
+             "realisations from the same kind of initial state: for the density, the temperature and the flow, "
+             "the settling time after which each stays within 3 sigma of its plateau and the e-folding time tau "
+             "of its envelope (the gas sloshes in the well: damped oscillations); discarded: the latest "
+             "settling time + 2 tau. Kn = l / Ly with l the kinetic theory's mean free path at the mean "
+             "density; Kn hill at the lowest density of the hydro state.", "",
              "| W0 | Lx x Ly | N | Kn | Kn hill (hydro) | R x duration | equilibrate (tau) | u_kin MD | O(W0^2) | hydro "
              "| A_MD rel. err | MD/hydro | MD/O(W0^2) | corr(MD, hydro) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
