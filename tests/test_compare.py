@@ -237,3 +237,21 @@ def test_a_hydro_failure_keeps_the_md_results(tmp_path, monkeypatch):
     assert d["hydro"] is None and "no convergence" in d["hydro_status"]
     assert d["ratio_md_hydro"] is None and d["md"]["mode_amplitude"] is not None
     assert d["md"]["hydro_field_amplitude"] is None
+
+
+def test_xi_and_gamma_from_the_sources_of_two_boxes():
+    from grainflow.knudsen_scan import fit_coefficients
+
+    xi, gamma = 55.0, 1.4e-3
+
+    def record(ly, kn):
+        kx, ky = 2 * np.pi / (4 * ly), 2 * np.pi / ly
+        g = gamma * (1 / (1 + xi**2 * kx**2) - 1 / (1 + xi**2 * ky**2))
+        return {"lengths": [4 * ly, ly], "knudsen": kn,
+                "md": {"response": {"g_difference": g, "g_difference_err": 1e-2 * g}},
+                "perturbative": {"response": {"xi": 69.9, "gamma": 1.368e-3}}}
+
+    fc = fit_coefficients([record(120, 0.1), record(240, 0.05), record(480, 0.025)])
+    assert fc["xi"] == pytest.approx(xi, rel=1e-4) and fc["gamma"] == pytest.approx(gamma, rel=1e-4)
+    assert fc["xi_err"] > 0 and fc["boxes"] == 3
+    assert fit_coefficients([record(120, 0.1)]) is None

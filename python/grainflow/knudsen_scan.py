@@ -139,11 +139,55 @@ def extrapolate(kn, ratio, err) -> Extrapolation:
     return Extrapolation(float(coef[0]), err0, float(coef[1]), desc, len(k), tuple(float(c) for c in coef))
 
 
+def fit_coefficients(records: list[dict]) -> dict | None:
+    """xi and gamma of the MD gas from its coefficient-free baroclinic source in several boxes.
+
+    Each box gives g_kx - g_ky = (n_kx - n_ky)/W0 (`estimators.response_coefficients`),
+    and Eq. (heatlin) says g_kx - g_ky = gamma [1/(1 + xi^2 kx^2) - 1/(1 + xi^2 ky^2)]: two
+    or more boxes of one gas at different sizes fix xi and gamma (weighted least squares,
+    errors from the Jacobian, scaled by chi^2/dof when there are spare boxes). Boxes beyond
+    Navier-Stokes order put their own Kn dependence into the fit: the result says what
+    first-Sonine xi and gamma would have to be to reproduce the measured sources."""
+    from scipy.optimize import least_squares
+
+    pts = []
+    for r in records:
+        resp = (r.get("md") or {}).get("response") or {}
+        g, e = resp.get("g_difference"), resp.get("g_difference_err")
+        if g is None or e is None or not (math.isfinite(g) and math.isfinite(e) and e > 0):
+            continue
+        lx, ly = r["lengths"]
+        pts.append((2 * math.pi / lx, 2 * math.pi / ly, g, e, r["knudsen"]))
+    if len(pts) < 2:
+        return None
+    kx, ky, g, e, kn = (np.array(v, dtype=float) for v in zip(*pts))
+    xi0 = float(records[0]["perturbative"]["response"]["xi"])
+    gamma0 = float(records[0]["perturbative"]["response"]["gamma"])
+
+    def model(p):
+        xi, gamma = p
+        return gamma * (1 / (1 + xi**2 * kx**2) - 1 / (1 + xi**2 * ky**2))
+
+    fit = least_squares(lambda p: (model(p) - g) / e, x0=(xi0, gamma0), x_scale=(xi0, abs(gamma0)),
+                        bounds=([0.0, -np.inf], [np.inf, np.inf]))
+    J = fit.jac
+    cov = np.linalg.pinv(J.T @ J)
+    dof = len(g) - 2
+    chi2 = float(np.sum(fit.fun**2))
+    scale = max(1.0, chi2 / dof) if dof > 0 else 1.0
+    err = np.sqrt(np.diag(cov) * scale)
+    return {"xi": float(fit.x[0]), "xi_err": float(err[0]), "gamma": float(fit.x[1]), "gamma_err": float(err[1]),
+            "xi_kinetic": xi0, "gamma_kinetic": gamma0, "boxes": len(g), "knudsen": kn.tolist(),
+            "chi2_per_dof": chi2 / dof if dof > 0 else None,
+            "fit": "g_kx - g_ky = gamma [1/(1 + xi^2 kx^2) - 1/(1 + xi^2 ky^2)], weighted least squares"}
+
+
 @dataclass
 class KnudsenScan:
     comparisons: list[Comparison]
     extrapolated_md_hydro: dict = field(default_factory=dict)
     extrapolated_md_perturbative: dict = field(default_factory=dict)
+    fitted_coefficients: dict = field(default_factory=dict)
 
     def records(self) -> list[dict]:
         return [c.to_dict() for c in self.comparisons]
@@ -152,7 +196,8 @@ class KnudsenScan:
         return {"records": self.records(),
                 "extrapolated_ratio_md_hydro": {k: v.to_dict() for k, v in self.extrapolated_md_hydro.items()},
                 "extrapolated_ratio_md_perturbative": {k: v.to_dict()
-                                                       for k, v in self.extrapolated_md_perturbative.items()}}
+                                                       for k, v in self.extrapolated_md_perturbative.items()},
+                "fitted_coefficients": self.fitted_coefficients}
 
 
 def run_scan(preset: str | ScanPreset, out, *, executor=None, workers: int | None = None, seed: int | None = None,
@@ -184,6 +229,11 @@ def run_scan(preset: str | ScanPreset, out, *, executor=None, workers: int | Non
             kn, [c.ratio_md_hydro for c in sel], [c.ratio_md_hydro_err for c in sel])
         scan.extrapolated_md_perturbative[f"{w0:g}"] = extrapolate(
             kn, [c.ratio_md_perturbative for c in sel], [c.ratio_md_perturbative_err for c in sel])
+    # xi and gamma from the boxes of the weakest potential (linear response)
+    weakest = min(c.w0 for c in comps)
+    fitted = fit_coefficients([c.to_dict() for c in comps if c.w0 == weakest])
+    if fitted is not None:
+        scan.fitted_coefficients[f"{weakest:g}"] = fitted
     return scan
 
 
