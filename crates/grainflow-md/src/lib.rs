@@ -8,10 +8,20 @@
 //! reaches a cell face either crosses the potential step or is reflected,
 //! conserving mechanical energy exactly.
 
+pub mod checkpoint;
 pub mod engine;
+pub mod error;
+pub(crate) mod event_tree;
 pub mod grid;
+pub mod measure;
+pub mod rng;
+pub mod sim;
 
-pub use engine::{Params, Rng, SetupError, Simulation};
+pub use checkpoint::CHECKPOINT_FORMAT;
+pub use error::SetupError;
+pub use measure::{Accumulators, Counts};
+pub use rng::Rng;
+pub use sim::{Params, Simulation};
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 
 /// Version of the engine (the Cargo package version).
