@@ -19,4 +19,6 @@ try:
 except PackageNotFoundError:  # running from a source tree without installation
     __version__ = "0.0.0+unknown"
 
-__all__ = ["__version__"]
+from .errors import GrainflowError, GrainflowInputError  # noqa: E402  (the one hierarchy, see errors.py)
+
+__all__ = ["__version__", "GrainflowError", "GrainflowInputError"]

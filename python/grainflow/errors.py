@@ -1,13 +1,94 @@
-"""Exceptions and warnings raised by grainflow.
+"""Exceptions and warnings raised by grainflow: one hierarchy.
 
-Every error about user input is a `GrainflowInputError` (a `ValueError`)
-whose message names the offending argument, so that a bad call fails at the
-boundary with a readable sentence instead of deep inside numpy.
+    GrainflowError                      everything grainflow raises on purpose
+    +-- GrainflowInputError (ValueError)  an argument or a file has a value grainflow
+    |   |                                 cannot work with; the message names it
+    |   +-- EngineParameterError          the MD engine refused a parameter (.parameter)
+    |   +-- OverlapError                  given disk positions overlap
+    |   +-- TooDenseError                 random insertion could not place every disk
+    |   +-- CheckpointError               a checkpoint cannot be used (.path):
+    |       +-- TruncatedCheckpointError    it ends before its data
+    |       +-- ForeignCheckpointError      it is not a grainflow MD checkpoint
+    |       +-- CheckpointVersionError      another format version
+    |       +-- CorruptCheckpointError      its contents contradict each other
+
+so that a caller can tell bad input from a damaged file. `hydro.SolverError` is a
+`GrainflowError` as well.
 """
 
+from __future__ import annotations
 
-class GrainflowInputError(ValueError):
+
+class GrainflowError(Exception):
+    """Base class of every error grainflow raises on purpose."""
+
+
+class GrainflowInputError(GrainflowError, ValueError):
     """An argument has a value grainflow cannot work with."""
+
+
+class EngineParameterError(GrainflowInputError):
+    """The MD engine refused a parameter; `.parameter` names it."""
+
+    def __init__(self, message: str, parameter: str | None = None):
+        super().__init__(message)
+        self.parameter = parameter
+
+
+class OverlapError(GrainflowInputError):
+    """Two disks of the given positions overlap."""
+
+
+class TooDenseError(GrainflowInputError):
+    """Random sequential insertion could not place every disk."""
+
+
+class CheckpointError(GrainflowInputError):
+    """A checkpoint file cannot be used; `.path` is the file (when known)."""
+
+    def __init__(self, message: str, path: str | None = None):
+        super().__init__(message)
+        self.path = path
+
+
+class TruncatedCheckpointError(CheckpointError):
+    """The checkpoint ends before its data does (an interrupted copy, a full disk)."""
+
+
+class ForeignCheckpointError(CheckpointError):
+    """The file is not a grainflow MD checkpoint."""
+
+
+class CheckpointVersionError(CheckpointError):
+    """The checkpoint was written in another format version."""
+
+
+class CorruptCheckpointError(CheckpointError):
+    """The checkpoint's contents contradict each other."""
+
+
+_ENGINE_KINDS = {
+    "bad_parameter": EngineParameterError,
+    "overlap": OverlapError,
+    "too_dense": TooDenseError,
+    "checkpoint_truncated": TruncatedCheckpointError,
+    "checkpoint_foreign": ForeignCheckpointError,
+    "checkpoint_version": CheckpointVersionError,
+    "checkpoint_corrupt": CorruptCheckpointError,
+}
+
+
+def engine_error(exc: Exception, *, path: str | None = None) -> GrainflowError:
+    """grainflow's exception for an error of the Rust engine (`_core.EngineError`, whose
+    args are (kind, message, parameter)); `path` prefixes checkpoint messages."""
+    args = getattr(exc, "args", ())
+    kind, message, parameter = (tuple(args) + (None, None, None))[:3] if len(args) >= 2 else (None, str(exc), None)
+    cls = _ENGINE_KINDS.get(kind, GrainflowInputError)
+    if issubclass(cls, CheckpointError):
+        return cls(f"checkpoint {path!r}: {message}" if path else str(message), path)
+    if cls is EngineParameterError:
+        return cls(str(message), parameter)
+    return cls(str(message))
 
 
 class GrainflowWarning(UserWarning):

@@ -39,7 +39,7 @@ import scipy.fft as sfft
 import xarray as xr
 
 from . import __version__
-from .errors import GrainflowInputError
+from .errors import GrainflowError, GrainflowInputError
 from .io import atomic_write_bytes
 from .kinetics import SQ2PI, SQPI2, DeltaModel, nu_eta_star, nu_kappa_star, zeta_star
 from .validation import positive
@@ -47,7 +47,7 @@ from .validation import positive
 D = 2  # the Delta-model coefficients are for hard disks
 
 
-class SolverError(RuntimeError):
+class SolverError(GrainflowError, RuntimeError):
     """The march could not reach a steady state. `.result` holds the last good state
     (an xarray Dataset, with the residual history) so nothing is lost."""
 

@@ -5,7 +5,11 @@ use crate::event_tree::EventTree;
 use crate::grid::{CellGrid, CellPotential};
 use crate::measure::{Accumulators, Counts};
 use crate::rng::Rng;
-use crate::sim::{Geometry, Params, Simulation, NONE};
+use crate::sim::{check_params, Geometry, Params, Simulation, FACE_BASE, NONE};
+
+fn corrupt(what: &str) -> SetupError {
+    SetupError::CheckpointCorrupt(what.to_string())
+}
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
 pub const CHECKPOINT_FORMAT: u64 = 3;
@@ -40,7 +44,7 @@ impl<'a> Reader<'a> {
         let b = self
             .0
             .get(self.1..end)
-            .ok_or_else(|| SetupError::BadParameter("checkpoint is truncated".into()))?;
+            .ok_or(SetupError::CheckpointTruncated)?;
         self.1 = end;
         Ok(u64::from_le_bytes(b.try_into().unwrap()))
     }
@@ -131,17 +135,16 @@ impl Simulation {
     }
 
     pub fn from_bytes(bytes: &[u8]) -> Result<Self, SetupError> {
-        if bytes.len() < 16 || &bytes[..8] != MAGIC {
-            return Err(SetupError::BadParameter(
-                "not a grainflow MD checkpoint".into(),
-            ));
+        if bytes.len() < 8 || &bytes[..8] != MAGIC {
+            return Err(SetupError::CheckpointForeign);
         }
         let mut r = Reader(bytes, 8);
         let format = r.u64()?;
         if format != CHECKPOINT_FORMAT {
-            return Err(SetupError::BadParameter(format!(
-                "checkpoint format {format} is not supported by this build (format {CHECKPOINT_FORMAT})"
-            )));
+            return Err(SetupError::CheckpointVersion {
+                found: format,
+                expected: CHECKPOINT_FORMAT,
+            });
         }
         let (lx, ly, h) = (r.f64()?, r.f64()?, r.f64()?);
         let params = Params {
@@ -152,9 +155,9 @@ impl Simulation {
             block: r.f64()?,
         };
         let grid = CellGrid::new(lx, ly, h, params.diameter)
-            .map_err(|e| SetupError::BadParameter(e.to_string()))?;
+            .map_err(|e| SetupError::CheckpointCorrupt(format!("its box: {e}")))?;
         let potential = CellPotential::from_values(grid, r.f64s()?)
-            .map_err(|e| SetupError::BadParameter(e.to_string()))?;
+            .map_err(|e| SetupError::CheckpointCorrupt(format!("its potential: {e}")))?;
         let (x, y, vx, vy, t) = (r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?, r.f64s()?);
         let acc_t = r.f64s()?;
         let cell: Vec<usize> = r.u64s()?.into_iter().map(|c| c as usize).collect();
@@ -165,6 +168,37 @@ impl Simulation {
         let partner: Vec<u32> = r.u64s()?.into_iter().map(|p| p as u32).collect();
         let partner_traj = r.u64s()?;
         let times = r.f64s()?;
+        // a damaged file must fail here with a reason, never panic in the dynamics
+        let n = x.len();
+        let cells = potential.grid().n_cells();
+        let per_disk = [
+            y.len(),
+            vx.len(),
+            vy.len(),
+            t.len(),
+            acc_t.len(),
+            cell.len(),
+            traj.len(),
+            lists[1].len(),
+            lists[2].len(),
+            partner.len(),
+            partner_traj.len(),
+            times.len(),
+        ];
+        if per_disk.iter().any(|&m| m != n) || lists[0].len() != cells {
+            return Err(corrupt("arrays of inconsistent lengths"));
+        }
+        if cell.iter().any(|&c| c >= cells) {
+            return Err(corrupt("a cell index outside the grid"));
+        }
+        if partner.iter().any(|&p| p as usize >= n && p < FACE_BASE) {
+            return Err(corrupt("a collision partner that does not exist"));
+        }
+        if lists.iter().flatten().any(|&k| k != NONE && k as usize >= n) {
+            return Err(corrupt("a cell list naming a disk that does not exist"));
+        }
+        check_params(&params, potential.grid())
+            .map_err(|e| corrupt(&format!("its parameters: {e}")))?;
         // build with placeholder positions of the right cells, then overwrite everything
         let mut sim = Simulation::with_state_unchecked(params, potential, x.len());
         sim.vx = vx;
@@ -200,14 +234,21 @@ impl Simulation {
         sim.acc.px = r.f64s()?;
         sim.acc.py = r.f64s()?;
         sim.acc.kinetic = r.f64s()?;
+        if [&sim.acc.count, &sim.acc.px, &sim.acc.py, &sim.acc.kinetic]
+            .iter()
+            .any(|a| a.len() != cells)
+        {
+            return Err(corrupt("accumulators of inconsistent lengths"));
+        }
         for k in 0..4 {
             sim.acc.block_sum[k] = r.f64s()?;
             sim.acc.block_sq[k] = r.f64s()?;
             let column = r.f64s()?;
-            if column.len() != sim.block_acc.len() {
-                return Err(SetupError::BadParameter(
-                    "checkpoint has inconsistent cell arrays".into(),
-                ));
+            if column.len() != cells
+                || sim.acc.block_sum[k].len() != cells
+                || sim.acc.block_sq[k].len() != cells
+            {
+                return Err(corrupt("block arrays of inconsistent lengths"));
             }
             for (b, v) in sim.block_acc.iter_mut().zip(column) {
                 b[k] = v;
@@ -215,6 +256,9 @@ impl Simulation {
         }
         for k in 0..4 {
             sim.rng.s[k] = r.u64()?;
+        }
+        if r.1 != bytes.len() {
+            return Err(corrupt("bytes after the end of the state"));
         }
         Ok(sim)
     }
@@ -291,5 +335,51 @@ mod checkpoint_tests {
         c.run(1000.0, |_| false);
         assert_eq!(a.to_bytes(), c.to_bytes());
         assert!(Simulation::from_bytes(b"not a checkpoint").is_err());
+    }
+
+    #[test]
+    fn damaged_checkpoints_are_refused_with_their_reason() {
+        let grid = CellGrid::new(20.0, 8.0, 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |x, _| -(x / 20.0 * std::f64::consts::TAU).cos()).unwrap();
+        let params = Params {
+            alpha: 0.9,
+            delta: 0.1,
+            mass: 1.0,
+            diameter: 1.0,
+            block: 5.0,
+        };
+        let mut sim = Simulation::random(params, pot, 10, 1.0, 3).unwrap();
+        sim.start_measuring();
+        sim.run(50.0, |_| false);
+        let good = sim.to_bytes();
+        assert!(Simulation::from_bytes(&good).is_ok());
+        let err = |b: &[u8]| Simulation::from_bytes(b).unwrap_err();
+        assert_eq!(err(&good[..good.len() - 3]), SetupError::CheckpointTruncated);
+        assert_eq!(err(b"GFMDCKP"), SetupError::CheckpointForeign);
+        let mut foreign = good.clone();
+        foreign[0] = b'X';
+        assert_eq!(err(&foreign), SetupError::CheckpointForeign);
+        let mut version = good.clone();
+        version[8..16].copy_from_slice(&(CHECKPOINT_FORMAT + 1).to_le_bytes());
+        assert_eq!(
+            err(&version),
+            SetupError::CheckpointVersion {
+                found: CHECKPOINT_FORMAT + 1,
+                expected: CHECKPOINT_FORMAT
+            }
+        );
+        let mut longer = good.clone();
+        longer.extend_from_slice(&[0; 8]);
+        assert_eq!(err(&longer).kind(), "checkpoint_corrupt");
+        // alpha (the 4th f64 after magic and format) set outside (0, 1]
+        let mut bad_alpha = good.clone();
+        bad_alpha[40..48].copy_from_slice(&1.5f64.to_le_bytes());
+        assert_eq!(err(&bad_alpha).kind(), "checkpoint_corrupt");
+        // no byte flip anywhere may panic: it is refused or it restores
+        for k in (16..good.len()).step_by(97) {
+            let mut b = good.clone();
+            b[k] ^= 0x5a;
+            let _ = Simulation::from_bytes(&b);
+        }
     }
 }

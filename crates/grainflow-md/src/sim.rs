@@ -128,8 +128,9 @@ impl Simulation {
         check_params(&params, potential.grid())?;
         let n = x.len();
         if y.len() != n || vx.len() != n || vy.len() != n {
-            return Err(SetupError::BadParameter(
-                "positions and velocities must have equal lengths".into(),
+            return Err(SetupError::bad(
+                "positions",
+                "positions and velocities must have equal lengths",
             ));
         }
         let grid = potential.grid().clone();
@@ -165,9 +166,10 @@ impl Simulation {
     ) -> Result<Self, SetupError> {
         check_params(&params, potential.grid())?;
         if !(t_init.is_finite() && t_init > 0.0) {
-            return Err(SetupError::BadParameter(format!(
-                "t_init must be positive, got {t_init}"
-            )));
+            return Err(SetupError::bad(
+                "t_init",
+                format!("t_init must be positive, got {t_init}"),
+            ));
         }
         let mut rng = Rng::new(seed);
         let (lx, ly) = potential.grid().lengths();
@@ -800,31 +802,36 @@ pub(crate) const NONE: u32 = u32::MAX;
 
 pub(crate) fn check_params(p: &Params, grid: &CellGrid) -> Result<(), SetupError> {
     if !(p.alpha > 0.0 && p.alpha <= 1.0) {
-        return Err(SetupError::BadParameter(format!(
-            "alpha must lie in (0, 1], got {}",
-            p.alpha
-        )));
+        return Err(SetupError::bad(
+            "alpha",
+            format!("alpha must lie in (0, 1], got {}", p.alpha),
+        ));
     }
     if !(p.delta >= 0.0 && p.delta.is_finite()) {
-        return Err(SetupError::BadParameter(format!(
-            "delta must be >= 0, got {}",
-            p.delta
-        )));
-    }
-    if !(p.mass > 0.0 && p.diameter > 0.0 && p.block > 0.0) {
-        return Err(SetupError::BadParameter(
-            "mass, diameter and block must be positive".into(),
+        return Err(SetupError::bad(
+            "delta",
+            format!("delta must be >= 0, got {}", p.delta),
         ));
+    }
+    for (name, value) in [("mass", p.mass), ("diameter", p.diameter), ("block", p.block)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(SetupError::bad(
+                name,
+                format!("{name} must be finite and positive, got {value}"),
+            ));
+        }
     }
     let (nx, ny) = grid.shape();
     if nx < 4 || ny < 4 {
-        return Err(SetupError::BadParameter(format!(
-            "need at least 4 cells per axis, got {nx} x {ny}"
-        )));
+        return Err(SetupError::bad(
+            "cell_size",
+            format!("need at least 4 cells per axis, got {nx} x {ny}"),
+        ));
     }
     if grid.cell_size() < p.diameter * (1.0 - 1e-12) {
-        return Err(SetupError::BadParameter(
-            "cell_size must be at least the disk diameter".into(),
+        return Err(SetupError::bad(
+            "cell_size",
+            "cell_size must be at least the disk diameter",
         ));
     }
     Ok(())

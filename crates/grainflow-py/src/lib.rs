@@ -90,8 +90,16 @@ fn cross_step(vn: f64, du: f64, mass: f64) -> PyResult<(bool, f64)> {
     })
 }
 
+// One Python exception type for every engine error; its args are (kind, message, parameter)
+// and `grainflow.errors.engine_error` maps the kind to grainflow's own exception classes.
+pyo3::create_exception!(_core, EngineError, PyValueError);
+
 fn setup_err(e: SetupError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+    let name = match &e {
+        SetupError::BadParameter { name, .. } => Some(*name),
+        _ => None,
+    };
+    EngineError::new_err((e.kind(), e.to_string(), name))
 }
 
 /// The event-driven simulation (grainflow_md::Simulation). Thin wrapper: the
@@ -243,6 +251,7 @@ impl MdEngine {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", grainflow_md::VERSION)?;
+    m.add("EngineError", m.py().get_type::<EngineError>())?;
     m.add_function(wrap_pyfunction!(cell_grid_shape, m)?)?;
     m.add_function(wrap_pyfunction!(cell_centres, m)?)?;
     m.add_function(wrap_pyfunction!(potential_steps, m)?)?;

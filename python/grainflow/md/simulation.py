@@ -20,7 +20,7 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__, _core
-from ..errors import GrainflowInputError
+from ..errors import CheckpointVersionError, ForeignCheckpointError, GrainflowInputError, engine_error
 from ..io import atomic_write_bytes
 from ..validation import finite, positive
 from .cells import CellGrid, discretise_potential
@@ -167,6 +167,8 @@ class Simulation:
                 _engine = _core.MdEngine(values, config.lengths[0], config.lengths[1], config.cell_size,
                                          config.alpha, config.delta, config.n_particles, config.t_init, self.seed,
                                          config.mass, config.diameter, config.block)
+            except _core.EngineError as exc:
+                raise engine_error(exc) from None
             except ValueError as exc:
                 raise GrainflowInputError(str(exc)) from None
         self._engine = _engine
@@ -351,17 +353,17 @@ class Simulation:
         try:
             header = json.loads(head)
         except ValueError:
-            raise GrainflowInputError(f"{str(path)!r} is not a grainflow MD checkpoint") from None
-        if header.get("magic") != cls.CHECKPOINT_MAGIC:
-            raise GrainflowInputError(f"{str(path)!r} is not a grainflow MD checkpoint")
+            raise ForeignCheckpointError(f"{str(path)!r} is not a grainflow MD checkpoint", str(path)) from None
+        if not isinstance(header, dict) or header.get("magic") != cls.CHECKPOINT_MAGIC:
+            raise ForeignCheckpointError(f"{str(path)!r} is not a grainflow MD checkpoint", str(path))
         if header.get("format") != int(_core.CHECKPOINT_FORMAT):
-            raise GrainflowInputError(
+            raise CheckpointVersionError(
                 f"checkpoint {str(path)!r} has format {header.get('format')} (grainflow "
-                f"{header.get('grainflow_version')}); this build reads format {_core.CHECKPOINT_FORMAT}")
+                f"{header.get('grainflow_version')}); this build reads format {_core.CHECKPOINT_FORMAT}", str(path))
         try:
             engine = _core.MdEngine.from_bytes(body)
-        except ValueError as exc:
-            raise GrainflowInputError(f"checkpoint {str(path)!r}: {exc}") from None
+        except _core.EngineError as exc:
+            raise engine_error(exc, path=str(path)) from None
         cfg = dict(header["config"])
         if cfg.get("potential") == "cell values":
             cfg["potential"] = "none"  # the exact cell values live in the engine state
