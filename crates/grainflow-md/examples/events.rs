@@ -38,7 +38,7 @@ fn main() {
         events += sim.run(chunk, |_| false);
     }
     let secs = start.elapsed().as_secs_f64();
-    let c = sim.counts;
+    let c = sim.counts();
     println!(
         "N = {n}: {events} events in {secs:.2} s = {:.2} M events/s (collisions {}, crossings {}, reflections {}, stale {})",
         events as f64 / secs / 1e6, c.collisions, c.crossings, c.reflections, c.stale

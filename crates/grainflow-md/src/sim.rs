@@ -71,29 +71,29 @@ impl Geometry {
     }
 }
 
-/// The simulation state. All fields are public so that bindings can
-/// checkpoint and restore it exactly.
+/// The simulation state. Fields are crate-private: callers use the methods, and
+/// `to_bytes` / `from_bytes` checkpoint and restore it exactly.
 #[derive(Debug, Clone)]
 pub struct Simulation {
-    pub params: Params,
-    pub potential: CellPotential,
-    pub n: usize,
-    pub x: Vec<f64>,
-    pub y: Vec<f64>,
-    pub vx: Vec<f64>,
-    pub vy: Vec<f64>,
+    pub(crate) params: Params,
+    pub(crate) potential: CellPotential,
+    pub(crate) n: usize,
+    pub(crate) x: Vec<f64>,
+    pub(crate) y: Vec<f64>,
+    pub(crate) vx: Vec<f64>,
+    pub(crate) vy: Vec<f64>,
     /// local clock of each disk (relative to `epoch`)
-    pub t: Vec<f64>,
+    pub(crate) t: Vec<f64>,
     /// time up to which each disk's contribution to the measurements is accumulated
-    pub acc_t: Vec<f64>,
-    pub cell: Vec<usize>,
+    pub(crate) acc_t: Vec<f64>,
+    pub(crate) cell: Vec<usize>,
     /// cell coordinates (i, j) of each disk's cell, kept with `cell` (no divisions in the hot loop)
     pub(crate) cij: Vec<(u32, u32)>,
-    pub traj: Vec<u64>,
+    pub(crate) traj: Vec<u64>,
     /// scheduled event of each disk: collision partner or a face code (>= FACE_BASE) and the
     /// partner's trajectory counter when it was predicted; the time is in `events`
-    pub partner: Vec<u32>,
-    pub partner_traj: Vec<u64>,
+    pub(crate) partner: Vec<u32>,
+    pub(crate) partner_traj: Vec<u64>,
     /// members of each cell: intrusive doubly linked lists (4 bytes per cell, so the
     /// 3 x 3 neighbourhood of a dilute gas costs three cache lines, not nine)
     pub(crate) head: Vec<u32>,
@@ -102,16 +102,16 @@ pub struct Simulation {
     pub(crate) events: EventTree,
     pub(crate) geo: Geometry,
     /// current time (relative to epoch) and the epoch
-    pub now: f64,
-    pub epoch: f64,
-    pub counts: Counts,
-    pub measuring: bool,
-    pub acc: Accumulators,
+    pub(crate) now: f64,
+    pub(crate) epoch: f64,
+    pub(crate) counts: Counts,
+    pub(crate) measuring: bool,
+    pub(crate) acc: Accumulators,
     /// the open block's per-cell integrals (count, px, py, kinetic), interleaved so
     /// that one segment touches one cache line
     pub(crate) block_acc: Vec<[f64; 4]>,
     pub(crate) block_start: f64,
-    pub rng: Rng,
+    pub(crate) rng: Rng,
 }
 
 impl Simulation {
@@ -620,6 +620,36 @@ impl Simulation {
     }
 
     /// Start accumulating measurements from now.
+    /// Number of disks.
+    pub fn n(&self) -> usize {
+        self.n
+    }
+
+    /// Event counts so far.
+    pub fn counts(&self) -> Counts {
+        self.counts
+    }
+
+    /// Model and numerical parameters.
+    pub fn params(&self) -> &Params {
+        &self.params
+    }
+
+    /// The cell potential.
+    pub fn potential(&self) -> &CellPotential {
+        &self.potential
+    }
+
+    /// Velocities (vx, vy) of every disk (constant between its events).
+    pub fn velocities(&self) -> (&[f64], &[f64]) {
+        (&self.vx, &self.vy)
+    }
+
+    /// Whether the per-cell time integrals are running.
+    pub fn is_measuring(&self) -> bool {
+        self.measuring
+    }
+
     pub fn start_measuring(&mut self) {
         let now = self.now;
         self.acc_t.iter_mut().for_each(|a| *a = now);
@@ -841,7 +871,7 @@ pub(crate) fn check_params(p: &Params, grid: &CellGrid) -> Result<(), SetupError
 mod tests {
     use super::*;
 
-    pub(crate) fn setup(alpha: f64, delta: f64, w0: f64, n: usize, seed: u64) -> Simulation {
+    fn setup(alpha: f64, delta: f64, w0: f64, n: usize, seed: u64) -> Simulation {
         let grid = CellGrid::new(40.0, 20.0, 1.0, 1.0).unwrap();
         let pot = CellPotential::from_fn(grid, |x, y| {
             -w0 * ((2.0 * std::f64::consts::PI * x / 40.0).cos()
@@ -859,7 +889,7 @@ mod tests {
     }
 
     #[test]
-    pub(crate) fn initial_state_has_zero_momentum_and_exact_temperature() {
+    fn initial_state_has_zero_momentum_and_exact_temperature() {
         let s = setup(0.85, 0.1643, 2.0, 200, 7);
         let (px, py) = s.momentum();
         assert!(px.abs() < 1e-12 && py.abs() < 1e-12);
@@ -869,7 +899,7 @@ mod tests {
     }
 
     #[test]
-    pub(crate) fn elastic_dynamics_conserves_energy_and_momentum_and_never_overlaps() {
+    fn elastic_dynamics_conserves_energy_and_momentum_and_never_overlaps() {
         let mut s = setup(1.0, 0.0, 2.0, 150, 3);
         let (k0, p0) = s.energies();
         let e0 = k0 + p0;
@@ -892,7 +922,7 @@ mod tests {
     }
 
     #[test]
-    pub(crate) fn collisions_conserve_momentum_without_potential() {
+    fn collisions_conserve_momentum_without_potential() {
         let mut s = setup(0.85, 0.1643, 0.0, 200, 11);
         s.run(200.0, |_| false);
         let (px, py) = s.momentum();
@@ -905,7 +935,7 @@ mod tests {
     }
 
     #[test]
-    pub(crate) fn deterministic() {
+    fn deterministic() {
         let mut a = setup(0.85, 0.1643, 2.0, 100, 5);
         let mut b = setup(0.85, 0.1643, 2.0, 100, 5);
         a.run(300.0, |_| false);
@@ -915,7 +945,7 @@ mod tests {
     }
 
     #[test]
-    pub(crate) fn long_runs_rebase_the_time_origin() {
+    fn long_runs_rebase_the_time_origin() {
         let mut s = setup(0.85, 0.1643, 2.0, 60, 9);
         s.run(3000.0, |_| false);
         assert!(s.now <= REBASE_INTERVAL && (s.time() - 3000.0).abs() < 1e-9);

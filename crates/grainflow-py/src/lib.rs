@@ -10,6 +10,10 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
+/// Two and four arrays, returned to Python as tuples.
+type Pair<'py, A> = (Bound<'py, A>, Bound<'py, A>);
+type Quad<'py, A> = (Bound<'py, A>, Bound<'py, A>, Bound<'py, A>, Bound<'py, A>);
+
 fn to_py_err(e: GridError) -> PyErr {
     PyValueError::new_err(e.to_string())
 }
@@ -32,7 +36,7 @@ fn cell_centres<'py>(
     ly: f64,
     cell_size: f64,
     diameter: f64,
-) -> PyResult<(Bound<'py, PyArray1<f64>>, Bound<'py, PyArray1<f64>>)> {
+) -> PyResult<Pair<'py, PyArray1<f64>>> {
     let g = CellGrid::new(lx, ly, cell_size, diameter).map_err(to_py_err)?;
     let (nx, ny) = g.shape();
     let xc: Vec<f64> = (0..nx).map(|i| g.centre(i, 0).0).collect();
@@ -52,7 +56,7 @@ fn potential_steps<'py>(
     ly: f64,
     cell_size: f64,
     diameter: f64,
-) -> PyResult<(Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>)> {
+) -> PyResult<Pair<'py, PyArray2<f64>>> {
     let g = CellGrid::new(lx, ly, cell_size, diameter).map_err(to_py_err)?;
     let (nx, ny) = g.shape();
     let arr = values.as_array();
@@ -177,12 +181,12 @@ impl MdEngine {
 
     #[getter]
     fn n(&self) -> usize {
-        self.sim.n
+        self.sim.n()
     }
 
     fn counts<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        let c = self.sim.counts;
+        let c = self.sim.counts();
         d.set_item("collisions", c.collisions)?;
         d.set_item("crossings", c.crossings)?;
         d.set_item("reflections", c.reflections)?;
@@ -206,18 +210,14 @@ impl MdEngine {
     fn state<'py>(
         &self,
         py: Python<'py>,
-    ) -> (
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<f64>>,
-        Bound<'py, PyArray1<f64>>,
-    ) {
+    ) -> Quad<'py, PyArray1<f64>> {
         let (x, y) = self.sim.positions();
+        let (vx, vy) = self.sim.velocities();
         (
             x.into_pyarray(py),
             y.into_pyarray(py),
-            self.sim.vx.clone().into_pyarray(py),
-            self.sim.vy.clone().into_pyarray(py),
+            vx.to_vec().into_pyarray(py),
+            vy.to_vec().into_pyarray(py),
         )
     }
 
@@ -234,13 +234,13 @@ impl MdEngine {
         d.set_item("py", a.py.into_pyarray(py))?;
         d.set_item("kinetic", a.kinetic.into_pyarray(py))?;
         let names = ["count", "px", "py", "kinetic"];
-        for k in 0..4 {
+        for (k, name) in names.iter().enumerate() {
             d.set_item(
-                format!("block_sum_{}", names[k]),
+                format!("block_sum_{name}"),
                 a.block_sum[k].clone().into_pyarray(py),
             )?;
             d.set_item(
-                format!("block_sq_{}", names[k]),
+                format!("block_sq_{name}"),
                 a.block_sq[k].clone().into_pyarray(py),
             )?;
         }
