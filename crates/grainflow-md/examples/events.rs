@@ -26,7 +26,7 @@ fn main() {
         diameter: 1.0,
         block: 1000.0,
     };
-    let mut sim = Simulation::random(params, pot, n, 1.0, 1).unwrap();
+    let mut sim: Simulation = Simulation::random(params, pot, n, 1.0, 1).unwrap();
     if std::env::var("NOMEASURE").is_err() {
         sim.start_measuring();
     }

@@ -1,5 +1,6 @@
 //! Checkpoints: the complete engine state as bytes, restored bit for bit.
 
+use crate::collision::CollisionRule;
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{CellGrid, CellPotential};
@@ -61,7 +62,7 @@ impl<'a> Reader<'a> {
     }
 }
 
-impl Simulation {
+impl<R: CollisionRule> Simulation<R> {
     /// The complete state (parameters, potential, particles, local clocks, scheduled
     /// events, accumulators, counters, RNG) as bytes: `from_bytes` restores it exactly,
     /// so that a run continued from a checkpoint is bit-for-bit the uninterrupted run.
@@ -194,7 +195,11 @@ impl Simulation {
         if partner.iter().any(|&p| p as usize >= n && p < FACE_BASE) {
             return Err(corrupt("a collision partner that does not exist"));
         }
-        if lists.iter().flatten().any(|&k| k != NONE && k as usize >= n) {
+        if lists
+            .iter()
+            .flatten()
+            .any(|&k| k != NONE && k as usize >= n)
+        {
             return Err(corrupt("a cell list naming a disk that does not exist"));
         }
         check_params(&params, potential.grid())
@@ -302,6 +307,7 @@ impl Simulation {
             block_acc: vec![[0.0; 4]; cells],
             block_start: 0.0,
             rng: Rng::new(0),
+            rule: R::from_params(&params),
             params,
             potential,
         }
@@ -311,12 +317,14 @@ impl Simulation {
 #[cfg(test)]
 mod checkpoint_tests {
     use super::*;
+    use crate::collision::DeltaRule;
 
     #[test]
     fn checkpoint_continuation_is_bit_for_bit() {
         let grid = CellGrid::new(30.0, 12.0, 1.0, 1.0).unwrap();
         let pot = CellPotential::from_fn(grid, |x, y| {
-            -2.0 * ((x / 30.0 * std::f64::consts::TAU).cos() + (y / 12.0 * std::f64::consts::TAU).cos())
+            -2.0 * ((x / 30.0 * std::f64::consts::TAU).cos()
+                + (y / 12.0 * std::f64::consts::TAU).cos())
         })
         .unwrap();
         let params = Params {
@@ -326,21 +334,22 @@ mod checkpoint_tests {
             diameter: 1.0,
             block: 7.0,
         };
-        let mut a = Simulation::random(params, pot, 40, 1.0, 42).unwrap();
+        let mut a: Simulation = Simulation::random(params, pot, 40, 1.0, 42).unwrap();
         a.start_measuring();
         let mut b = a.clone();
         a.run(2000.0, |_| false);
         b.run(1000.0, |_| false);
-        let mut c = Simulation::from_bytes(&b.to_bytes()).unwrap();
+        let mut c: Simulation = Simulation::from_bytes(&b.to_bytes()).unwrap();
         c.run(1000.0, |_| false);
         assert_eq!(a.to_bytes(), c.to_bytes());
-        assert!(Simulation::from_bytes(b"not a checkpoint").is_err());
+        assert!(Simulation::<DeltaRule>::from_bytes(b"not a checkpoint").is_err());
     }
 
     #[test]
     fn damaged_checkpoints_are_refused_with_their_reason() {
         let grid = CellGrid::new(20.0, 8.0, 1.0, 1.0).unwrap();
-        let pot = CellPotential::from_fn(grid, |x, _| -(x / 20.0 * std::f64::consts::TAU).cos()).unwrap();
+        let pot =
+            CellPotential::from_fn(grid, |x, _| -(x / 20.0 * std::f64::consts::TAU).cos()).unwrap();
         let params = Params {
             alpha: 0.9,
             delta: 0.1,
@@ -348,13 +357,16 @@ mod checkpoint_tests {
             diameter: 1.0,
             block: 5.0,
         };
-        let mut sim = Simulation::random(params, pot, 10, 1.0, 3).unwrap();
+        let mut sim: Simulation = Simulation::random(params, pot, 10, 1.0, 3).unwrap();
         sim.start_measuring();
         sim.run(50.0, |_| false);
         let good = sim.to_bytes();
-        assert!(Simulation::from_bytes(&good).is_ok());
-        let err = |b: &[u8]| Simulation::from_bytes(b).unwrap_err();
-        assert_eq!(err(&good[..good.len() - 3]), SetupError::CheckpointTruncated);
+        assert!(Simulation::<DeltaRule>::from_bytes(&good).is_ok());
+        let err = |b: &[u8]| Simulation::<DeltaRule>::from_bytes(b).unwrap_err();
+        assert_eq!(
+            err(&good[..good.len() - 3]),
+            SetupError::CheckpointTruncated
+        );
         assert_eq!(err(b"GFMDCKP"), SetupError::CheckpointForeign);
         let mut foreign = good.clone();
         foreign[0] = b'X';
@@ -379,7 +391,7 @@ mod checkpoint_tests {
         for k in (16..good.len()).step_by(97) {
             let mut b = good.clone();
             b[k] ^= 0x5a;
-            let _ = Simulation::from_bytes(&b);
+            let _ = Simulation::<DeltaRule>::from_bytes(&b);
         }
     }
 }

@@ -3,6 +3,7 @@
 //! `rng`, `checkpoint`, `error`, `grid`).
 
 pub use crate::checkpoint::CHECKPOINT_FORMAT;
+pub use crate::collision::{CollisionRule, DeltaRule, Elastic};
 pub use crate::error::SetupError;
 pub use crate::measure::{Accumulators, Counts};
 pub use crate::rng::Rng;

@@ -9,6 +9,7 @@
 //! conserving mechanical energy exactly.
 
 pub mod checkpoint;
+pub mod collision;
 pub mod engine;
 pub mod error;
 pub(crate) mod event_tree;
@@ -18,11 +19,12 @@ pub mod rng;
 pub mod sim;
 
 pub use checkpoint::CHECKPOINT_FORMAT;
+pub use collision::{CollisionRule, DeltaRule, Elastic};
 pub use error::SetupError;
+pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 pub use measure::{Accumulators, Counts};
 pub use rng::Rng;
 pub use sim::{Params, Simulation};
-pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 
 /// Version of the engine (the Cargo package version).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

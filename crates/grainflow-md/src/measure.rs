@@ -46,7 +46,6 @@ impl Accumulators {
     }
 }
 
-
 /// Add one constant-velocity segment of length dt in cell c to the per-cell integrals
 /// (count, px, py, kinetic energy); returns the contributions (dt v^2, dt v^4).
 #[inline(always)]

@@ -26,6 +26,7 @@
 //! one cell with a constant velocity, so its contribution to the per-cell
 //! integrals of count, momentum and kinetic energy is added when it is advanced.
 
+use crate::collision::{CollisionRule, DeltaRule};
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing};
@@ -45,7 +46,6 @@ pub struct Params {
     /// Length of a measurement block (time); block averages give error bars.
     pub block: f64,
 }
-
 
 /// Box geometry cached for the hot loop.
 #[derive(Debug, Clone, Copy)]
@@ -74,7 +74,7 @@ impl Geometry {
 /// The simulation state. Fields are crate-private: callers use the methods, and
 /// `to_bytes` / `from_bytes` checkpoint and restore it exactly.
 #[derive(Debug, Clone)]
-pub struct Simulation {
+pub struct Simulation<R: CollisionRule = DeltaRule> {
     pub(crate) params: Params,
     pub(crate) potential: CellPotential,
     pub(crate) n: usize,
@@ -112,9 +112,11 @@ pub struct Simulation {
     pub(crate) block_acc: Vec<[f64; 4]>,
     pub(crate) block_start: f64,
     pub(crate) rng: Rng,
+    /// the collision rule, built from `params` (a type parameter: no dispatch in the hot loop)
+    pub(crate) rule: R,
 }
 
-impl Simulation {
+impl<R: CollisionRule> Simulation<R> {
     /// A simulation with given positions and velocities (positions must not overlap).
     pub fn with_state(
         params: Params,
@@ -563,7 +565,7 @@ impl Simulation {
         let (sx, sy) = (dx / r, dy / r);
         let gn = (self.vx[i] - self.vx[j]) * sx + (self.vy[i] - self.vy[j]) * sy;
         if gn > 0.0 {
-            let b = 0.5 * (1.0 + self.params.alpha) * gn + self.params.delta;
+            let b = self.rule.normal_change(gn);
             self.vx[i] -= b * sx;
             self.vy[i] -= b * sy;
             self.vx[j] += b * sx;
@@ -843,7 +845,11 @@ pub(crate) fn check_params(p: &Params, grid: &CellGrid) -> Result<(), SetupError
             format!("delta must be >= 0, got {}", p.delta),
         ));
     }
-    for (name, value) in [("mass", p.mass), ("diameter", p.diameter), ("block", p.block)] {
+    for (name, value) in [
+        ("mass", p.mass),
+        ("diameter", p.diameter),
+        ("block", p.block),
+    ] {
         if !(value.is_finite() && value > 0.0) {
             return Err(SetupError::bad(
                 name,
@@ -872,6 +878,16 @@ mod tests {
     use super::*;
 
     fn setup(alpha: f64, delta: f64, w0: f64, n: usize, seed: u64) -> Simulation {
+        setup_with(alpha, delta, w0, n, seed)
+    }
+
+    fn setup_with<R: CollisionRule>(
+        alpha: f64,
+        delta: f64,
+        w0: f64,
+        n: usize,
+        seed: u64,
+    ) -> Simulation<R> {
         let grid = CellGrid::new(40.0, 20.0, 1.0, 1.0).unwrap();
         let pot = CellPotential::from_fn(grid, |x, y| {
             -w0 * ((2.0 * std::f64::consts::PI * x / 40.0).cos()
@@ -951,5 +967,22 @@ mod tests {
         assert!(s.now <= REBASE_INTERVAL && (s.time() - 3000.0).abs() < 1e-9);
         assert!(s.find_overlap().is_none());
     }
-}
 
+    #[test]
+    fn the_elastic_rule_is_the_delta_rule_at_alpha_1_delta_0_bit_for_bit() {
+        use crate::collision::Elastic;
+        let mut delta: Simulation = setup_with(1.0, 0.0, 1.0, 150, 4);
+        let mut elastic: Simulation<Elastic> = setup_with(1.0, 0.0, 1.0, 150, 4);
+        let e0: f64 = elastic.energies().0 + elastic.energies().1;
+        delta.run(500.0, |_| false);
+        elastic.run(500.0, |_| false);
+        assert_eq!(delta.to_bytes(), elastic.to_bytes());
+        let e1 = elastic.energies().0 + elastic.energies().1;
+        assert!(
+            ((e1 - e0) / e0).abs() < 1e-12,
+            "energy drift {}",
+            (e1 - e0) / e0
+        );
+        assert!(elastic.counts().collisions > 1000);
+    }
+}

@@ -207,10 +207,7 @@ impl MdEngine {
     }
 
     /// (x, y, vx, vy) at the current time.
-    fn state<'py>(
-        &self,
-        py: Python<'py>,
-    ) -> Quad<'py, PyArray1<f64>> {
+    fn state<'py>(&self, py: Python<'py>) -> Quad<'py, PyArray1<f64>> {
         let (x, y) = self.sim.positions();
         let (vx, vy) = self.sim.velocities();
         (
