@@ -359,112 +359,49 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     # 3. MD: realisations until the mode amplitude's standard error is below target_error
     hydro_u = (hyd["ux"], hyd["uy"]) if hyd is not None else None
     blk = default_block((nx, ny), L)
-    tmp = None
-    if store is None:
-        tmp = tempfile.TemporaryDirectory(prefix="grainflow-compare-")
-    md_store = (store if store is not None else Path(tmp.name)) / "md"
-    target = int(realisations)
-    try:
-        while True:
-            res = run_ensemble(config, target, seed=int(seed), equilibrate=equilibrate_used, duration=duration,
-                               executor=executor, store=md_store, workers=workers, progress=progress,
-                               description=f"MD {L[0]:g} x {L[1]:g} (N = {N})")
-            md_arrays = _md_arrays(res.datasets, config)
-            md = flow_estimators(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"], mode_shape=mode,
-                                 hydro_velocity=hydro_u, mass=config.mass, block=blk)
-            rel = abs(md["mode_amplitude_err"] / md["mode_amplitude"]) if md["mode_amplitude"] else math.inf
-            say(f"  {res.realizations} realisations: mode amplitude {md['mode_amplitude']:.4g} +- "
-                f"{md['mode_amplitude_err']:.2g} ({100 * rel:.1f} %)")
-            if target_error is None or rel <= target_error or res.realizations >= max_realisations:
-                break
-            # the error falls as 1/sqrt(R): ask for what the measured spread says is needed (+10 %)
-            target = min(int(max_realisations), max(res.realizations + 1,
-                                                    math.ceil(1.1 * res.realizations * (rel / target_error) ** 2)))
-    finally:
-        if tmp is not None:
-            tmp.cleanup()
-    md["relative_error_target"] = target_error
-    md["mode_amplitude_relative_err"] = rel
+    estimate = _Estimator(mode=mode, hydro_u=hydro_u, block=blk, x=x, y=y, lengths=L, w0=w0,
+                          state=model.reference_state(), mass=config.mass)
+    res, md_arrays, md = _md_to_target(config, estimate, realisations=int(realisations), seed=int(seed),
+                                       equilibrate=equilibrate_used, duration=duration, executor=executor,
+                                       workers=workers, store=store, progress=progress,
+                                       target_error=target_error, max_realisations=int(max_realisations), say=say)
 
-    n0 = np.full((nx, ny), model.density)
-    pe = flow_estimators(n0, n0 * pert["ux"], n0 * pert["uy"],
-                         theory_energy_density(n0, pert["ux"], pert["uy"], pert["T"]), mode_shape=mode,
-                         hydro_velocity=hydro_u, mass=config.mass, block=blk)
-    # its density and temperature ranges: those of the linear-response fields n0 + n1, T0 + T1
-    lin = flow_estimators(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"],
-                          theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"]), mode_shape=mode,
-                          mass=config.mass, block=blk)
-    for k in ("density_contrast", "density_ratio", "density_min", "density_max", "temperature_range",
-              "temperature_min", "temperature_max"):
-        pe[k] = lin[k]
+    # 4. the same estimators on both theories; the perturbative flow is weighted by n0 (its order)
+    pe = estimate.theory(pert, weight=np.full((nx, ny), model.density))
     pe["u_kin_closed_form"] = pert["u_kin_closed_form"]
     he = None
     if hyd is not None:
-        he = flow_estimators(hyd["n"], hyd["n"] * hyd["ux"], hyd["n"] * hyd["uy"],
-                             theory_energy_density(hyd["n"], hyd["ux"], hyd["uy"], hyd["T"]), mode_shape=mode,
-                             hydro_velocity=hydro_u, mass=config.mass, block=blk)
+        he = estimate.theory(hyd)
         he.update({k: hyd[k] for k in ("u_kin_grid", "shape", "newton_iterations", "wall_seconds")})
 
-    # the coefficients: the MD gas's own response to the two modes (xi, gamma fitted),
-    # the same function on both theories (the perturbative one returns the kinetic xi, gamma)
-    state = model.reference_state()
-    resp = lambda n_, jx_, jy_, e_: response_coefficients(n_, jx_, jy_, e_, x=x, y=y, lengths=L, w0=w0,  # noqa: E731
-                                                          state=state, mass=config.mass)
-    md["response"] = resp(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"])
-    pe["response"] = resp(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"],
-                          theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"]))
-    if he is not None:
-        he["response"] = resp(hyd["n"], hyd["n"] * hyd["ux"], hyd["n"] * hyd["uy"],
-                              theory_energy_density(hyd["n"], hyd["ux"], hyd["uy"], hyd["T"]))
-    # the O(W0^2) flow is proportional to g_kx - g_ky (Eq. ukinpart: gamma xi^2 (ky^2 - kx^2) /
-    # ((1 + xi^2 kx^2)(1 + xi^2 ky^2))): the flow it predicts with the MD gas's measured response
-    g_md, g_kt = md["response"]["g_difference"], pe["response"]["g_difference"]
-    response_ratio = g_md / g_kt if g_kt else float("nan")
-    response_ratio_err = abs(md["response"]["g_difference_err"] / g_kt) if g_kt else float("nan")
-    a_fit = pe["mode_amplitude"] * response_ratio
-    r_f, r_f_err = (md["mode_amplitude"] / a_fit if a_fit else float("nan"), float("nan"))
-    if a_fit and md["mode_amplitude"]:
-        r_f_err = abs(r_f) * math.hypot(md["mode_amplitude_err"] / md["mode_amplitude"],
-                                        response_ratio_err / response_ratio)
+    # 5. the coefficients: the O(W0^2) flow is proportional to g_kx - g_ky (Eq. ukinpart:
+    # gamma xi^2 (ky^2 - kx^2) / ((1 + xi^2 kx^2)(1 + xi^2 ky^2))), so the flow the theory
+    # predicts with the MD gas's measured response is its amplitude times the ratio of sources
+    response_ratio, response_ratio_err = _ratio(md["response"]["g_difference"], md["response"]["g_difference_err"],
+                                                pe["response"]["g_difference"])
+    r_f, r_f_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"],
+                          pe["mode_amplitude"] * response_ratio if response_ratio is not None else None,
+                          pe["mode_amplitude"] * response_ratio_err if response_ratio_err is not None else None)
 
+    # 6. the equation of state of the well (optional): the hydrodynamics with the Enskog pressure
     he_enskog, r_he, r_he_err = None, None, None
     if enskog_check:
         dense = DeltaModel(alpha, delta, density_used, pressure="enskog")
         hyd_e, status_e = _hydro_fields(dense, L, w0, hydro_shape, x, y, store)
+        he_enskog = {"status": status_e}
         if hyd_e is not None:
-            he_enskog = flow_estimators(hyd_e["n"], hyd_e["n"] * hyd_e["ux"], hyd_e["n"] * hyd_e["uy"],
-                                        theory_energy_density(hyd_e["n"], hyd_e["ux"], hyd_e["uy"], hyd_e["T"]),
-                                        mode_shape=mode, hydro_velocity=hydro_u, mass=config.mass, block=blk)
-            he_enskog["status"] = status_e
-            if he_enskog["mode_amplitude"]:
-                r_he = md["mode_amplitude"] / he_enskog["mode_amplitude"]
-                r_he_err = abs(md["mode_amplitude_err"] / he_enskog["mode_amplitude"])
-        else:
-            he_enskog = {"status": status_e}
+            he_enskog.update(estimate.theory(hyd_e))
+            r_he, r_he_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], he_enskog["mode_amplitude"])
 
-    lmin = min(L)
     mfp = model.mean_free_path
     T_md = float(np.mean([float(d.attrs["temperature"]) for d in res.datasets]))
     for est, T in ((md, T_md), (pe, model.steady_temperature), (he, model.steady_temperature)):
-        if est is None:
-            continue
-        est["reynolds"] = est["u_kin"] * lmin * config.mass * model.density / model.eta0
-        est["mach"] = est["u_kin"] / math.sqrt(2 * T / config.mass)
-        est["knudsen"] = mfp / lmin
-        # the dilute mean free path goes as 1/n: at the hill, the block of lowest density
-        est["knudsen_hill"] = (mfp * model.density / est["density_min"] / lmin if est["density_min"] > 0
-                               else float("inf"))
+        if est is not None:
+            est.update(_numbers(est, model, min(L), T))
     md["temperature"] = T_md
-
-    def ratio(a, ea, b, eb):
-        if b is None or b == 0 or a is None:
-            return None, None
-        r = a / b
-        return r, abs(r) * math.sqrt((ea / a) ** 2 + ((eb or 0.0) / b) ** 2) if a else abs(ea / b)
-
-    r_h, r_h_err = ratio(md["mode_amplitude"], md["mode_amplitude_err"],
-                         he["mode_amplitude"] if he else None, 0.0)
-    r_p, r_p_err = ratio(md["mode_amplitude"], md["mode_amplitude_err"], pe["mode_amplitude"], 0.0)
+    r_h, r_h_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], he["mode_amplitude"] if he else None)
+    r_p, r_p_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], pe["mode_amplitude"])
+    lmin = min(L)
 
     fields = _fields_dataset(x, y, md_arrays, pert, hyd, config, model)
     comparison = Comparison(
@@ -482,6 +419,109 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         write_json(store / "comparison.json", comparison.to_dict())
         write_netcdf(fields, store / "fields.nc")
     return comparison
+
+
+@dataclass(frozen=True)
+class _Estimator:
+    """The estimators of one box (`estimators.flow_estimators` and `response_coefficients`)
+    with the shapes and grid fixed, applied alike to MD realisations and theory fields."""
+
+    mode: tuple
+    hydro_u: tuple | None
+    block: tuple
+    x: np.ndarray
+    y: np.ndarray
+    lengths: tuple
+    w0: float
+    state: object
+    mass: float
+
+    def flow(self, n, jx, jy, e, *, hydro: bool = True) -> dict:
+        return flow_estimators(n, jx, jy, e, mode_shape=self.mode, hydro_velocity=self.hydro_u if hydro else None,
+                               mass=self.mass, block=self.block)
+
+    def response(self, n, jx, jy, e) -> dict:
+        return response_coefficients(n, jx, jy, e, x=self.x, y=self.y, lengths=self.lengths, w0=self.w0,
+                                     state=self.state, mass=self.mass)
+
+    def md(self, a: dict) -> dict:
+        est = self.flow(a["n"], a["jx"], a["jy"], a["e"])
+        est["response"] = self.response(a["n"], a["jx"], a["jy"], a["e"])
+        return est
+
+    def theory(self, f: dict, weight: np.ndarray | None = None) -> dict:
+        """A theory's fields (n, ux, uy, T per cell). With `weight`, the flow estimators use
+        that density (the perturbative flow is weighted by n0) while the density and
+        temperature ranges and the response are those of the fields' own n and T."""
+        n = f["n"]
+        fields = (n, n * f["ux"], n * f["uy"], theory_energy_density(n, f["ux"], f["uy"], f["T"], self.mass))
+        if weight is None:
+            est = self.flow(*fields)
+        else:
+            w = weight
+            est = self.flow(w, w * f["ux"], w * f["uy"], theory_energy_density(w, f["ux"], f["uy"], f["T"], self.mass))
+            own = self.flow(*fields, hydro=False)
+            est.update({k: own[k] for k in _RANGE_KEYS})
+        est["response"] = self.response(*fields)
+        return est
+
+
+_RANGE_KEYS = ("density_contrast", "density_ratio", "density_min", "density_max", "temperature_range",
+               "temperature_min", "temperature_max")
+
+
+def _md_to_target(config: MDConfig, estimate: _Estimator, *, realisations: int, seed: int, equilibrate: float,
+                  duration: float, executor, workers, store: Path | None, progress: bool, target_error: float | None,
+                  max_realisations: int, say):
+    """Run the ensemble, then extend it (same seeds, same store) until the relative error
+    of the MD mode amplitude is at most target_error (or max_realisations is reached)."""
+    L, N = config.lengths, config.n_particles
+    tmp = tempfile.TemporaryDirectory(prefix="grainflow-compare-") if store is None else None
+    md_store = (store if store is not None else Path(tmp.name)) / "md"
+    target = realisations
+    try:
+        while True:
+            res = run_ensemble(config, target, seed=seed, equilibrate=equilibrate, duration=duration,
+                               executor=executor, store=md_store, workers=workers, progress=progress,
+                               description=f"MD {L[0]:g} x {L[1]:g} (N = {N})")
+            arrays = _md_arrays(res.datasets, config)
+            md = estimate.flow(arrays["n"], arrays["jx"], arrays["jy"], arrays["e"])
+            rel = abs(md["mode_amplitude_err"] / md["mode_amplitude"]) if md["mode_amplitude"] else math.inf
+            say(f"  {res.realizations} realisations: mode amplitude {md['mode_amplitude']:.4g} +- "
+                f"{md['mode_amplitude_err']:.2g} ({100 * rel:.1f} %)")
+            if target_error is None or rel <= target_error or res.realizations >= max_realisations:
+                break
+            # the error falls as 1/sqrt(R): ask for what the measured spread says is needed (+10 %)
+            target = min(max_realisations, max(res.realizations + 1,
+                                               math.ceil(1.1 * res.realizations * (rel / target_error) ** 2)))
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    md = estimate.md(arrays)
+    md["relative_error_target"] = target_error
+    md["mode_amplitude_relative_err"] = rel
+    return res, arrays, md
+
+
+def _ratio(a, a_err, b, b_err=None) -> tuple[float | None, float | None]:
+    """a/b with the error of independent a and b (b exact when b_err is None)."""
+    if a is None or b is None or b == 0 or not math.isfinite(b):
+        return None, None
+    r = a / b
+    rel_b = (b_err / b) if b_err else 0.0
+    err = abs(r) * math.hypot(a_err / a, rel_b) if a else abs(a_err / b)
+    return r, err
+
+
+def _numbers(est: dict, model: DeltaModel, length: float, T: float) -> dict:
+    """Re = u_kin L / nu, Ma = u_kin / sqrt(2 T/m), Kn = l / L globally and at the hill
+    (the dilute mean free path goes as 1/n: the block of lowest density)."""
+    mfp = model.mean_free_path
+    return {"reynolds": est["u_kin"] * length * model.mass * model.density / model.eta0,
+            "mach": est["u_kin"] / math.sqrt(2 * T / model.mass),
+            "knudsen": mfp / length,
+            "knudsen_hill": (mfp * model.density / est["density_min"] / length if est["density_min"] > 0
+                             else float("inf"))}
 
 
 def _md_arrays(datasets, config: MDConfig) -> dict:
