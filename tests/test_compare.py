@@ -144,10 +144,14 @@ def test_compare_small_box_contract(tmp_path):
     (dict(equilibrate=-1.0), "equilibrate"),
     (dict(density=None), "density"),
     (dict(potential="gaussian"), "potential"),
+    (dict(out="FILE"), "out"),
 ])
 def test_compare_refuses_bad_input_before_running(kwargs, word, tmp_path):
     args = dict(lengths=(LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=100.0)
     args.update(kwargs)
+    if args.get("out") == "FILE":  # a file in the way of the output folder
+        (tmp_path / "taken").write_text("x")
+        args["out"] = tmp_path / "taken"
     with pytest.raises(GrainflowInputError, match=word):
         compare(args.pop("lengths"), **args)
 

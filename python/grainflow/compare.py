@@ -320,10 +320,15 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         raise GrainflowInputError(f"max_realisations must be an integer >= realisations ({realisations}), "
                                   f"got {max_realisations!r}")
     store = Path(out) if out is not None else None
-    if store is not None:
+    if store is not None:  # refuse an unusable folder before any compute
         if store.exists() and not store.is_dir():
             raise GrainflowInputError(f"out {str(store)!r} exists and is not a folder")
-        store.mkdir(parents=True, exist_ok=True)
+        try:
+            store.mkdir(parents=True, exist_ok=True)
+            with tempfile.TemporaryFile(dir=store):
+                pass
+        except OSError as exc:
+            raise GrainflowInputError(f"out {str(store)!r} is not a writable folder: {exc.strerror}") from None
     block = positive("block", block) if block is not None else duration / 20
     density_used = N / (L[0] * L[1])
     config = MDConfig(n_particles=N, lengths=L, alpha=alpha, delta=delta, potential="two-mode", w0=w0, block=block)
