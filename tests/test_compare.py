@@ -182,6 +182,16 @@ def test_reproduce_figK_smoke(tmp_path):
         assert (out / f"figK_hydrodynamic_limit{ext}").stat().st_size > 1000
     assert (out / "figK_hydrodynamic_limit.nc").exists()
     assert "Fig. K" in (out / "summary.md").read_text()
+    # the theories, whatever the MD noise: the cell estimator reproduces Eq. (ukinpart), the
+    # O(W0^2) flow grows with the box at fixed density, and at W0 = 2 the nonlinear flow is
+    # well below it (0.43 of it at Ly = 30, grainflow.hydro's measured ratio)
+    small, large = sorted(fk["records"], key=lambda r: r["lengths"][1])
+    for r in (small, large):
+        assert r["perturbative"]["u_kin"] == pytest.approx(r["perturbative"]["u_kin_closed_form"], rel=5e-3)
+    assert small["hydro"]["u_kin"] / small["perturbative"]["u_kin"] == pytest.approx(0.434, abs=0.01)
+    assert 0.25 < large["hydro"]["u_kin"] / large["perturbative"]["u_kin"] < 0.4  # 0.31 measured
+    assert large["perturbative"]["u_kin"] > 3 * small["perturbative"]["u_kin"]
+    assert large["knudsen"] == pytest.approx(small["knudsen"] / 2, rel=1e-2)
     json.dumps(json.loads((out / "summary.json").read_text()), allow_nan=False)
 
 

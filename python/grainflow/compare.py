@@ -40,7 +40,7 @@ import xarray as xr
 
 from . import __version__
 from .errors import GrainflowInputError
-from .estimators import (coarse_blocks, default_block, flow_estimators, response_coefficients, theory_energy_density,
+from .estimators import (default_block, flow_estimators, response_coefficients, theory_energy_density,
                          two_mode_shape)
 from .io import write_json, write_netcdf
 from .kinetics import DeltaModel
@@ -160,6 +160,15 @@ def _spectral_sample(f: np.ndarray, lengths, x: np.ndarray, y: np.ndarray) -> np
 
     Ex, Ey = basis(nx, lengths[0], x), basis(ny, lengths[1], y)
     return np.real(Ex @ F @ Ey.T)
+
+
+def default_hydro_shape(lengths) -> tuple[int, int]:
+    """The hydro grid: 16 points across the shorter side, the same spacing along the longer
+    (converged to 1e-4 in u_kin at the paper's W0 = 2; docs/physics.md)."""
+    lx, ly = (float(v) for v in lengths)
+    if lx >= ly:
+        return (max(8, 2 * round(8 * lx / ly)), 16)
+    return (16, max(8, 2 * round(8 * ly / lx)))
 
 
 def _perturbative_fields(model: DeltaModel, lengths, w0: float, x, y) -> dict:
@@ -333,11 +342,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     density_used = N / (L[0] * L[1])
     config = MDConfig(n_particles=N, lengths=L, alpha=alpha, delta=delta, potential="two-mode", w0=w0, block=block)
     nx, ny = config.grid.shape
-    if hydro_shape is None:
-        ny_h = 16
-        nx_h = max(8, 2 * round(8 * L[0] / L[1]))
-        hydro_shape = (nx_h, ny_h) if L[0] >= L[1] else (16, max(8, 2 * round(8 * L[1] / L[0])))
-    hydro_shape = tuple(int(s) for s in hydro_shape)
+    hydro_shape = default_hydro_shape(L) if hydro_shape is None else tuple(int(s) for s in hydro_shape)
     if len(hydro_shape) != 2 or min(hydro_shape) < 8 or any(s % 2 for s in hydro_shape):
         raise GrainflowInputError(f"hydro_shape must be two even sizes >= 8, got {hydro_shape}")
     model = DeltaModel(alpha, delta, density_used)
@@ -363,7 +368,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
 
     # 3. MD: realisations until the mode amplitude's standard error is below target_error
     hydro_u = (hyd["ux"], hyd["uy"]) if hyd is not None else None
-    blk = default_block((nx, ny), L)
+    blk = default_block((nx, ny))
     estimate = _Estimator(mode=mode, hydro_u=hydro_u, block=blk, x=x, y=y, lengths=L, w0=w0,
                           state=model.reference_state(), mass=config.mass)
     res, md_arrays, md = _md_to_target(config, estimate, realisations=int(realisations), seed=int(seed),
@@ -449,11 +454,6 @@ class _Estimator:
         return response_coefficients(n, jx, jy, e, x=self.x, y=self.y, lengths=self.lengths, w0=self.w0,
                                      state=self.state, mass=self.mass)
 
-    def md(self, a: dict) -> dict:
-        est = self.flow(a["n"], a["jx"], a["jy"], a["e"])
-        est["response"] = self.response(a["n"], a["jx"], a["jy"], a["e"])
-        return est
-
     def theory(self, f: dict, weight: np.ndarray | None = None) -> dict:
         """A theory's fields (n, ux, uy, T per cell). With `weight`, the flow estimators use
         that density (the perturbative flow is weighted by n0) while the density and
@@ -502,7 +502,7 @@ def _md_to_target(config: MDConfig, estimate: _Estimator, *, realisations: int, 
     finally:
         if tmp is not None:
             tmp.cleanup()
-    md = estimate.md(arrays)
+    md["response"] = estimate.response(arrays["n"], arrays["jx"], arrays["jy"], arrays["e"])
     md["relative_error_target"] = target_error
     md["mode_amplitude_relative_err"] = rel
     return res, arrays, md
@@ -574,4 +574,4 @@ def _fields_dataset(x, y, md, pert, hyd, config: MDConfig, model: DeltaModel) ->
                       attrs=attrs)
 
 
-__all__ = ["Comparison", "compare", "measure_relaxation", "coarse_blocks"]
+__all__ = ["Comparison", "compare", "measure_relaxation", "default_hydro_shape"]

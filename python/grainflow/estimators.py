@@ -69,7 +69,7 @@ def coarse_blocks(field: np.ndarray, block: tuple[int, int]) -> np.ndarray:
     return f.reshape(*f.shape[:-2], mx, bx, my, by).sum(axis=(-3, -1))
 
 
-def default_block(shape: tuple[int, int], lengths) -> tuple[int, int]:
+def default_block(shape: tuple[int, int]) -> tuple[int, int]:
     """Blocks of Ly/8 on a side (8 blocks across the shorter side), at least one cell."""
     nx, ny = shape
     side = max(1, min(nx, ny) // 8)
@@ -135,7 +135,7 @@ def flow_estimators(n, jx, jy, e, *, mode_shape, hydro_velocity=None, mass: floa
     if "hydro" not in shapes:
         out.update(hydro_field_amplitude=None, hydro_field_amplitude_err=None,
                    correlation_hydro=None, correlation_hydro_err=None)
-    block = block or default_block(n.shape[1:], None)
+    block = block or default_block(n.shape[1:])
     nbar, jxb, jyb, eb = (stacked[:, k].mean(0) for k in range(4))
     cn = coarse_blocks(nbar, block)
     cells = block[0] * block[1]

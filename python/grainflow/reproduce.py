@@ -213,12 +213,13 @@ class Reproduction:
     def _hydro_column(self, ratios):
         """u_kin of the steady state of the full hydrodynamic equations for each box
         (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails."""
+        from .compare import default_hydro_shape
         from .hydro import SolverError, steady_state
         values, status = [], []
         for r in ratios:
             lx = r * LY
             model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
-            shape = (2 * max(4, round(8 * r)), 16)
+            shape = default_hydro_shape((lx, LY))
             from .theory.periodic import two_mode_potential
             try:
                 ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
@@ -422,7 +423,7 @@ def _figK_markdown(fk: dict) -> list[str]:
     for w0, fc in (fk.get("fitted_coefficients") or {}).items():
         lines += ["", f"xi and gamma of the MD gas from its sources in {fc['boxes']} boxes at W0 = {w0} "
                   f"({fc['fit']}): xi = {pm(fc['xi'], fc['xi_err'])} (first Sonine {fc['xi_kinetic']:.3g}), "
-                  f"gamma = {pm(fc['gamma'], fc['gamma_err'])} (first Sonine {fc['gamma_kinetic']:.3g})."]
+                  f"gamma = {pm(fc['gamma'], fc['gamma_err'], '.4g')} (first Sonine {fc['gamma_kinetic']:.4g})."]
     lines += ["", "### The equation of state of the well", "",
               "The hydrodynamics with the Enskog hard-disk pressure (transport still dilute) against the ideal "
               "gas, and the MD well:", "",
