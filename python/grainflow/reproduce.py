@@ -318,8 +318,7 @@ class Reproduction:
                  "against the O(W0^2) theory and the nonlinear hydrodynamics, one estimator for all three")
         result["figures"] = _save_both(plot_figK, records, extrap, big.fields, stem=self.out / "figK_hydrodynamic_limit",
                                        title=title)
-        rows = [{"key": f"W{r['w0']:g}_Ly{r['lengths'][1]:g}", "knudsen": r["knudsen"], "w0": r["w0"],
-                 "ly": r["lengths"][1]} for r in records]
+        boxes = [f"W{r['w0']:g}_Ly{r['lengths'][1]:g}" for r in records]
         write_netcdf(xr.Dataset(
             {k: ("box", np.array([_nan(v) for v in vals], dtype=float)) for k, vals in {
                 "knudsen": [r["knudsen"] for r in records], "w0": [r["w0"] for r in records],
@@ -331,7 +330,7 @@ class Reproduction:
                 "ratio_md_hydro_err": [r["ratio_md_hydro_err"] for r in records],
                 "ratio_md_perturbative": [r["ratio_md_perturbative"] for r in records],
                 "ratio_md_perturbative_err": [r["ratio_md_perturbative_err"] for r in records]}.items()},
-            coords={"box": ("box", [r["key"] for r in rows])},
+            coords={"box": ("box", boxes)},
             attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "figK_hydrodynamic_limit.nc")
         return result
 

@@ -73,9 +73,9 @@ def relaxation_series(config: MDConfig, seed: int, duration: float, interval: fl
 
 @dataclass
 class Relaxation:
-    """The measured relaxation: `tau` (slowest significant exponential time), `settled`
-    (the time after which every observable is within exp(-multiple) of its plateau),
-    and each observable's fit."""
+    """The measured relaxation: `tau` (the slowest envelope e-folding time), `settled`
+    (the latest settling time plus `multiple` x tau: the equilibration to discard), and
+    each observable's settling record (`_settling`)."""
 
     tau: float
     settled: float
