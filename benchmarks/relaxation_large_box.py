@@ -37,6 +37,6 @@ if __name__ == "__main__":
     for lo in np.arange(1500.0, args.duration, 4000.0):
         m = (t - 500 >= lo - 1e-6) & (t <= lo + 4000 + 1e-6)
         per = A[:, m].mean(1)
-        print(f"({lo:5.0f}, {lo + 4000:5.0f}]: A = {per.mean():.3e} +- {per.std(ddof=1) / np.sqrt(R):.1e}")
+        print(f"({lo:5.0f}, {min(lo + 4000, args.duration):5.0f}]: A = {per.mean():.3e} +- {per.std(ddof=1) / np.sqrt(R):.1e}")
     late = A[:, t > 1500].mean(1)
     print(f"after 1500: A = {late.mean():.3e} +- {late.std(ddof=1) / np.sqrt(R):.1e}")
