@@ -4,6 +4,7 @@ writes NetCDF, --plot writes a figure, bad input gives a message, not a tracebac
 import json
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +12,7 @@ import xarray as xr
 from typer.testing import CliRunner
 
 from grainflow.cli import app
+from grainflow.errors import GrainflowInputError
 from grainflow.theory.periodic import two_mode_ukin
 
 runner = CliRunner()
@@ -88,9 +90,15 @@ def test_bad_input_is_a_message_not_a_traceback(args, needle):
 
 
 def test_console_script_is_installed():
-    out = subprocess.run([sys.executable, "-m", "grainflow.cli", "periodic", "--nx", "8", "--ny", "8", "--json"],
+    # the `grainflow` script that installation put beside this interpreter, not `python -m`
+    script = Path(sys.executable).parent / "grainflow"
+    assert script.is_file(), f"no console script at {script}"
+    out = subprocess.run([str(script), "periodic", "--nx", "8", "--ny", "8", "--json"],
                          capture_output=True, text=True, check=True)
     assert json.loads(out.stdout)["u_kin"] > 0
+    module = subprocess.run([sys.executable, "-m", "grainflow.cli", "version"], capture_output=True, text=True,
+                            check=True)
+    assert module.stdout.startswith("grainflow ")
 
 
 def test_kinetics_cli_and_alpha_scan(tmp_path):
@@ -161,3 +169,16 @@ def test_md_run_cli(tmp_path):
     assert again["time"] == pytest.approx(d["time"] + 500)
     result = runner.invoke(app, ["md", "run", str(tmp_path / "missing.toml")])
     assert result.exit_code == 2 and "does not exist" in result.stderr
+
+
+def test_the_scans_behind_the_cli_are_library_functions():
+    from grainflow.kinetics import DeltaModel, alpha_scan
+    from grainflow.theory.phoresis import janus_velocity, speed_scan
+
+    ds = alpha_scan([0.8, 0.9], 0.1643, 0.028)
+    assert ds["T_st"].values[1] == DeltaModel(0.9, 0.1643, 0.028).steady_temperature
+    scan = speed_scan("janus", np.geomspace(0.1, 10.0, 5))
+    assert scan["speed"].values[2] == pytest.approx(janus_velocity(1.0).speed, rel=1e-12)
+    assert scan.attrs["xi_at_max"] == 1.0 and "slope_small_xi" in scan.attrs  # two decades: fitted
+    with pytest.raises(GrainflowInputError, match="example"):
+        speed_scan("nope", [1, 2, 3])

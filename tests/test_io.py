@@ -33,7 +33,34 @@ def test_load_potential_errors(tmp_path):
         load_potential(tmp_path / "v.nc")
 
 
-def test_write_json_is_atomic_and_valid(tmp_path):
+def test_write_json_is_atomic_and_valid(tmp_path, monkeypatch):
     import json
+    import os
     p = write_json(tmp_path / "s.json", {"a": 1.5, "b": [1, 2]})
     assert json.loads(p.read_text()) == {"a": 1.5, "b": [1, 2]}
+
+    # a write interrupted after part of the new bytes reached the disk leaves the old file
+    def interrupted(fd):
+        raise KeyboardInterrupt
+    monkeypatch.setattr(os, "fsync", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        write_json(p, {"a": 2.5, "long": list(range(10000))})
+    assert json.loads(p.read_text()) == {"a": 1.5, "b": [1, 2]}
+    assert not list(tmp_path.glob(".*tmp"))
+
+
+def test_write_netcdf_interrupted_leaves_the_old_file(tmp_path, monkeypatch):
+    old = xr.Dataset({"a": ("x", np.arange(4.0))})
+    path = write_netcdf(old, tmp_path / "d.nc")
+
+    def half_written(self, target, *args, **kwargs):
+        with open(target, "wb") as fh:
+            fh.write(b"CDF-partial")  # the start of a file, then the process is interrupted
+        raise KeyboardInterrupt
+    monkeypatch.setattr(xr.Dataset, "to_netcdf", half_written)
+    with pytest.raises(KeyboardInterrupt):
+        write_netcdf(xr.Dataset({"a": ("x", np.zeros(8))}), path)
+    monkeypatch.undo()
+    with xr.open_dataset(path) as back:
+        np.testing.assert_array_equal(back["a"].values, np.arange(4.0))
+    assert not list(tmp_path.glob(".*tmp"))

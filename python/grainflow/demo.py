@@ -11,7 +11,6 @@ simulated gas (alpha = 0.85, Delta = 0.1643, n = 0.028, W0 = 2).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -55,26 +54,17 @@ PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi
 def phoresis_scan(name: str, out: Path, stem: str, *, formats=(".png",)) -> dict:
     """|V| versus xi/R for the Janus intruder (Fig. 2) or the active particle (Fig. E):
     data (NetCDF), figure(s), maximum and fitted asymptotic slopes."""
-    import xarray as xr
+    from .theory.phoresis import speed_scan
 
-    from .asymptotics import local_slopes
-    from .theory.phoresis import active_particle_velocity, janus_velocity
-
-    fns: dict[str, Callable[..., Any]] = {"janus": janus_velocity, "active": active_particle_velocity}
-    fn = fns[name]
-    xis = np.geomspace(1e-2, 1e2, 41)
-    speed = np.array([fn(x).speed for x in xis])
-    lo, hi = asymptotes(xis, speed)
-    slopes = local_slopes(xis, speed)
-    i = int(np.argmax(speed))
-    result: dict[str, Any] = {"xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
-              "slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent,
-              "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
-    write_netcdf(xr.Dataset({"speed": ("xi", speed)}, coords={"xi": ("xi", xis, {"long_name": "xi/R"})},
-                            attrs=result), out / f"{stem}.nc")
-    result["figures"] = [str(plot_scan(xis, speed, out / f"{stem}{ext}", xlabel=r"$\xi/R$", ylabel=r"$|V|$",
-                                       surface=lambda t, p: 1 + np.cos(t), data_label="harmonic expansion",
-                                       title=f"{name}: maximum at xi/R = {xis[i]:.3g}", note=PHORESIS_NOTE))
+    ds = speed_scan(name, np.geomspace(1e-2, 1e2, 41))
+    result: dict[str, Any] = {k: ds.attrs[k] for k in ("xi_at_max", "speed_max", "slope_small_xi", "slope_large_xi",
+                                                       "local_slope_at_xi_min", "local_slope_at_xi_max")}
+    write_netcdf(ds, out / f"{stem}.nc")
+    result["figures"] = [str(plot_scan(ds["xi"].values, ds["speed"].values, out / f"{stem}{ext}", xlabel=r"$\xi/R$",
+                                       ylabel=r"$|V|$", surface=lambda t, p: 1 + np.cos(t),
+                                       data_label="harmonic expansion",
+                                       title=f"{name}: maximum at xi/R = {result['xi_at_max']:.3g}",
+                                       note=PHORESIS_NOTE))
                          for ext in formats]
     return result
 

@@ -497,3 +497,21 @@ class ReferenceState:
         if name in ("p_n", "p_T", "G_n", "G_T", "eta0", "kappa0", "mu0"):
             return getattr(self.homogeneous(), name)
         raise AttributeError(name)
+
+
+def alpha_scan(alphas, delta: float, density: float, **options):
+    """The numbers of `DeltaModel.as_dict` tabulated versus the restitution alpha, as an
+    xarray Dataset on the coordinate "alpha" (`options`: approximation, a2, pressure, dim)."""
+    import xarray as xr
+
+    from . import __version__
+
+    alphas = np.asarray(alphas, dtype=float)
+    rows = [DeltaModel(float(a), delta, density, **options).as_dict() for a in alphas]
+    columns = [k for k, v in rows[0].items()
+               if isinstance(v, float | bool | int) and k not in ("alpha", "delta", "density", "dim")]
+    return xr.Dataset({k: ("alpha", np.asarray([r[k] for r in rows], dtype=float)) for k in columns},
+                      coords={"alpha": ("alpha", alphas)},
+                      attrs={"delta": delta, "density": density, "dim": rows[0]["dim"],
+                             "approximation": rows[0]["approximation"], "pressure": rows[0]["pressure"],
+                             "grainflow_version": __version__})

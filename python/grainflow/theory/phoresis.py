@@ -626,3 +626,37 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
         dc_hat = -(dmu_R / kT) * dk * decay / dkR[0]
         rho[row], drho[row] = c_hat, dc_hat  # only c_hat enters the source (see above)
     return _assemble([(0, 0), (1, 0)], w, rho, drho, grid, R, positive("eta", eta), 0.0, rmax)
+
+
+SCAN_EXAMPLES: dict[str, Callable[..., PhoreticResult]] = {"janus": janus_velocity,
+                                                          "active": active_particle_velocity}
+
+
+def speed_scan(example: str, xi_over_R, *, progress: Callable[[], None] | None = None):
+    """|V| versus xi/R for a named example, R = 1 (Fig. 2: "janus", Fig. E: "active"), as an
+    xarray Dataset with the scan's largest value, the local log-log slopes at both ends and,
+    when the scan spans two decades or more, power laws fitted over its first and last decade."""
+    import xarray as xr
+
+    from ..asymptotics import asymptotes, local_slopes
+
+    if example not in SCAN_EXAMPLES:
+        raise GrainflowInputError(f"example must be one of {', '.join(SCAN_EXAMPLES)}, got {example!r}")
+    xis = np.asarray(xi_over_R, dtype=float)
+    if xis.ndim != 1 or xis.size < 3 or not np.all(np.isfinite(xis)) or xis[0] <= 0 or np.any(np.diff(xis) <= 0):
+        raise GrainflowInputError("xi_over_R must be at least 3 increasing positive finite values")
+    speeds = []
+    for x in xis:
+        speeds.append(SCAN_EXAMPLES[example](x).speed)
+        if progress is not None:
+            progress()
+    speed = np.asarray(speeds)
+    i = int(np.argmax(speed))
+    slopes = local_slopes(xis, speed)
+    attrs: dict = {"example": example, "xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
+                   "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
+    if math.log10(xis[-1] / xis[0]) >= 2:
+        lo, hi = asymptotes(xis, speed)
+        attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+    return xr.Dataset({"speed": ("xi", speed, {"long_name": "|V| (units of W0^2 gamma/eta with R = 1)"})},
+                      coords={"xi": ("xi", xis, {"long_name": "xi/R"})}, attrs=attrs)
