@@ -10,7 +10,7 @@ import xarray as xr
 
 from grainflow.errors import GrainflowInputError
 from grainflow.grids import sample_potential
-from grainflow.hydro import DeltaTransport, SolverError, _Solver, _State, initial_state, steady_state
+from grainflow.hydro import ConservativeForm, DeltaTransport, SolverError, State, initial_state, steady_state
 from grainflow.kinetics import DeltaModel
 from grainflow.theory.periodic import two_mode_potential, two_mode_ukin
 
@@ -41,9 +41,9 @@ def test_one_step_conserves_mass_and_changes_momentum_by_the_force():
     shape = (16, 8)
     W = sample_potential(lambda x, y: 0.3 * np.cos(2 * np.pi * x / BOX[0] + 0.4) * np.sin(2 * np.pi * y / BOX[1])
                          + 0.2 * np.sin(4 * np.pi * x / BOX[0]), BOX, shape)
-    solver = _Solver(W, BOX, MODEL, shape)
+    solver = ConservativeForm(W, BOX, MODEL, shape)
     st = initial_state(W, solver.tm, 0.028, MODEL.steady_temperature)
-    st = _State(*(solver.sp.project(f) for f in (st.n * (1 + 0.05 * rng.standard_normal(shape)),
+    st = State(*(solver.sp.project(f) for f in (st.n * (1 + 0.05 * rng.standard_normal(shape)),
                                                   0.01 * rng.standard_normal(shape), 0.01 * rng.standard_normal(shape),
                                                   st.T * (1 + 0.02 * rng.standard_normal(shape)))))
     explicit, coeffs = solver.rhs(st)
@@ -200,7 +200,7 @@ def test_paper_case_w0_2_converges_and_is_grid_converged():
     assert ds.attrs["u_kin"] == pytest.approx(U_KIN_PAPER_CASE_256, rel=1e-5)  # measured 3.5e-7
     # steady state: the external force on the whole fluid vanishes (total momentum is constant)
     W = sample_potential(two_mode_potential(BOX, 2.0), BOX, (96, 24))
-    solver = _Solver(W, BOX, MODEL, (96, 24))
+    solver = ConservativeForm(W, BOX, MODEL, (96, 24))
     for d in (solver.sp.dx, solver.sp.dy):
         dW = solver.sp.inv(d(solver.sp.fwd(W)))
         assert abs(np.mean(n * dW)) < 1e-8 * np.mean(n * np.abs(dW))

@@ -1,0 +1,89 @@
+"""Continuation in the potential's amplitude: the homotopy lam W, lam -> 1, that the
+Newton solve falls back to, and the scan along W0 that starts each amplitude from the
+last converged steady state."""
+
+from __future__ import annotations
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from .errors import SolverError
+
+
+class AmplitudeStages:
+    """stage(lam, start) -> (y, converged, reason): Newton on the LogForm `stage_form(lam)`
+    of lam W, from `start` (None: that stage's own barometric start); its iterations are
+    reported to `monitor` and its counts added to `totals` (the full problem's LogForm)."""
+
+    def __init__(self, stage_form, monitor, *, totals, tol: float, maxiter: int, tau0: float):
+        self.stage_form, self.monitor, self.totals = stage_form, monitor, totals
+        self.tol, self.maxiter, self.tau0 = tol, maxiter, tau0
+
+    def __call__(self, lam: float, start):
+        from .newton import newton_ptc
+
+        stage, barometric = self.stage_form(lam)
+        if start is None:
+            start = stage.pack(barometric)
+        out = newton_ptc(stage, start, tol=self.tol, maxiter=self.maxiter, tau=self.tau0, on_iteration=self.monitor)
+        self.totals.krylov_iterations += stage.krylov_iterations
+        self.totals.evaluations += stage.evaluations
+        return out
+
+
+def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64):
+    """Homotopy in the potential's amplitude: solve for lam W with lam -> 1, each stage
+    from the last converged state (None: the stage's own barometric start); the step in
+    lam grows by `growth` after a success and halves after a failure, down to `smallest`.
+    stage_solve(lam, start) -> (y, converged, reason). Returns (y, lam reached, the lams
+    solved, the last failure's reason)."""
+    lam_done, y_done, dlam, stages, last = 0.0, None, first, [], ""
+    while lam_done < 1.0 and dlam >= smallest:
+        lam = min(1.0, lam_done + dlam)
+        y_try, ok, why = stage_solve(lam, y_done)
+        if ok:
+            lam_done, y_done, dlam = lam, y_try, dlam * growth
+            stages.append(lam)
+        else:
+            dlam /= 2
+            last = why
+    return y_done, lam_done, stages, last
+
+
+def scan_w0(lengths, model, amplitudes, *, shape, tol: float = 1e-10, progress=None) -> xr.Dataset:
+    """u_kin of the two-mode potential W0 (cos 2pi x/Lx + cos 4pi y/Ly)-type field (Eq. Wpart)
+    versus W0, nonlinear (steady_state) beside the perturbative closed form (Eq. ukinpart).
+
+    A continuation along the scan: each W0 starts from the last converged steady state, so
+    give the amplitudes in increasing order. A W0 whose solve fails is kept (its last state's
+    u_kin, `converged` = 0) and the next one starts again from the last converged state.
+    `progress`: called after each amplitude."""
+    from ..theory.periodic import two_mode_potential, two_mode_ukin
+    from .steady import steady_state
+
+    lx, ly = (float(v) for v in lengths)
+    values = np.asarray(amplitudes, dtype=float)
+    nonlinear, perturbative, converged = [], [], []
+    previous = None
+    for w0 in values:
+        try:
+            ds = steady_state(two_mode_potential((lx, ly), float(w0)), (lx, ly), model, n0=model.density,
+                              shape=shape, tol=tol, initial=previous)
+            previous = ds
+            converged.append(1)
+        except SolverError as exc:
+            if exc.result is None:
+                raise
+            ds = exc.result
+            converged.append(0)
+        nonlinear.append(ds.attrs["u_kin"])
+        perturbative.append(two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, float(w0)))
+        if progress is not None:
+            progress()
+    return xr.Dataset({"u_kin_nonlinear": ("W0", np.asarray(nonlinear)),
+                       "u_kin_perturbative": ("W0", np.asarray(perturbative)),
+                       "converged": ("W0", np.asarray(converged, dtype=int))},
+                      coords={"W0": values},
+                      attrs={"lengths": [lx, ly], "shape": list(shape), "alpha": model.alpha, "delta": model.delta,
+                             "density": model.density, "grainflow_version": __version__})

@@ -1,0 +1,123 @@
+"""`steady_state`: checks the arguments, builds the start (barometric, a given state or
+a checkpoint) and dispatches to the Newton solve or the march."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import xarray as xr
+
+from ..errors import GrainflowInputError
+from ..validation import positive
+from . import newton
+from .conservative import ConservativeForm, State, initial_state
+from .march import march
+from .newton import LogForm
+from .record import SolveRecord
+
+
+def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = None, tol: float = 1e-8,
+                 checkpoint=None, checkpoint_every: float = 60.0, T0: float | None = None, cfl: float = 0.4,
+                 cg_rtol: float = 1e-12, initial: xr.Dataset | None = None, progress: bool = False,
+                 max_steps: int = 1_000_000, method: str = "newton", newton_maxiter: int = 100,
+                 tau0: float = 1.0, continuation: bool = True,
+                 time_budget: float | None = 600.0) -> xr.Dataset:
+    """Steady state of Eqs. (contfull)-(Gfull) on a 2D periodic box.
+
+    method="newton" (default): pseudo-transient continuation to Newton on the log form
+    of the steady equations (`_LogForm`, `_newton_ptc`): implicit Euler steps of size
+    tau0, 2 tau0, ... that become Newton steps; GMRES preconditioned by the sparse LU of
+    a finite-difference Jacobian. Converges at the paper's W0 = 2 (density contrast e^8.5).
+    If that fails and `continuation`, the potential is ramped in, lam W with lam -> 1,
+    each stage from the last converged one (attrs["continuation"] lists the stages).
+    method="march": the conservative IMEX Euler march (exact mass conservation at every
+    step, CFL-limited), for checks and for models with extra neutral directions (an
+    elastic gas, G = 0, conserves energy, so every temperature level is steady).
+
+    W: callable W(x, y) or an array of shape `shape` on x_i = i Lx/nx (conventions.md);
+    model: DeltaModel or an object with callables p, G, eta, kappa, mu of (n, T);
+    n0: mean density; T0: initial temperature (default: the model's steady temperature
+    if it has one, else 1). Stops when max(|dn/dt|/n0, |dj/dt|/(n0 c), |dT/dt|/T0) < tol,
+    c = sqrt(T0/m). Returns an xarray Dataset (n, ux, uy, T, p, heat flux, vorticity;
+    residual history; u_kin, density contrast, steps, wall time in attrs).
+    Raises SolverError (with `.result`, the last good state) on n <= 0, T <= 0, NaN,
+    no convergence within t_max (march) or newton_maxiter (Newton), or when the whole
+    solve (continuation stages included) exceeds `time_budget` wall seconds (None: no
+    limit), so that a potential beyond the solver's reach fails instead of running on.
+    """
+    from ..grids import sample_potential
+
+    lengths = tuple(positive(f"lengths[{i}]", v) for i, v in enumerate(lengths))
+    if len(lengths) != 2:
+        raise GrainflowInputError("the hydrodynamic solver is 2D: lengths must be (Lx, Ly)")
+    shape = tuple(int(s) for s in shape)
+    if len(shape) != 2 or min(shape) < 8 or any(s % 2 for s in shape):
+        raise GrainflowInputError(f"shape must be two even sizes >= 8, got {shape}")
+    n0, tol, tau0 = positive("n0", n0), positive("tol", tol), positive("tau0", tau0)
+    if time_budget is not None:
+        time_budget = positive("time_budget", time_budget)
+    if method not in ("newton", "march"):
+        raise GrainflowInputError(f"method must be 'newton' (pseudo-transient Newton-Krylov) or 'march', got {method!r}")
+    W_arr = np.asarray(sample_potential(W, lengths, shape), dtype=float)
+    form = ConservativeForm(W_arr, lengths, model, shape)
+    if T0 is None:
+        T0 = float(getattr(model, "steady_temperature", getattr(model, "T0", 1.0)))
+    T0 = positive("T0", T0)
+    scheme = ("Fourier pseudo-spectral (3/2 rule), log form (ln n, u, ln T) on the modes |k| < 2/3 of Nyquist; "
+              "pseudo-transient Newton-GMRES, finite-difference LU preconditioner" if method == "newton" else
+              "Fourier pseudo-spectral (3/2 rule), conservative (n, j, T), IMEX Euler with PCG implicit diffusion")
+    ckpt = Path(checkpoint) if checkpoint is not None else None
+    record = SolveRecord(form, attrs={"tol": tol, "n0": n0, "T0_initial": T0, "cfl": cfl, "method": method,
+                                      "scheme": scheme},
+                         checkpoint=ckpt, checkpoint_every=checkpoint_every, time_budget=time_budget)
+    state, y_resume, tau = _resumed(ckpt, shape, method, record)
+    if state is None:
+        state = _start(initial, shape, form, W_arr, n0, T0)
+        if method == "march":  # the conservative form lives on all modes but Nyquist
+            state = State(*(form.sp.project(f) for f in (state.n, state.jx, state.jy, state.T)))
+    if method == "march":
+        return march(record, state, n0=n0, T0=T0, tol=tol, t_max=t_max, cfl=cfl, cg_rtol=cg_rtol,
+                     max_steps=max_steps, progress=progress)
+    system = LogForm(form, n0, T0)
+
+    def stage_form(lam: float):
+        """lam W's LogForm and its barometric start (for the continuation)."""
+        return (LogForm(ConservativeForm(lam * W_arr, lengths, model, shape), n0, T0),
+                initial_state(lam * W_arr, form.tm, n0, T0))
+
+    y = y_resume if y_resume is not None else system.pack(state)
+    return newton.solve(record, system, y, tol=tol, maxiter=newton_maxiter, tau=tau if tau is not None else tau0,
+                        tau0=tau0, continuation=continuation, stage_form=stage_form, progress=progress)
+
+
+def _resumed(ckpt: Path | None, shape, method: str, record: SolveRecord):
+    """(state, Newton vector, tau) from an existing checkpoint, else (None, None, None)."""
+    if ckpt is None or not ckpt.exists():
+        return None, None, None
+    with np.load(ckpt) as z:
+        if tuple(z["n"].shape) != shape:
+            raise GrainflowInputError(f"checkpoint {ckpt} is for a {tuple(z['n'].shape)} grid, not {shape}")
+        if ("y" in z) != (method == "newton"):
+            raise GrainflowInputError(f"checkpoint {ckpt} was written by the other method "
+                                      f"({'newton' if 'y' in z else 'march'}); pass that method or remove it")
+        state = State(z["n"].copy(), z["jx"].copy(), z["jy"].copy(), z["T"].copy())
+        record.resume(z)
+        if "y" in z:
+            return state, z["y"].copy(), float(z["tau"])
+        return state, None, None
+
+
+def _start(initial: xr.Dataset | None, shape, form: ConservativeForm, W_arr, n0: float, T0: float) -> State:
+    """The given initial Dataset (checked), else the barometric profile."""
+    if initial is None:
+        return initial_state(W_arr, form.tm, n0, T0)
+    m = form.m
+    state = State(initial["n"].values.copy(), (m * initial["n"] * initial["ux"]).values.copy(),
+                  (m * initial["n"] * initial["uy"]).values.copy(), initial["T"].values.copy())
+    if not (all(np.all(np.isfinite(f)) for f in (state.n, state.jx, state.jy, state.T))
+            and state.n.min() > 0 and state.T.min() > 0):
+        raise GrainflowInputError("the initial state must be finite with n > 0 and T > 0 everywhere")
+    if state.n.shape != shape:
+        raise GrainflowInputError(f"the initial state is on a {state.n.shape} grid, not {shape}")
+    return state
