@@ -110,3 +110,19 @@ def test_dimensionless_numbers():
     assert d["mach"] == pytest.approx(1e-3 / math.sqrt(2 * model.steady_temperature), rel=1e-12)
     assert d["knudsen"] == pytest.approx(model.mean_free_path / 30, rel=1e-12)
     assert d["density_contrast"] == pytest.approx(0.04 / 0.0275, rel=1e-12)
+
+
+def test_md_datasets_carry_their_configuration_as_one_json_attribute(tmp_path):
+    from grainflow.io import write_netcdf
+    from grainflow.md import MDConfig, Simulation, dataset_config
+
+    cfg = MDConfig(n_particles=20, lengths=(20.0, 10.0), alpha=0.9, delta=0.1, potential="two-mode", w0=1.0)
+    sim = Simulation(cfg, 3)
+    sim.start_measuring()
+    sim.run(50.0)
+    ds = sim.fields()
+    assert json.loads(ds.attrs["config"]) == cfg.to_dict() == dataset_config(ds)
+    back = xr.open_dataset(write_netcdf(ds, tmp_path / "f.nc"))
+    assert dataset_config(back) == cfg.to_dict()
+    del back.attrs["config"]  # a file from before the attribute: the flat copies
+    assert dataset_config(back)["lengths"] == [20.0, 10.0] and dataset_config(back)["alpha"] == 0.9

@@ -7,7 +7,6 @@ and collision frequency, with standard errors from the spread between seeds.
 
 from __future__ import annotations
 
-import json
 import math
 from typing import Any
 
@@ -16,7 +15,7 @@ import xarray as xr
 
 from .errors import GrainflowInputError
 from .kinetics import DeltaModel, contact_value
-from .md import MDConfig, Simulation
+from .md import MDConfig, Simulation, dataset_config
 
 
 def henderson_chi(phi: float) -> float:
@@ -84,7 +83,8 @@ def _realization_arrays(datasets) -> dict:
         raise GrainflowInputError(f"realisations on different grids: {sorted(shapes)}")
     first = datasets[0]
     axes = tuple(first["n"].dims)
-    h = float(first.attrs["config_cell_size"])
+    config = dataset_config(first)
+    h = float(config["cell_size"])
     keys = ["n", *(f"j{ax}" for ax in axes), "e"]
     sources = ["count_integral", *(f"p{ax}_integral" for ax in axes), "kinetic_integral"]
     out: dict = {k: [] for k in keys}
@@ -93,10 +93,8 @@ def _realization_arrays(datasets) -> dict:
         for k, src in zip(keys, sources, strict=True):
             out[k].append(ds[src].values * scale)
     arrays: dict[str, Any] = {k: np.asarray(v) for k, v in out.items()}
-    lengths = first.attrs["config_lengths"]
     arrays.update({ax: first[ax].values for ax in axes})
-    arrays.update(h=h, mass=float(first.attrs["config_mass"]), axes=axes,
-                  lengths=tuple(json.loads(lengths) if isinstance(lengths, str) else lengths),
+    arrays.update(h=h, mass=float(config["mass"]), axes=axes, lengths=tuple(config["lengths"]),
                   R=len(datasets), first=first)
     return arrays
 
@@ -137,7 +135,8 @@ def ensemble_fields(datasets) -> xr.Dataset:
         data[f"u{ax}_err"] = (axes, u_err[ax], {})
     data["T"] = (axes, T, {"long_name": "granular temperature"})
     data["W"] = first["W"].variable
-    attrs = {k: v for k, v in first.attrs.items() if k.startswith("config_") or k == "grainflow_version"}
+    attrs = {k: v for k, v in first.attrs.items()
+             if k.startswith("config_") or k in ("config", "grainflow_version")}
     attrs.update(realizations=R, lengths=list(a["lengths"]),
                  measured_time_per_realization=float(first.attrs["measured_time"]))
     return xr.Dataset(data, coords={ax: first[ax].variable for ax in axes}, attrs=attrs)

@@ -41,11 +41,11 @@ import xarray as xr
 from . import __version__
 from .errors import GrainflowInputError
 from .estimators import default_block, flow_estimators, response_coefficients, theory_energy_density, two_mode_shape
-from .io import prepare_output_folder, write_json, write_netcdf
+from .io import json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
 from .md.ensemble import realization_seed
-from .md.relaxation import Relaxation, relaxation_series, relaxation_time
+from .md.relaxation import Relaxation, relaxation_series, relaxation_time, rounded_up
 from .validation import ensemble_run, finite, positive
 
 #: the largest W0 the nonlinear solver reaches at the paper's gas (by continuation)
@@ -102,20 +102,7 @@ class Comparison:
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "fields"}
         d["lengths"] = list(self.lengths)
-        return _json_clean(d)
-
-
-def _json_clean(obj):
-    """Standard JSON: NaN and infinities become null."""
-    if isinstance(obj, dict):
-        return {str(k): _json_clean(v) for k, v in obj.items()}
-    if isinstance(obj, list | tuple):
-        return [_json_clean(v) for v in obj]
-    if isinstance(obj, np.generic):
-        obj = obj.item()
-    if isinstance(obj, float) and not math.isfinite(obj):
-        return None
-    return obj
+        return json_safe(d)
 
 
 # --- validation -------------------------------------------------------------------------
@@ -288,14 +275,6 @@ def _jsonable(obj):
     return json.loads(json.dumps(obj, default=float))
 
 
-def _round_up(value: float) -> float:
-    """Up to two significant figures (a readable equilibration time, never shorter)."""
-    if value <= 0:
-        return 0.0
-    p = 10 ** (math.floor(math.log10(value)) - 1)
-    return math.ceil(value / p) * p
-
-
 # --- the comparison ------------------------------------------------------------------------------
 
 def compare(lengths, *, alpha: float, delta: float, density: float | None = None, w0: float,
@@ -351,7 +330,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         relaxation = measure_relaxation(config, seed=int(seed), executor=executor, workers=workers, store=store,
                                         progress=progress,
                                         first_duration=max(PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY * min(L)))
-        equilibrate_used = _round_up(relaxation.settled)
+        equilibrate_used = rounded_up(relaxation.settled)
     else:
         equilibrate_used = float(equilibrate)
     say(f"  equilibrate {equilibrate_used:g}" + (f" (measured, tau = {relaxation.tau:.3g})" if relaxation else ""))

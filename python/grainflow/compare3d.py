@@ -34,11 +34,12 @@ import xarray as xr
 
 from . import __version__
 from .analysis import flow_estimates
-from .compare import PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY, _json_clean, _round_up, measure_relaxation
+from .compare import PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY, measure_relaxation
 from .errors import GrainflowInputError
-from .io import prepare_output_folder, write_json, write_netcdf
+from .io import json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
+from .md.relaxation import rounded_up
 from .theory.hydrostatic import local_density
 from .validation import ensemble_run, finite, positive
 
@@ -79,7 +80,7 @@ class Comparison3D:
         d = asdict(self)
         d.pop("fields")
         d["lengths"] = list(self.lengths)
-        return _json_clean(d)
+        return json_safe(d)
 
 
 def _box(lengths, density, n_particles) -> tuple[tuple[float, ...], int]:
@@ -150,7 +151,7 @@ def compare_3d(lengths, *, alpha: float = 0.85, delta: float = 0.1643, density: 
         relaxation = measure_relaxation(config, seed=int(seed), executor=executor, workers=workers, store=store,
                                         progress=progress, flow_shape=shape,
                                         first_duration=max(PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY * min(L)))
-        equilibrate_used = _round_up(relaxation.settled)
+        equilibrate_used = rounded_up(relaxation.settled)
     else:
         equilibrate_used = float(equilibrate)
     say(f"  equilibrate {equilibrate_used:g}" + (f" (measured, tau = {relaxation.tau:.3g})" if relaxation else ""))

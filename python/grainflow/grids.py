@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Callable, Sequence
 
 import numpy as np
+import scipy.fft as sfft
 
 from .errors import GrainflowInputError
 from .validation import field_array, lengths_for
@@ -31,6 +32,12 @@ def wavenumbers(lengths: Sequence[float], shape: Sequence[int], *, sparse: bool 
     """Angular wavenumbers k = 2 pi alpha / L per axis, broadcastable to `shape`."""
     ks = [2.0 * np.pi * np.fft.fftfreq(n, d=L / n) for L, n in zip(lengths, shape, strict=False)]
     return list(np.meshgrid(*ks, indexing="ij", sparse=sparse))
+
+
+def spectral_gradient(F_hat: np.ndarray, k: Sequence[np.ndarray]) -> list[np.ndarray]:
+    """The gradient of the real periodic field whose full FFT is F_hat (k from
+    `wavenumbers`): the one spectral-derivative kernel of the theory modules."""
+    return [sfft.ifftn(1j * ki * F_hat).real for ki in k]
 
 
 def mode_indices(shape: Sequence[int]) -> list[np.ndarray]:

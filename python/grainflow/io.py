@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import math
 import os
 import tempfile
 from pathlib import Path
@@ -212,3 +213,16 @@ def _checked_potential(values: np.ndarray, path: Path) -> np.ndarray:
     if not np.all(np.isfinite(values)):
         raise GrainflowInputError(f"potential file {str(path)!r} holds non-finite values")
     return values
+
+
+def json_safe(obj):
+    """Standard JSON: NaN and infinities become null, numpy scalars Python numbers, keys strings."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, list | tuple):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj

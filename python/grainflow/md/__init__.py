@@ -8,7 +8,7 @@ Dask cluster, with a resumable store.
 
 from .cells import CellGrid, discretise_potential
 from .ensemble import EnsembleResult, EnsembleStore, realization_seed, run_ensemble
-from .simulation import MDConfig, RunStats, Simulation
+from .simulation import MDConfig, RunStats, Simulation, dataset_config
 
-__all__ = ["CellGrid", "discretise_potential", "MDConfig", "RunStats", "Simulation", "EnsembleResult",
+__all__ = ["CellGrid", "dataset_config", "discretise_potential", "MDConfig", "RunStats", "Simulation", "EnsembleResult",
            "EnsembleStore", "realization_seed", "run_ensemble"]

@@ -158,3 +158,11 @@ def relaxation_time(series: list[dict], *, multiple: float = 2.0) -> Relaxation:
                                   "give the equilibration time explicitly (equilibrate=...)")
     return Relaxation(tau=float(max(taus)), settled=float(max(settled)), multiple=float(multiple), fits=fits,
                       pilot_duration=float(t[-1]), pilot_realisations=len(series))
+
+
+def rounded_up(value: float) -> float:
+    """Up to two significant figures (a readable equilibration time, never shorter)."""
+    if value <= 0:
+        return 0.0
+    p = 10 ** (math.floor(math.log10(value)) - 1)
+    return math.ceil(value / p) * p

@@ -410,6 +410,9 @@ class Simulation:
         data["W"] = (axes, self.cell_values(), {"long_name": "cell potential"})
         attrs = {"grainflow_version": __version__, "seed": self.seed, "measured_time": T_meas, "blocks": nb,
                  "time": self.time, "events": self.events, "dim": D,
+                 # the configuration as one JSON attribute (read it with `dataset_config`); the
+                 # flat config_* copies stay for files read by earlier versions
+                 "config": json.dumps(cfg.to_dict()),
                  **{f"config_{k}": v for k, v in cfg.to_dict().items()}}
         attrs.update({f"events_{k}": v for k, v in self.counts().items()})
         attrs.update(self.velocity_moments())
@@ -510,3 +513,21 @@ def _check_header_against_engine(config: "MDConfig", engine, where: str, path: s
                                                                                         rel_tol=1e-12)):
             raise CorruptCheckpointError(f"{where}: its header says {name} = {in_header}, its state "
                                          f"{in_state} (an edited or mismatched header)", path)
+
+
+def dataset_config(ds) -> dict:
+    """The MDConfig dictionary a measured Dataset (`Simulation.fields`, `ensemble_fields`)
+    was made with: its "config" JSON attribute, or, in files written before that existed,
+    the flat config_* attributes (lists as JSON text or as arrays)."""
+    text = ds.attrs.get("config")
+    if isinstance(text, str):
+        return json.loads(text)
+    out = {}
+    for key, value in ds.attrs.items():
+        if key.startswith("config_"):
+            if isinstance(value, str) and value[:1] == "[":
+                value = json.loads(value)
+            elif isinstance(value, np.ndarray):
+                value = value.tolist()
+            out[key[len("config_"):]] = value
+    return out

@@ -39,7 +39,15 @@ import xarray as xr
 
 from .. import __version__
 from ..errors import GrainflowInputError, ResolutionWarning
-from ..grids import coordinates, fold_spectrum, pad_spectrum, sample_potential, spectral_tail_fraction, wavenumbers
+from ..grids import (
+    coordinates,
+    fold_spectrum,
+    pad_spectrum,
+    sample_potential,
+    spectral_gradient,
+    spectral_tail_fraction,
+    wavenumbers,
+)
 from ..potentials import three_mode_potential, two_mode_potential  # noqa: F401  (public here too)
 from ..validation import finite, lengths_for, positive
 from .state import coerce_state
@@ -136,10 +144,7 @@ def solve(
 
     rho_hat_m = -gamma * W_hat_m / (1.0 + xi**2 * k2)  # Eq. (rhonm)
 
-    def grad(F_hat):
-        return [sfft.ifftn(1j * ki * F_hat).real for ki in k]
-
-    grad_rho, grad_W = grad(rho_hat_m), grad(W_hat_m)
+    grad_rho, grad_W = spectral_gradient(rho_hat_m, k), spectral_gradient(W_hat_m, k)
     if dim == 2:
         # Eq. (Bsource): B = e_z.(grad rho x grad W) / eta0
         F = [grad_rho[0] * grad_W[1] - grad_rho[1] * grad_W[0]]

@@ -64,7 +64,7 @@ import numpy as np
 import scipy.fft as sfft
 
 from ..errors import GrainflowInputError
-from ..grids import wavenumbers
+from ..grids import spectral_gradient, wavenumbers
 from ..validation import field_array, positive
 
 #: Relative spread or defect below which a level-set property counts as exact.
@@ -117,8 +117,7 @@ class _Calculus:
 
     def grad(self, f):
         if self.periodic:
-            F = sfft.fftn(f)
-            return [sfft.ifftn(1j * ki * F).real for ki in self.k]
+            return spectral_gradient(sfft.fftn(f), self.k)
         return [np.gradient(f, d, axis=a, edge_order=2) for a, d in enumerate(self.h)]
 
     def laplacian(self, f, grad_f=None):

@@ -1,0 +1,266 @@
+"""The figures: one method per figure of the paper (and Figs. K, kinetics), each
+writing its PNG/PDF and NetCDF and returning its entry of summary.json."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from .. import __version__
+from ..errors import GrainflowInputError
+from ..io import write_netcdf
+from ..kinetics import DeltaModel
+from ..theory.periodic import two_mode_flow, two_mode_ukin
+from .ensembles import Ensembles, run_ensembles
+from .presets import ALPHA, DELTA, LY, PRESETS, W0, nominal_coefficients
+from .summary import none_to_nan
+
+
+def _save_both(plot, *args, stem: Path, **kwargs) -> list[str]:
+    """A figure as PNG and PDF."""
+    return [str(plot(*args, stem.with_suffix(ext), **kwargs)) for ext in (".png", ".pdf")]
+
+
+def _theory_flow(x, y, lx, ly, model: DeltaModel):
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    return two_mode_flow(X, Y, lx, ly, model.xi, model.gamma, model.eta0, W0)
+
+
+class Reproduction:
+    def __init__(self, out, preset: str = "quick", *, scheduler: str | None = None, workers: int | None = None,
+                 seed: int = 1, progress: bool = True, hydro: bool | None = None):
+        if preset not in PRESETS:
+            raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
+        self.out = Path(out)
+        self.preset_name, self.preset = preset, PRESETS[preset]
+        hydro = self.preset.hydro if hydro is None else bool(hydro)
+        self.seed, self.workers, self.progress, self.hydro = seed, workers, progress, hydro
+        self.say = print if progress else (lambda *a, **k: None)
+        self.client = None
+        self.executor = None
+        if scheduler is not None:
+            from ..md.ensemble import connect
+            self.client = connect(scheduler)
+            self.executor = self.client.get_executor()
+        self._md: Ensembles | None = None
+
+    def close(self):
+        if self.client is not None:
+            self.client.close()
+
+    # --- MD ensembles (shared by fig1, figB, figC) -----------------------------------
+    def md(self) -> Ensembles:
+        if self._md is None:
+            self._md = run_ensembles(self.out, self.preset, seed=self.seed, executor=self.executor,
+                                     workers=self.workers, progress=self.progress, say=self.say)
+        return self._md
+
+    # --- figures -------------------------------------------------------------------------
+    def fig1(self) -> dict:
+        md = self.md()
+        records, ratios = md.records, md.ratios
+        get = lambda key: [rec.estimates[key] for rec in records]  # noqa: E731
+        u_md, u_err = get("u_kin_cells"), get("u_kin_cells_err")
+        theory = [rec.theory for rec in records]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            ratio = [u / t if t > 0 else None for u, t in zip(u_md, theory, strict=False)]
+            ratio_err = [e / t if t > 0 else None for e, t in zip(u_err, theory, strict=False)]
+        summary: dict[str, Any] = {
+            "aspect_ratios": ratios, "u_kin_md": u_md, "u_kin_md_err": u_err, "u_kin_theory": theory,
+            "ratio_md_over_theory": ratio, "ratio_md_over_theory_err": ratio_err,
+            "u_kin_md_mode": get("u_kin_mode"), "u_kin_md_mode_err": get("u_kin_mode_err"),
+            "u_kin_md_modes_k2": get("u_kin_modes"), "u_kin_md_modes_k2_err": get("u_kin_modes_err"),
+            "u_kin_md_raw": get("u_kin_cells_raw"),
+            "correlation_md_theory": get("correlation"),
+            "reynolds": [rec.numbers["reynolds"] for rec in records],
+            "mach": [rec.numbers["mach"] for rec in records],
+            "knudsen": [rec.numbers["knudsen"] for rec in records],
+            "density_contrast": [rec.numbers["density_contrast"] for rec in records],
+            "temperature_md": [rec.temperature for rec in records],
+            "n_particles": [rec.config.n_particles for rec in records],
+            "u_kin_hydro": None,  # the nonlinear-hydrodynamics column, with hydro=True
+            "realizations": self.preset.realizations, "equilibrate": self.preset.equilibrate,
+            "duration": self.preset.duration, "seed": self.seed, "units": "sigma, sqrt(T_init/m)",
+            "events": int(sum(rec.events for rec in records)),
+            "compute_seconds": float(sum(rec.compute_seconds for rec in records)),
+            "wall_seconds": md.wall_seconds,
+        }
+        if self.hydro:
+            summary["u_kin_hydro"], summary["hydro_status"] = self._hydro_column(ratios)
+        # the theory curve, dense, in the same absolute units
+        curve_r = np.linspace(1.0, 4.0, 61)
+        curve = [two_mode_ukin(r * LY, LY, *nominal_coefficients(), W0) for r in curve_r]
+        r4 = md.at(4.0)
+        lx = 4.0 * LY
+        x, y = r4.fields["x"].values, r4.fields["y"].values
+        tx, ty = _theory_flow(x, y, lx, LY, r4.model)
+        square = md.at(1.0).estimates
+        floor = square["u_kin_cells"] + square["u_kin_cells_err"]
+        note = (f"{self.preset.realizations} realisations x {self.preset.duration:.0e} per point; "
+                f"density contrast {summary['density_contrast'][-1]:.1f}, Re {summary['reynolds'][-1]:.1e}, "
+                f"Ma {summary['mach'][-1]:.1e}, Kn {summary['knudsen'][-1]:.2f} at Lx/Ly = 4")
+        from ..plotting import plot_fig1
+        figs = _save_both(
+            plot_fig1, ratios, u_md, u_err,
+            (curve_r, curve),
+            (x, y, r4.ux, r4.uy, r4.estimates["u_kin_cells"], "MD simulations, Lx/Ly = 4, N = 100"),
+            (x, y, tx, ty, r4.theory, "perturbative theory, Lx/Ly = 4"),
+            stem=self.out / "fig1_ukin_vs_aspect", md_mode=get("u_kin_mode"), md_mode_err=get("u_kin_mode_err"),
+            noise_floor=floor, note=note, hydro=summary["u_kin_hydro"])
+        write_netcdf(xr.Dataset(
+            {k: ("aspect_ratio", np.asarray(v, dtype=float)) for k, v in summary.items()
+             if isinstance(v, list) and k != "aspect_ratios" and all(isinstance(e, int | float) for e in v)},
+            coords={"aspect_ratio": ("aspect_ratio", np.asarray(ratios))},
+            attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "fig1_ukin_vs_aspect.nc")
+        summary["figures"] = figs
+        return summary
+
+    def _hydro_column(self, ratios):
+        """u_kin of the steady state of the full hydrodynamic equations for each box
+        (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails."""
+        from ..compare import default_hydro_shape
+        from ..hydro import SolverError, steady_state
+        values, status = [], []
+        for r in ratios:
+            lx = r * LY
+            model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
+            shape = default_hydro_shape((lx, LY))
+            from ..theory.periodic import two_mode_potential
+            try:
+                ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
+                values.append(ds.attrs["u_kin"])
+                status.append("converged")
+            except SolverError as exc:
+                values.append(None)
+                status.append(str(exc))
+            self.say(f"hydro Lx/Ly = {r:g}: {status[-1]}")
+        return values, status
+
+    def figB(self) -> dict:
+        from ..plotting import plot_flow_pairs
+        md = self.md()
+        pairs: list = []
+        out: dict[str, Any] = {}
+        for r in (1.6, 2.0, 3.0, 4.0):
+            row = md.at(r)
+            lx = r * LY
+            x, y = row.fields["x"].values, row.fields["y"].values
+            tx, ty = _theory_flow(x, y, lx, LY, row.model)
+            est = row.estimates
+            pairs.append(((x, y, row.ux, row.uy, est["u_kin_cells"],
+                           f"MD, Lx/Ly = {r:g}, N = {row.config.n_particles}: u_kin = {est['u_kin_cells']:.2e}"),
+                          (x, y, tx, ty, row.theory, f"theory Eq. (upart), Lx/Ly = {r:g}: u_kin = {row.theory:.2e}")))
+            out[f"{r:g}"] = {"correlation": est["correlation"],
+                             "correlation_noise_corrected": est["correlation_noise_corrected"],
+                             "mode_amplitude_ratio": (est["u_kin_mode"] / row.theory) if row.theory else None}
+        out["figures"] = _save_both(plot_flow_pairs, pairs, stem=self.out / "figB_flows_md_vs_theory",
+                                    suptitle="MD (left, reflection-symmetrised ensemble mean) and perturbative theory (right)")
+        return out
+
+    def figC(self) -> dict:
+        from ..plotting import plot_flow_and_density
+        row = self.md().at(1.0)
+        fields = row.fields
+        x, y = fields["x"].values, fields["y"].values
+        est = row.estimates
+        # Is the square-box flow noise or a flow with the square's full symmetry (which
+        # the theory allows beyond O(W^2))? Correlate the mean flow with its image under
+        # the diagonal reflection x <-> y: noise gives ~0, a D4-symmetric flow +1.
+        jx, jy = fields["jx"].values, fields["jy"].values
+        num = float(np.sum(jx * jy.T + jy * jx.T))
+        power = float(np.sum(jx**2 + jy**2))
+        noise = float(np.sum(fields["jx_err"].values ** 2 + fields["jy_err"].values ** 2))
+        diag = num / power if power > 0 else float("nan")
+        # the mirror image of the noise is uncorrelated noise: remove its power from the norm
+        diag_corrected = num / (power - noise) if power > noise else float("nan")
+        flow = (x, y, row.ux, row.uy, est["u_kin_cells"],
+                f"MD flow: u_kin = {est['u_kin_cells']:.2e} +- {est['u_kin_cells_err']:.1e}, along the "
+                f"rectangular mode {est['u_kin_mode']:.1e} +- {est['u_kin_mode_err']:.1e}")
+        dens = (x, y, fields["n"].values, f"MD density (contrast {row.numbers['density_contrast']:.1f})")
+        figs = _save_both(plot_flow_and_density, flow, dens, stem=self.out / "figC_flow_square_box",
+                          suptitle=f"square box Lx = Ly = 30, N = 25: no O(W^2) flow; correlation of the flow "
+                                   f"with its diagonal mirror image {diag:+.2f} ({diag_corrected:+.2f} without "
+                                   "the noise power)")
+        return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
+                "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"],
+                "diagonal_mirror_correlation": diag, "diagonal_mirror_correlation_noise_corrected": diag_corrected,
+                "figures": figs}
+
+    def figA(self) -> dict:
+        from ..asymptotics import asymptotes
+        from ..plotting import plot_scan
+        from ..theory.periodic import scan_xi, two_mode_potential
+        lx = 4.0 * LY
+        xis = np.geomspace(1e-2, 1e4, 49)
+        scan = scan_xi(two_mode_potential((lx, LY), 1.0), (lx, LY), xis, shape=(16, 8))
+        closed = np.array([two_mode_ukin(lx, LY, x, 1.0, 1.0, 1.0) for x in xis])
+        scan["u_kin_closed_form"] = ("xi", closed)
+        lo, hi = asymptotes(xis, scan["u_kin"].values)
+        write_netcdf(scan, self.out / "figA_ukin_vs_xi.nc")
+        figs = _save_both(plot_scan, xis, scan["u_kin"].values, stem=self.out / "figA_ukin_vs_xi", xlabel=r"$\xi$",
+                          closed_form=closed, title="two-mode potential, Lx/Ly = 4 (gamma = eta0 = W0 = 1)")
+        i = int(np.argmax(scan["u_kin"].values))
+        return {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent, "xi_at_max": float(xis[i]),
+                "u_kin_max": float(scan["u_kin"][i]), "figures": figs}
+
+    def figK(self) -> dict:
+        from ..knudsen_scan import run_scan
+        from ..plotting import plot_figK
+        scan = run_scan(self.preset_name, self.out / "figK", executor=self.executor, workers=self.workers,
+                        progress=self.progress, say=self.say)
+        result = scan.to_dict()
+        records = result["records"]
+        # the flow fields of the largest W0 = 2 box (or the largest box)
+        big = max(scan.comparisons, key=lambda c: (c.w0 == max(r["w0"] for r in records), c.lengths[1]))
+        extrap = {"ratio_md_hydro": result["extrapolated_ratio_md_hydro"],
+                  "ratio_md_perturbative": result["extrapolated_ratio_md_perturbative"]}
+        events = sum(r["events"] for r in records)
+        title = (f"Fig. K (no counterpart in the paper): the hydrodynamic limit. The paper's gas (alpha 0.85, "
+                 f"Delta 0.1643, n 0.028) in Lx/Ly = 4 boxes, MD ({self.preset_name} preset, {events:.2g} events) "
+                 "against the O(W0^2) theory and the nonlinear hydrodynamics, one estimator for all three")
+        result["figures"] = _save_both(plot_figK, records, extrap, big.fields, stem=self.out / "figK_hydrodynamic_limit",
+                                       title=title)
+        boxes = [f"W{r['w0']:g}_Ly{r['lengths'][1]:g}" for r in records]
+        write_netcdf(xr.Dataset(
+            {k: ("box", np.array([none_to_nan(v) for v in vals], dtype=float)) for k, vals in {
+                "knudsen": [r["knudsen"] for r in records], "w0": [r["w0"] for r in records],
+                "ly": [r["lengths"][1] for r in records], "lx": [r["lengths"][0] for r in records],
+                "u_kin_md": [r["md"]["u_kin"] for r in records], "u_kin_md_err": [r["md"]["u_kin_err"] for r in records],
+                "u_kin_perturbative": [r["perturbative"]["u_kin"] for r in records],
+                "u_kin_hydro": [r["hydro"]["u_kin"] if r["hydro"] else None for r in records],
+                "ratio_md_hydro": [r["ratio_md_hydro"] for r in records],
+                "ratio_md_hydro_err": [r["ratio_md_hydro_err"] for r in records],
+                "ratio_md_perturbative": [r["ratio_md_perturbative"] for r in records],
+                "ratio_md_perturbative_err": [r["ratio_md_perturbative_err"] for r in records]}.items()},
+            coords={"box": ("box", boxes)},
+            attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "figK_hydrodynamic_limit.nc")
+        return result
+
+    def _phoresis(self, name: str, fig: str) -> dict:
+        from ..demo import phoresis_scan
+        return phoresis_scan(name, self.out, f"{fig}_phoresis_{name}", formats=(".png", ".pdf"))
+
+    def fig2(self) -> dict:
+        return self._phoresis("janus", "fig2")
+
+    def figE(self) -> dict:
+        return self._phoresis("active", "figE")
+
+    def kinetics(self) -> dict:
+        from ..plotting import plot_kinetics_scan
+        alphas = np.linspace(0.5, 0.99, 25)
+        keys = ("T_st", "a2", "xi", "gamma")
+        table: dict[str, list[float]] = {k: [] for k in keys}
+        for a in alphas:
+            m = DeltaModel(float(a), DELTA, 0.028)
+            for k, v in zip(keys, (m.steady_temperature, m.a2, m.xi, m.gamma), strict=False):
+                table[k].append(v)
+        write_netcdf(xr.Dataset({k: ("alpha", np.asarray(v)) for k, v in table.items()},
+                                coords={"alpha": alphas}, attrs={"delta": DELTA, "density": 0.028}),
+                     self.out / "kinetics_alpha_scan.nc")
+        figs = _save_both(plot_kinetics_scan, alphas, table, stem=self.out / "kinetics_alpha_scan",
+                          title=f"Delta model, Delta = {DELTA}, n = 0.028")
+        return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}

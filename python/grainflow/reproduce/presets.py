@@ -1,0 +1,45 @@
+"""The reproduction's parameters: the paper's gas and boxes, and the presets (how much MD)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ..md import MDConfig
+
+ALPHA, DELTA, W0, LY = 0.85, 0.1643, 2.0, 30.0
+ASPECT_RATIOS = (1.0, 1.6, 2.0, 3.0, 4.0)
+
+
+@dataclass(frozen=True)
+class Preset:
+    realizations: int
+    equilibrate: float
+    duration: float
+    block: float
+    description: str
+    hydro: bool = True  # fig1's nonlinear-hydrodynamics column (about 20 s for the five boxes)
+
+
+PRESETS = {
+    # ~5 min of MD on 2 cores at 6 M events/s per core; see docs/physics.md for the transient
+    "quick": Preset(8, 1e4, 1e6, 1e4, "8 realisations x (1e4 transient + 1e6 measured) per aspect ratio"),
+    "paper": Preset(100, 1e7, 1e7, 1e5, "the paper's protocol: 100 realisations x (1e7 transient + 1e7 measured)"),
+    # a seconds-long run of the whole pipeline, for tests (numbers are noise)
+    "smoke": Preset(3, 200.0, 2000.0, 200.0, "pipeline check only: 3 realisations x 2e3", hydro=False),
+}
+
+
+def md_config(aspect_ratio: float, preset: Preset) -> MDConfig:
+    """The paper's gas in an Lx/Ly box: Ly = 30, N = 25 Lx/Ly (density 0.0278)."""
+    lx = aspect_ratio * LY
+    return MDConfig(n_particles=int(round(25 * aspect_ratio)), lengths=(lx, LY), alpha=ALPHA, delta=DELTA,
+                    potential="two-mode", w0=W0, block=preset.block)
+
+
+def nominal_coefficients() -> tuple[float, float, float]:
+    """xi, gamma, eta0 of the paper's gas at its nominal density 25/Ly^2 (N = 25 Lx/Ly in
+    an Lx x 30 box): one set for the smooth theory curve over all aspect ratios."""
+    from ..kinetics import DeltaModel
+
+    model = DeltaModel(ALPHA, DELTA, 25 / LY**2)
+    return model.xi, model.gamma, model.eta0
