@@ -10,7 +10,7 @@ import pytest
 from typer.testing import CliRunner
 
 from grainflow.cli import app
-from grainflow.compare import _spectral_sample, compare
+from grainflow.compare import compare, spectral_sample
 from grainflow.errors import GrainflowInputError
 from grainflow.estimators import flow_estimators, theory_energy_density, two_mode_shape
 from grainflow.kinetics import DeltaModel
@@ -76,7 +76,7 @@ def test_spectral_sampling_is_exact_for_a_trigonometric_polynomial():
     X, Y = np.meshgrid(xg, yg, indexing="ij")
     x, y = _cells(*L)
     Xc, Yc = np.meshgrid(x, y, indexing="ij")
-    assert np.allclose(_spectral_sample(f(X, Y), L, x, y), f(Xc, Yc), atol=1e-12)
+    assert np.allclose(spectral_sample(f(X, Y), L, x, y), f(Xc, Yc), atol=1e-12)
 
 
 def test_relaxation_time_recovers_a_known_exponential_and_an_oscillating_envelope():
@@ -198,12 +198,12 @@ def test_reproduce_figK_smoke(tmp_path):
 def test_response_of_the_perturbative_fields_returns_the_kinetic_xi_and_gamma():
     # Eqs. (rhodef), (hydrostatic1), (heatlin) inverted: the linear fields of the theory
     # must give back the coefficients they were made with
-    from grainflow.compare import _perturbative_fields
+    from grainflow.compare import perturbative_fields
     from grainflow.estimators import response_coefficients
 
     model = DeltaModel(0.85, 0.1643, 0.028)
     x, y = _cells(480, 120)
-    pert = _perturbative_fields(model, (480.0, 120.0), 0.5, x, y)
+    pert = perturbative_fields(model, (480.0, 120.0), 0.5, x, y)
     e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
     r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,
                               lengths=(480, 120), w0=0.5, state=model.reference_state())
@@ -225,12 +225,12 @@ def test_extrapolation_with_four_points_is_quadratic():
 
 
 def test_response_is_exact_for_the_theory_even_where_its_linear_density_is_negative():
-    from grainflow.compare import _perturbative_fields
+    from grainflow.compare import perturbative_fields
     from grainflow.estimators import response_coefficients
 
     model = DeltaModel(0.85, 0.1643, 0.028)
     x, y = _cells(120, 30)
-    pert = _perturbative_fields(model, (120.0, 30.0), 2.0, x, y)
+    pert = perturbative_fields(model, (120.0, 30.0), 2.0, x, y)
     assert pert["n"].min() < 0  # n0 + n1 at W0 = 2
     e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
     r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,

@@ -24,7 +24,7 @@ def test_elastic_dynamics_conserves_energy_in_a_strong_potential():
     stats = sim.run(6000.0, progress=False)
     assert stats.events > 1_000_000
     assert abs(sim.energy_drift()) < 1e-9
-    assert not sim._engine.has_overlap()
+    assert not sim.has_overlap()
 
 
 @pytest.mark.slow
@@ -34,13 +34,13 @@ def test_elastic_energy_conserved_over_ten_million_events():
     while events < 10_000_000:
         events += sim.run(10000.0, progress=False).events
     assert abs(sim.energy_drift()) < 1e-9
-    assert not sim._engine.has_overlap()
+    assert not sim.has_overlap()
 
 
 def test_momentum_is_conserved_without_potential():
     sim = Simulation(config(potential="none"), seed=3)
     sim.run(2000.0, progress=False)
-    px, py = sim._engine.momentum()
+    px, py = sim.momentum()
     assert abs(px) < 1e-10 and abs(py) < 1e-10
     assert sim.counts()["collisions"] > 10_000
 

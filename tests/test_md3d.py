@@ -65,7 +65,7 @@ def test_elastic_spheres_conserve_energy_and_momentum_and_the_fields_are_3d():
     sim.start_measuring()
     sim.run(200.0, progress=False)
     assert abs(sim.energy_drift()) < 1e-12
-    assert not sim._engine.has_overlap()
+    assert not sim.has_overlap()
     counts = sim.counts()
     assert counts["collisions"] > 1000 and counts["reflections"] > 100
     # with a potential the momentum is not conserved, but it was zero and stays finite

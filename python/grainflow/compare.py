@@ -130,7 +130,7 @@ def _gas(lengths, density, n_particles, cell_size: float = 1.0) -> tuple[tuple[f
 
 # --- theories on the MD cell grid --------------------------------------------------------
 
-def _spectral_sample(f: np.ndarray, lengths, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+def spectral_sample(f: np.ndarray, lengths, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """Evaluate the trigonometric interpolant of f (grid x_i = i L/n) at points x, y
     (separable DFT matrices; the Nyquist modes are split symmetrically so that the
     interpolant of a real field is real)."""
@@ -157,7 +157,7 @@ def default_hydro_shape(lengths) -> tuple[int, int]:
     return (16, max(8, 2 * round(8 * ly / lx)))
 
 
-def _perturbative_fields(model: DeltaModel, lengths, w0: float, x, y) -> dict:
+def perturbative_fields(model: DeltaModel, lengths, w0: float, x, y) -> dict:
     """The O(W0^2) theory at the cell centres: n0 + n1, T0 + T1 (Eqs. rhodef,
     hydrostatic1) and u (Eq. upart via the periodic solver)."""
     from .theory.periodic import solve, two_mode_potential
@@ -198,7 +198,7 @@ def _hydro_fields(model: DeltaModel, lengths, w0: float, shape, x, y, store: Pat
         ds.attrs.update(w0=w0, alpha=model.alpha, delta=model.delta, pressure=model.pressure)
         if path is not None:
             write_netcdf(ds, path)
-    sample = lambda f: _spectral_sample(f, lengths, x, y)  # noqa: E731
+    sample = lambda f: spectral_sample(f, lengths, x, y)  # noqa: E731
     n = np.exp(sample(np.log(ds["n"].values)))
     T = np.exp(sample(np.log(ds["T"].values)))
     return ({"n": n, "ux": sample(ds["ux"].values), "uy": sample(ds["uy"].values), "T": T,
@@ -320,7 +320,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     say = print if progress else (lambda *a, **k: None)
 
     # 1. theories (seconds to a minute): before MD, so that a bad case fails early
-    pert = _perturbative_fields(model, L, w0, x, y)
+    pert = perturbative_fields(model, L, w0, x, y)
     hyd, hydro_status = _hydro_fields(model, L, w0, hydro_shape, x, y, store)
     say(f"  theories done ({hydro_status})")
 

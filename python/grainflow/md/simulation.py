@@ -336,6 +336,10 @@ class Simulation:
         """(kinetic, potential) energy now."""
         return self._engine.energies()
 
+    def has_overlap(self) -> bool:
+        """True if any two particles overlap (a broken state; checked by the tests)."""
+        return bool(self._engine.has_overlap())
+
     def momentum(self) -> np.ndarray:
         """Total momentum now (one component per axis)."""
         return np.asarray(self._engine.momentum())
