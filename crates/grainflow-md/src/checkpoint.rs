@@ -4,24 +4,27 @@
 //! (D), the cell side, the parameters, the potential's cell values, then per particle
 //! the positions axis by axis, the velocities axis by axis, the local clocks, the
 //! accumulation clocks, cells, trajectory counters, cell lists, scheduled events, the
-//! scalars, counters, per-cell totals, block sums and the RNG. Format 3 (written by the
-//! 2D-only engine) is the same without the dimension word, and is still read.
+//! scalars, counters, per-cell totals, block sums and the RNG, then the obstacle (a
+//! presence word; if present its centre, radius, surface rule and the impulses it has
+//! received). Format 4 is the same without the obstacle section; format 3 (written by
+//! the 2D-only engine) also lacks the dimension word. Both are still read.
 
 use crate::collision::CollisionRule;
 use crate::error::SetupError;
 use crate::grid::{CellGrid, CellPotential};
 use crate::measure::{Accumulators, Counts};
+use crate::obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 use crate::rng::Rng;
-use crate::sim::{check_params, Params, Simulation, FACE_BASE, NONE};
+use crate::sim::{check_obstacle, check_params, Params, Simulation, FACE_BASE, NONE, OBSTACLE};
 
 fn corrupt(what: &str) -> SetupError {
     SetupError::CheckpointCorrupt(what.to_string())
 }
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 4;
-/// Formats `from_bytes` reads: 3 (2D only, no dimension word) and the current one.
-pub const READABLE_CHECKPOINT_FORMATS: [u64; 2] = [3, CHECKPOINT_FORMAT];
+pub const CHECKPOINT_FORMAT: u64 = 5;
+/// Formats `from_bytes` reads: 3 (2D only, no dimension word), 4 (no obstacle) and the current one.
+pub const READABLE_CHECKPOINT_FORMATS: [u64; 3] = [3, 4, CHECKPOINT_FORMAT];
 /// Face codes of format 3 started here (the 2D engine had four faces).
 const FORMAT3_FACE_BASE: u32 = u32::MAX - 3;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
@@ -177,6 +180,27 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         for v in self.rng.s {
             w.u64(v);
         }
+        match &self.obstacle {
+            None => w.u64(0),
+            Some(held) => {
+                w.u64(1);
+                let (ob, imp) = (held.obstacle, held.impulse);
+                for v in ob.centre.into_iter().chain([ob.radius]) {
+                    w.f64(v);
+                }
+                w.u64(ob.rule.code());
+                for v in imp
+                    .contact
+                    .into_iter()
+                    .chain(imp.potential)
+                    .chain(imp.contact_torque)
+                    .chain(imp.potential_torque)
+                {
+                    w.f64(v);
+                }
+                w.u64(imp.hits);
+            }
+        }
         w.0
     }
 
@@ -250,9 +274,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
         if partner
             .iter()
-            .any(|&p| p >= FACE_BASE && p - FACE_BASE >= 2 * D as u32)
+            .any(|&p| p >= FACE_BASE && p - FACE_BASE >= 2 * D as u32 && p != OBSTACLE)
         {
-            return Err(corrupt("a scheduled crossing of a face that does not exist"));
+            return Err(corrupt(
+                "a scheduled crossing of a face that does not exist",
+            ));
         }
         if lists
             .iter()
@@ -334,6 +360,39 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             *s = r.u64()?;
         }
         sim.rng = rng;
+        if format >= 5 && r.u64()? != 0 {
+            let mut centre = [0.0; D];
+            for c in centre.iter_mut() {
+                *c = r.f64()?;
+            }
+            let radius = r.f64()?;
+            let rule = SurfaceRule::from_code(r.u64()?)
+                .ok_or_else(|| corrupt("an obstacle surface rule that does not exist"))?;
+            let obstacle = Obstacle {
+                centre,
+                radius,
+                rule,
+            };
+            check_obstacle(&obstacle, sim.grid(), sim.params.diameter)
+                .map_err(|e| corrupt(&format!("its obstacle: {e}")))?;
+            let mut impulse = ObstacleImpulse::<D>::default();
+            for v in impulse
+                .contact
+                .iter_mut()
+                .chain(impulse.potential.iter_mut())
+                .chain(impulse.contact_torque.iter_mut())
+                .chain(impulse.potential_torque.iter_mut())
+            {
+                *v = r.f64()?;
+            }
+            impulse.hits = r.u64()?;
+            sim.obstacle = Some(HeldObstacle { obstacle, impulse });
+        }
+        if sim.obstacle.is_none() && partner.contains(&OBSTACLE) {
+            return Err(corrupt(
+                "a scheduled collision with an obstacle that does not exist",
+            ));
+        }
         if r.1 != bytes.len() {
             return Err(corrupt("bytes after the end of the state"));
         }
@@ -373,6 +432,34 @@ mod checkpoint_tests {
         c.run(1000.0, |_| false);
         assert_eq!(a.to_bytes(), c.to_bytes());
         assert!(Simulation::<2, DeltaRule>::from_bytes(b"not a checkpoint").is_err());
+    }
+
+    #[test]
+    fn a_checkpoint_with_an_obstacle_continues_bit_for_bit() {
+        use crate::obstacle::{Obstacle, SurfaceRule};
+        let l = [14.0; 3];
+        let grid = CellGrid::new(l, 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |r| {
+            let d: f64 = r.iter().map(|x| (x - 7.0) * (x - 7.0)).sum::<f64>().sqrt();
+            (-d / 3.0).exp() * (1.0 + (r[2] - 7.0) / d.max(1e-9))
+        })
+        .unwrap();
+        let ob = Obstacle {
+            centre: [7.0; 3],
+            radius: 3.0,
+            rule: SurfaceRule::BounceBack,
+        };
+        let mut a: Simulation<3> =
+            Simulation::random_around(params(5.0), pot, 120, 1.0, 4, Some(ob)).unwrap();
+        a.start_measuring();
+        let mut b = a.clone();
+        a.run(600.0, |_| false);
+        b.run(250.0, |_| false);
+        let mut c: Simulation<3> = Simulation::from_bytes(&b.to_bytes()).unwrap();
+        c.run(350.0, |_| false);
+        assert_eq!(a.to_bytes(), c.to_bytes());
+        assert!(a.obstacle().unwrap().impulse.hits > 100);
+        assert_eq!(a.obstacle(), c.obstacle());
     }
 
     #[test]
@@ -429,8 +516,8 @@ mod checkpoint_tests {
     #[test]
     fn damaged_checkpoints_are_refused_with_their_reason() {
         let grid = CellGrid::new([20.0, 8.0], 1.0, 1.0).unwrap();
-        let pot =
-            CellPotential::from_fn(grid, |[x, _]| -(x / 20.0 * std::f64::consts::TAU).cos()).unwrap();
+        let pot = CellPotential::from_fn(grid, |[x, _]| -(x / 20.0 * std::f64::consts::TAU).cos())
+            .unwrap();
         let params = Params {
             alpha: 0.9,
             delta: 0.1,

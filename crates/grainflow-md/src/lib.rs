@@ -14,6 +14,7 @@ pub mod error;
 pub(crate) mod event_tree;
 pub mod grid;
 pub mod measure;
+pub mod obstacle;
 pub mod rng;
 pub mod sim;
 
@@ -22,6 +23,7 @@ pub use collision::{CollisionRule, DeltaRule, Elastic};
 pub use error::SetupError;
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 pub use measure::{Accumulators, Counts};
+pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use rng::Rng;
 pub use sim::{Params, Simulation, COLLAPSE_RATE};
 

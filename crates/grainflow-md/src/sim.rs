@@ -34,6 +34,7 @@ use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face};
 use crate::measure::{add_segment, dot, Accumulators, CacheAligned, Counts};
+use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 use crate::rng::Rng;
 
 /// Move the time origin forward every this many time units.
@@ -158,6 +159,8 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     pub(crate) rule: R,
     /// set by `run` when it stopped on an inelastic collapse (not part of the state)
     pub(crate) collapsed: bool,
+    /// a fixed obstacle (the held intruder) and the impulses it has received
+    pub(crate) obstacle: Option<HeldObstacle<D>>,
 }
 
 /// Events per particle per unit time above which `run` stops and reports an inelastic
@@ -208,6 +211,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             rng: Rng::new(0),
             rule: R::from_params(&params),
             collapsed: false,
+            obstacle: None,
             params,
             potential,
         }
@@ -221,7 +225,22 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         velocities: Vec<[f64; D]>,
         rng: Rng,
     ) -> Result<Self, SetupError> {
+        Self::with_state_around(params, potential, positions, velocities, rng, None)
+    }
+
+    /// `with_state` with an optional fixed obstacle (no particle may overlap it).
+    pub fn with_state_around(
+        params: Params,
+        potential: CellPotential<D>,
+        positions: Vec<[f64; D]>,
+        velocities: Vec<[f64; D]>,
+        rng: Rng,
+        obstacle: Option<Obstacle<D>>,
+    ) -> Result<Self, SetupError> {
         check_params(&params, potential.grid())?;
+        if let Some(ob) = &obstacle {
+            check_obstacle(ob, potential.grid(), params.diameter)?;
+        }
         let n = positions.len();
         if velocities.len() != n {
             return Err(SetupError::bad(
@@ -258,6 +277,22 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         if let Some((i, j)) = sim.find_overlap() {
             return Err(SetupError::Overlap { i, j });
         }
+        if let Some(ob) = obstacle {
+            let g = sim.geo;
+            if let Some(i) = (0..n).find(|&i| {
+                let d = g.separation(&ob.centre, &sim.particles[i].r);
+                dot(&d, &d) < ob.radius * ob.radius * (1.0 - 1e-9)
+            }) {
+                return Err(SetupError::bad(
+                    "positions",
+                    format!("particle {i} lies inside the obstacle"),
+                ));
+            }
+            sim.obstacle = Some(HeldObstacle {
+                obstacle: ob,
+                impulse: ObstacleImpulse::default(),
+            });
+        }
         for i in 0..n {
             sim.schedule(i);
         }
@@ -275,7 +310,23 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         t_init: f64,
         seed: u64,
     ) -> Result<Self, SetupError> {
+        Self::random_around(params, potential, n, t_init, seed, None)
+    }
+
+    /// `random` with an optional fixed obstacle: positions are drawn outside it (the
+    /// draws are those of `random`, with the ones inside the obstacle rejected).
+    pub fn random_around(
+        params: Params,
+        potential: CellPotential<D>,
+        n: usize,
+        t_init: f64,
+        seed: u64,
+        obstacle: Option<Obstacle<D>>,
+    ) -> Result<Self, SetupError> {
         check_params(&params, potential.grid())?;
+        if let Some(ob) = &obstacle {
+            check_obstacle(ob, potential.grid(), params.diameter)?;
+        }
         if !(t_init.is_finite() && t_init > 0.0) {
             return Err(SetupError::bad(
                 "t_init",
@@ -284,7 +335,8 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
         let mut rng = Rng::new(seed);
         let lengths = potential.grid().lengths();
-        let positions = random_positions(&mut rng, lengths, params.diameter, n)?;
+        let excluded = obstacle.map(|ob| (ob.centre, ob.radius));
+        let positions = random_positions(&mut rng, lengths, params.diameter, n, excluded)?;
         let sd = (t_init / params.mass).sqrt();
         let mut v = vec![[0.0; D]; n];
         // axis by axis (all vx, then all vy, ...): the 2D engine's draw order
@@ -324,7 +376,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 }
             }
         }
-        Simulation::with_state(params, potential, positions, v, rng)
+        Simulation::with_state_around(params, potential, positions, v, rng, obstacle)
     }
 
     pub(crate) fn grid(&self) -> &CellGrid<D> {
@@ -515,9 +567,73 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 }
             }
         }
+        if let Some(held) = &self.obstacle {
+            let ob = held.obstacle;
+            let d: [f64; D] =
+                std::array::from_fn(|k| Geometry::<D>::wrap(ri[k] - ob.centre[k], g.lengths[k]));
+            if let Some(dt) = hit_time(&d, &vi, ob.radius) {
+                if now + dt < best_time {
+                    best_time = now + dt;
+                    best_partner = OBSTACLE;
+                    best_traj = 0;
+                }
+            }
+        }
         self.book[i].partner = best_partner;
         self.book[i].partner_traj = best_traj;
         self.events.set(i, best_time);
+    }
+
+    /// Particle i reaches the obstacle's surface: bounce by its rule, and record the
+    /// impulse m (v - v') and its torque about the centre.
+    pub(crate) fn obstacle_hit(&mut self, i: usize) {
+        let now = self.now;
+        self.advance(i, now);
+        let geo = self.geo;
+        let m = self.params.mass;
+        let p = self.particles[i];
+        if let Some(held) = self.obstacle.as_mut() {
+            let ob = held.obstacle;
+            let d = geo.separation(&ob.centre, &p.r);
+            let r = dot(&d, &d).sqrt();
+            let normal: [f64; D] = std::array::from_fn(|k| d[k] / r);
+            if dot(&p.v, &normal) < 0.0 {
+                let after = ob.rule.bounce(&p.v, &normal);
+                let j: [f64; D] = std::array::from_fn(|k| m * (p.v[k] - after[k]));
+                let torque = moment(&d, &j);
+                let rec = &mut held.impulse;
+                for (a, b) in rec.contact.iter_mut().zip(j) {
+                    *a += b;
+                }
+                for (a, b) in rec.contact_torque.iter_mut().zip(torque) {
+                    *a += b;
+                }
+                rec.hits += 1;
+                self.particles[i].v = after;
+            }
+        }
+        self.book[i].traj += 1;
+        self.schedule(i);
+    }
+
+    /// The reaction on the obstacle (which sources the potential) of the impulse m dv
+    /// along axis k that a potential step gave particle i, now at its face.
+    #[inline]
+    fn potential_reaction(&mut self, i: usize, k: usize, dv: f64) {
+        let geo = self.geo;
+        let m = self.params.mass;
+        let r = self.particles[i].r;
+        if let Some(held) = self.obstacle.as_mut() {
+            let d = geo.separation(&held.obstacle.centre, &r);
+            let mut j = [0.0; D];
+            j[k] = -m * dv;
+            let torque = moment(&d, &j);
+            let rec = &mut held.impulse;
+            rec.potential[k] += j[k];
+            for (a, b) in rec.potential_torque.iter_mut().zip(torque) {
+                *a += b;
+            }
+        }
     }
 
     /// Add particle i's time integrals (constant velocity, one cell) up to `time`.
@@ -577,7 +693,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             Crossing::Crossed { normal_velocity } => {
                 // onto the face, wrapped into the box (the new cell index is set explicitly)
                 let p = &mut self.particles[i];
-                p.r[k] = if face_pos >= l { face_pos - l } else { face_pos };
+                p.r[k] = if face_pos >= l {
+                    face_pos - l
+                } else {
+                    face_pos
+                };
                 p.v[k] = normal_velocity;
                 let mut index = self.book[i].cidx;
                 index[k] = nc as u32;
@@ -586,6 +706,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 self.counts.crossings += 1;
                 if du != 0.0 {
                     self.book[i].traj += 1;
+                    if self.obstacle.is_some() {
+                        self.potential_reaction(i, k, normal_velocity - vn);
+                    }
                 }
             }
             Crossing::Reflected { normal_velocity } => {
@@ -595,6 +718,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 p.v[k] = normal_velocity;
                 self.counts.reflections += 1;
                 self.book[i].traj += 1;
+                if self.obstacle.is_some() {
+                    self.potential_reaction(i, k, normal_velocity - vn);
+                }
             }
         }
         self.schedule(i);
@@ -659,6 +785,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             self.acc.blocks += 1;
         }
         self.block_start = now;
+    }
+
+    /// The fixed obstacle and the impulses it has received (None without one).
+    pub fn obstacle(&self) -> Option<&HeldObstacle<D>> {
+        self.obstacle.as_ref()
     }
 
     /// Whether the last `run` stopped on an inelastic collapse (COLLAPSE_RATE).
@@ -749,7 +880,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             self.now = top_time.max(self.now);
             let j = self.book[i].partner;
             if j >= FACE_BASE {
-                self.crossing(i, Face::from_code(j - FACE_BASE));
+                if j == OBSTACLE {
+                    self.obstacle_hit(i);
+                } else {
+                    self.crossing(i, Face::from_code(j - FACE_BASE));
+                }
             } else {
                 let j = j as usize;
                 if self.book[i].partner_traj != self.book[j].traj {
@@ -823,7 +958,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             .iter()
             .map(|p| 0.5 * m * dot(&p.v, &p.v))
             .sum();
-        let pe: f64 = self.particles.iter().map(|p| self.potential.values()[p.cell as usize]).sum();
+        let pe: f64 = self
+            .particles
+            .iter()
+            .map(|p| self.potential.values()[p.cell as usize])
+            .sum();
         (ke, pe)
     }
 
@@ -862,6 +1001,7 @@ fn random_positions<const D: usize>(
     lengths: [f64; D],
     diameter: f64,
     n: usize,
+    excluded: Option<([f64; D], f64)>,
 ) -> Result<Vec<[f64; D]>, SetupError> {
     let s2 = diameter * diameter;
     let max_attempts = 1000 * n.max(1) + 10_000;
@@ -882,6 +1022,15 @@ fn random_positions<const D: usize>(
             });
         }
         let p: [f64; D] = std::array::from_fn(|k| rng.uniform() * lengths[k]);
+        if let Some((centre, radius)) = excluded {
+            let d: [f64; D] = std::array::from_fn(|k| {
+                let r = p[k] - centre[k];
+                r - lengths[k] * (r / lengths[k]).round()
+            });
+            if dot(&d, &d) < radius * radius * (1.0 + 1e-9) {
+                continue; // inside the obstacle
+            }
+        }
         let home: [usize; D] =
             std::array::from_fn(|k| ((p[k] / lengths[k]) * gshape[k] as f64) as usize % gshape[k]);
         let overlaps = (0..block).any(|m| {
@@ -945,6 +1094,48 @@ pub(crate) const FACE_BASE: u32 = u32::MAX - 7;
 /// End of a cell list.
 pub(crate) const NONE: u32 = u32::MAX;
 
+/// Scheduled-event code of a collision with the obstacle (above every face code).
+pub(crate) const OBSTACLE: u32 = FACE_BASE + 6;
+
+/// An obstacle must be finite, inside the box, and leave room around it: its diameter
+/// plus a particle's below every box length (the minimum image must be unique).
+pub(crate) fn check_obstacle<const D: usize>(
+    ob: &Obstacle<D>,
+    grid: &CellGrid<D>,
+    diameter: f64,
+) -> Result<(), SetupError> {
+    let lengths = grid.lengths();
+    if !(ob.radius.is_finite() && ob.radius > 0.0) {
+        return Err(SetupError::bad(
+            "obstacle",
+            format!(
+                "the obstacle's radius must be finite and positive, got {}",
+                ob.radius
+            ),
+        ));
+    }
+    if let Some(k) = (0..D).find(|&k| !(ob.centre[k] >= 0.0 && ob.centre[k] < lengths[k])) {
+        return Err(SetupError::bad(
+            "obstacle",
+            format!(
+                "the obstacle's centre {:?} is outside the box along axis {k}",
+                ob.centre
+            ),
+        ));
+    }
+    let room = lengths.iter().copied().fold(f64::INFINITY, f64::min);
+    if 2.0 * ob.radius + diameter >= room {
+        return Err(SetupError::bad(
+            "obstacle",
+            format!(
+                "an obstacle of radius {} does not fit a box of smallest side {room} (need 2 radius + diameter < side)",
+                ob.radius
+            ),
+        ));
+    }
+    Ok(())
+}
+
 pub(crate) fn check_params<const D: usize>(
     p: &Params,
     grid: &CellGrid<D>,
@@ -983,7 +1174,11 @@ pub(crate) fn check_params<const D: usize>(
     if grid.n_cells() >= NONE as usize {
         return Err(SetupError::bad(
             "cell_size",
-            format!("{} cells: at most {} (cell indices are 32-bit)", grid.n_cells(), NONE - 1),
+            format!(
+                "{} cells: at most {} (cell indices are 32-bit)",
+                grid.n_cells(),
+                NONE - 1
+            ),
         ));
     }
     if grid.cell_size() < p.diameter * (1.0 - 1e-12) {
@@ -1047,6 +1242,111 @@ mod tests {
         Simulation::random(params(alpha, delta, 20.0), pot, n, 1.0, seed).unwrap()
     }
 
+    /// Elastic spheres in a 16^3 box around a held obstacle of contact radius 4 at the
+    /// centre, sourcing a Janus-like potential w0 e^{-r/4}(1 + cos theta) (0 inside).
+    fn setup_obstacle(
+        rule: crate::obstacle::SurfaceRule,
+        w0: f64,
+        seed: u64,
+    ) -> Simulation<3, Elastic> {
+        let l = [16.0; 3];
+        let c = [8.0; 3];
+        let grid = CellGrid::new(l, 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |r| {
+            let d: [f64; 3] = std::array::from_fn(|k| r[k] - c[k]);
+            let rr = dot(&d, &d).sqrt();
+            if rr < 4.0 {
+                0.0
+            } else {
+                w0 * (-rr / 4.0).exp() * (1.0 + d[2] / rr)
+            }
+        })
+        .unwrap();
+        let ob = Obstacle {
+            centre: c,
+            radius: 4.0,
+            rule,
+        };
+        Simulation::random_around(params(1.0, 0.0, 20.0), pot, 300, 1.0, seed, Some(ob)).unwrap()
+    }
+
+    #[test]
+    fn the_held_obstacle_takes_the_momentum_the_grains_lose_exactly() {
+        use crate::obstacle::SurfaceRule;
+        for rule in [SurfaceRule::BounceBack, SurfaceRule::Specular] {
+            let mut s = setup_obstacle(rule, 1.5, 11);
+            let (k0, u0) = s.energies();
+            let p0 = s.momentum();
+            s.run(300.0, |_| false);
+            let held = *s.obstacle().unwrap();
+            let imp = held.impulse;
+            assert!(imp.hits > 500, "{rule:?}: {} hits", imp.hits);
+            // Newton's third law: the grains' momentum change is minus all the obstacle got
+            let p1 = s.momentum();
+            for k in 0..3 {
+                let balance = p1[k] - p0[k] + imp.contact[k] + imp.potential[k];
+                assert!(balance.abs() < 1e-9, "{rule:?} axis {k}: {balance}");
+            }
+            assert!(imp.potential.iter().any(|v| v.abs() > 1.0)); // the potential does push
+            let (k1, u1) = s.energies();
+            assert!(
+                ((k1 + u1) - (k0 + u0)).abs() < 1e-9 * (k0 + u0),
+                "{rule:?}: energy"
+            );
+            // no grain inside, no overlap
+            let r = s.positions();
+            let g = s.geo;
+            assert!(r.iter().all(|ri| {
+                let d = g.separation(&held.obstacle.centre, ri);
+                dot(&d, &d).sqrt() > 4.0 * (1.0 - 1e-9)
+            }));
+            assert!(s.find_overlap().is_none());
+            // a specular surface exerts only normal impulses: no torque about the centre
+            if rule == SurfaceRule::Specular {
+                let scale = imp.contact.iter().map(|v| v.abs()).sum::<f64>() + imp.hits as f64;
+                assert!(
+                    imp.contact_torque.iter().all(|t| t.abs() < 1e-9 * scale),
+                    "{:?}",
+                    imp.contact_torque
+                );
+            } else {
+                assert!(imp.contact_torque.iter().any(|t| t.abs() > 1.0));
+            }
+        }
+    }
+
+    #[test]
+    fn an_obstacle_that_does_not_fit_or_lies_outside_is_refused() {
+        use crate::obstacle::SurfaceRule;
+        let grid = CellGrid::new([16.0; 3], 1.0, 1.0).unwrap();
+        let pot = CellPotential::from_fn(grid, |_| 0.0).unwrap();
+        for (centre, radius) in [([8.0; 3], 7.6), ([8.0, 8.0, 17.0], 2.0), ([8.0; 3], -1.0)] {
+            let ob = Obstacle {
+                centre,
+                radius,
+                rule: SurfaceRule::Specular,
+            };
+            let err = Simulation::<3>::random_around(
+                params(1.0, 0.0, 20.0),
+                pot.clone(),
+                10,
+                1.0,
+                1,
+                Some(ob),
+            );
+            assert!(
+                matches!(
+                    err,
+                    Err(SetupError::BadParameter {
+                        name: "obstacle",
+                        ..
+                    })
+                ),
+                "{centre:?} {radius}"
+            );
+        }
+    }
+
     #[test]
     fn initial_state_has_zero_momentum_and_exact_temperature() {
         let s = setup(0.85, 0.1643, 2.0, 200, 7);
@@ -1092,8 +1392,18 @@ mod tests {
         s.run(1000.0, |_| false);
         s3.run(300.0, |_| false);
         for (p, k_before, k_after, collisions) in [
-            (s.momentum().to_vec(), k0, s.energies().0, s.counts.collisions),
-            (s3.momentum().to_vec(), k3, s3.energies().0, s3.counts.collisions),
+            (
+                s.momentum().to_vec(),
+                k0,
+                s.energies().0,
+                s.counts.collisions,
+            ),
+            (
+                s3.momentum().to_vec(),
+                k3,
+                s3.energies().0,
+                s3.counts.collisions,
+            ),
         ] {
             assert!(p.iter().all(|c| c.abs() < 1e-11), "momentum {p:?}");
             assert!(((k_after - k_before) / k_before).abs() < 1e-12);
