@@ -7,7 +7,7 @@
 
 use grainflow_md::{
     barrier_crossing, checkpoint_dimension, CellGrid, CellPotential, Crossing, Face, GridError,
-    Params, SetupError, Simulation,
+    HeldObstacle, Obstacle, Params, SetupError, Simulation, SurfaceRule,
 };
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArrayDyn};
@@ -206,6 +206,62 @@ fn measured_dict<'py, const D: usize>(
     Ok(d)
 }
 
+/// The obstacle of (centre, radius, rule) arguments, or None.
+fn obstacle_of<const D: usize>(
+    centre: &Option<Vec<f64>>,
+    radius: Option<f64>,
+    rule: &str,
+) -> PyResult<Option<Obstacle<D>>> {
+    let (Some(centre), Some(radius)) = (centre, radius) else {
+        return Ok(None);
+    };
+    let centre: [f64; D] = centre.as_slice().try_into().map_err(|_| {
+        PyValueError::new_err(format!(
+            "obstacle_centre must hold {D} values, got {}",
+            centre.len()
+        ))
+    })?;
+    let rule = match rule {
+        "bounce_back" => SurfaceRule::BounceBack,
+        "specular" => SurfaceRule::Specular,
+        other => {
+            return Err(PyValueError::new_err(format!(
+                "obstacle_rule must be 'bounce_back' or 'specular', got {other:?}"
+            )))
+        }
+    };
+    Ok(Some(Obstacle {
+        centre,
+        radius,
+        rule,
+    }))
+}
+
+/// The obstacle and its impulses as a dict (vectors as lists; torques with 3 components).
+fn obstacle_dict<'py, const D: usize>(
+    py: Python<'py>,
+    held: &HeldObstacle<D>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let (ob, imp) = (held.obstacle, held.impulse);
+    d.set_item("centre", ob.centre.to_vec())?;
+    d.set_item("radius", ob.radius)?;
+    d.set_item(
+        "rule",
+        match ob.rule {
+            SurfaceRule::BounceBack => "bounce_back",
+            SurfaceRule::Specular => "specular",
+        },
+    )?;
+    d.set_item("contact_impulse", imp.contact.to_vec())?;
+    d.set_item("potential_impulse", imp.potential.to_vec())?;
+    d.set_item("contact_torque_impulse", imp.contact_torque.to_vec())?;
+    d.set_item("potential_torque_impulse", imp.potential_torque.to_vec())?;
+    d.set_item("hits", imp.hits)?;
+    Ok(d)
+}
+
+#[allow(clippy::too_many_arguments)]
 fn random_engine<const D: usize>(
     values: &PyReadonlyArrayDyn<'_, f64>,
     grid: CellGrid<D>,
@@ -213,6 +269,7 @@ fn random_engine<const D: usize>(
     n: usize,
     t_init: f64,
     seed: u64,
+    obstacle: Option<Obstacle<D>>,
 ) -> PyResult<Simulation<D>> {
     let shape = grid.shape();
     let arr = values.as_array();
@@ -224,7 +281,7 @@ fn random_engine<const D: usize>(
     }
     let flat: Vec<f64> = arr.iter().copied().collect();
     let pot = CellPotential::from_values(grid, flat).map_err(to_py_err)?;
-    Simulation::random(params, pot, n, t_init, seed).map_err(setup_err)
+    Simulation::random_around(params, pot, n, t_init, seed, obstacle).map_err(setup_err)
 }
 
 /// The event-driven simulation (grainflow_md::Simulation) in 2D or 3D. Thin wrapper:
@@ -237,7 +294,8 @@ struct MdEngine {
 #[pymethods]
 impl MdEngine {
     #[new]
-    #[pyo3(signature = (values, lengths, cell_size, alpha, delta, n, t_init, seed, mass=1.0, diameter=1.0, block=100.0))]
+    #[pyo3(signature = (values, lengths, cell_size, alpha, delta, n, t_init, seed, mass=1.0, diameter=1.0, block=100.0,
+                        obstacle_centre=None, obstacle_radius=None, obstacle_rule="bounce_back"))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         values: PyReadonlyArrayDyn<'_, f64>,
@@ -251,6 +309,9 @@ impl MdEngine {
         mass: f64,
         diameter: f64,
         block: f64,
+        obstacle_centre: Option<Vec<f64>>,
+        obstacle_radius: Option<f64>,
+        obstacle_rule: &str,
     ) -> PyResult<Self> {
         let params = Params {
             alpha,
@@ -267,6 +328,7 @@ impl MdEngine {
                 n,
                 t_init,
                 seed,
+                obstacle_of::<2>(&obstacle_centre, obstacle_radius, obstacle_rule)?,
             )?),
             3 => Engine::D3(random_engine(
                 &values,
@@ -275,6 +337,7 @@ impl MdEngine {
                 n,
                 t_init,
                 seed,
+                obstacle_of::<3>(&obstacle_centre, obstacle_radius, obstacle_rule)?,
             )?),
             d => {
                 return Err(PyValueError::new_err(format!(
@@ -424,6 +487,11 @@ impl MdEngine {
 
     fn momentum(&self) -> Vec<f64> {
         on!(&self.engine, |s| s.momentum().to_vec())
+    }
+
+    /// The held obstacle and the impulses it has received since the start, or None.
+    fn obstacle<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        on!(&self.engine, |s| s.obstacle().map(|h| obstacle_dict(py, h)).transpose())
     }
 
     fn has_overlap(&self) -> bool {

@@ -50,6 +50,12 @@ class MDConfig:
     cos(2 pi z/Lz)]), "none", a callable W(x, y[, z]) sampled at the cell centres, or an
     array of cell values of the grid's shape; `potential_file` (.npy or .nc) overrides it.
     The default potential is the mode potential of the dimension.
+
+    obstacle: an optional fixed sphere (disk in 2D), the held intruder of self-phoresis:
+    {"centre": [x, y(, z)], "radius": R, "rule": "bounce_back" | "specular"}, R the
+    distance of closest approach of a particle's centre; particles are placed outside it,
+    and the engine records the impulses it receives (`Simulation.obstacle()`). The number
+    density is then N over the free volume (the box minus the obstacle).
     """
 
     n_particles: int
@@ -64,8 +70,12 @@ class MDConfig:
     mass: float = 1.0
     diameter: float = 1.0
     block: float = 100.0
-    #: optional: the intended number density, checked against n_particles / (box volume)
+    #: optional: the intended number density, checked against n_particles / (free volume)
     density: float | None = None
+    obstacle: dict | None = None
+
+    #: the obstacle's surface rules: bounce-back (no slip) and specular (perfect slip)
+    OBSTACLE_RULES = ("bounce_back", "specular")
 
     def __post_init__(self):
         if not isinstance(self.n_particles, int | np.integer) or isinstance(self.n_particles, bool) \
@@ -94,8 +104,10 @@ class MDConfig:
             if needs is not None and needs != dim:
                 raise GrainflowInputError(f"potential {self.potential!r} is {needs}D, but lengths "
                                           f"{self.lengths} make a {dim}D box")
+        if self.obstacle is not None:
+            object.__setattr__(self, "obstacle", self._checked_obstacle(self.obstacle))
         if self.density is not None:
-            want = positive("density", self.density) * self.volume
+            want = positive("density", self.density) * self.free_volume
             if abs(want - self.n_particles) > 0.5:
                 box = " x ".join(f"{v:g}" for v in self.lengths)
                 raise GrainflowInputError(
@@ -108,6 +120,42 @@ class MDConfig:
             word = "area" if dim == 2 else "volume"
             raise GrainflowInputError(f"{word} fraction {self.packing_fraction:.3f} is too high for random "
                                       f"insertion (> {self.MAX_PACKING[dim]})")
+
+    def _checked_obstacle(self, ob) -> dict:
+        if not isinstance(ob, Mapping):
+            raise GrainflowInputError(f"obstacle must be a table with centre, radius and rule, got {ob!r}")
+        unknown = set(ob) - {"centre", "radius", "rule"}
+        if unknown:
+            raise GrainflowInputError(f"unknown obstacle keys: {', '.join(sorted(unknown))} "
+                                      "(known: centre, radius, rule)")
+        centre = ob.get("centre")
+        if not isinstance(centre, list | tuple | np.ndarray) or len(centre) != self.dim:
+            raise GrainflowInputError(f"obstacle centre must hold {self.dim} coordinates, got {centre!r}")
+        centre = [finite(f"obstacle centre[{k}]", float(c)) for k, c in enumerate(centre)]
+        for k, (c, length) in enumerate(zip(centre, self.lengths, strict=True)):
+            if not 0 <= c < length:
+                raise GrainflowInputError(f"obstacle centre[{k}] = {c:g} is outside the box [0, {length:g})")
+        radius = positive("obstacle radius", ob.get("radius", float("nan")))
+        if 2 * radius + self.diameter >= min(self.lengths):
+            raise GrainflowInputError(f"an obstacle of radius {radius:g} does not fit the box (need 2 radius + "
+                                      f"diameter < {min(self.lengths):g})")
+        rule = ob.get("rule", "bounce_back")
+        if rule not in self.OBSTACLE_RULES:
+            raise GrainflowInputError(f"obstacle rule must be one of {self.OBSTACLE_RULES}, got {rule!r}")
+        return {"centre": centre, "radius": float(radius), "rule": rule}
+
+    @property
+    def obstacle_volume(self) -> float:
+        """Volume (area in 2D) the obstacle takes from the particles' centres."""
+        if self.obstacle is None:
+            return 0.0
+        r = self.obstacle["radius"]
+        return math.pi * r**2 if self.dim == 2 else 4.0 / 3.0 * math.pi * r**3
+
+    @property
+    def free_volume(self) -> float:
+        """The volume open to the particles' centres: the box minus the obstacle."""
+        return self.volume - self.obstacle_volume
 
     #: densest packing fraction random sequential insertion is asked to reach
     MAX_PACKING = {2: 0.5, 3: 0.3}
@@ -132,7 +180,7 @@ class MDConfig:
 
     @property
     def number_density(self) -> float:
-        return self.n_particles / self.volume
+        return self.n_particles / self.free_volume
 
     def cell_values(self) -> np.ndarray:
         """The piecewise-constant potential: W at the cell centres."""
@@ -212,9 +260,12 @@ class Simulation:
         if _engine is None:
             values = np.ascontiguousarray(config.cell_values())
             try:
+                ob = config.obstacle or {}
                 _engine = _core.MdEngine(values, list(config.lengths), config.cell_size,
                                          config.alpha, config.delta, config.n_particles, config.t_init, self.seed,
-                                         config.mass, config.diameter, config.block)
+                                         config.mass, config.diameter, config.block,
+                                         obstacle_centre=ob.get("centre"), obstacle_radius=ob.get("radius"),
+                                         obstacle_rule=ob.get("rule", "bounce_back"))
             except _core.EngineError as exc:
                 raise engine_error(exc) from None
             except ValueError as exc:
@@ -335,6 +386,16 @@ class Simulation:
     def energies(self) -> tuple[float, float]:
         """(kinetic, potential) energy now."""
         return self._engine.energies()
+
+    def obstacle(self) -> dict | None:
+        """The held obstacle (centre, radius, rule) and the time integrals of what it has
+        received since t = 0: "contact_impulse" (sum of m (v - v') at its surface),
+        "potential_impulse" (the reaction of the potential steps: it sources W), their
+        torques about the centre (3 components; in 2D only z), and "hits". None without one."""
+        d = self._engine.obstacle()
+        if d is None:
+            return None
+        return {k: (np.asarray(v, dtype=float) if isinstance(v, list) else v) for k, v in d.items()}
 
     def has_overlap(self) -> bool:
         """True if any two particles overlap (a broken state; checked by the tests)."""
