@@ -13,7 +13,9 @@ from scipy.interpolate import CubicSpline
 from scipy.special import sph_harm_y, spherical_kn
 
 
-def reciprocal_velocities(Wc, *, R, xi, gamma, eta, lmax, r_max, n_theta=16, n_phi=33):
+def reciprocal_velocities(Wc, *, R, xi, gamma, eta, lmax, r_max, n_theta=16, n_phi=33, boundary="no-slip"):
+    """V and Omega; boundary "slip": the perfect-slip sphere's flow u = (R/2r)(I + e_r e_r) U
+    (a Stokeslet) and drag 4 pi eta R, no rotation (Omega NaN)."""
     mu, wmu = np.polynomial.legendre.leggauss(n_theta)
     th, ph = np.arccos(mu), 2 * np.pi * np.arange(n_phi) / n_phi
     T, P = np.meshgrid(th, ph, indexing="ij")
@@ -76,7 +78,13 @@ def reciprocal_velocities(Wc, *, R, xi, gamma, eta, lmax, r_max, n_theta=16, n_p
         for i in range(3):
             e = np.eye(3)[i]
             proj = ex[..., i][..., None]
-            u = 0.75 * R / r * (e + proj * ex) + R**3 / (4 * r**3) * (e - 3 * proj * ex) - e  # u_Stokes - U
-            V[i] += np.sum(dV * (u * f).sum(-1)) / (6 * math.pi * eta * R)
+            if boundary == "slip":
+                u = 0.5 * R / r * (e + proj * ex) - e  # the slip sphere's Stokeslet flow - U
+                V[i] += np.sum(dV * (u * f).sum(-1)) / (4 * math.pi * eta * R)
+            else:
+                u = 0.75 * R / r * (e + proj * ex) + R**3 / (4 * r**3) * (e - 3 * proj * ex) - e  # u_Stokes - U
+                V[i] += np.sum(dV * (u * f).sum(-1)) / (6 * math.pi * eta * R)
         Om += np.einsum("ij,ijk->k", dV * (R**3 / r**3 - 1), np.cross(X, f)) / (8 * math.pi * eta * R**3)
+    if boundary == "slip":
+        Om[:] = np.nan
     return V, Om

@@ -121,6 +121,21 @@ def test_harmonic_expansion_matches_reciprocal_volume_integral(name, Wc, lmax, x
         assert np.abs(res.Omega).max() < 1e-12 * scale and np.abs(Om_ref).max() < 1e-9 * scale
 
 
+@pytest.mark.parametrize("name,Wc,lmax", [("janus", janus_c, 1), ("chiral", chiral_c, 3)])
+def test_slip_sphere_matches_its_reciprocal_volume_integral(name, Wc, lmax):
+    """The slip kernel (R - r)/2 with drag 4 pi eta R against the direct volume integral of
+    the slip sphere's Stokeslet flow, which shares no code with it."""
+    V_ref, _ = reciprocal_velocities(Wc, R=1.0, xi=0.85, gamma=1.0, eta=1.0, lmax=lmax, r_max=30.0, boundary="slip")
+    res = ph.velocities(spherical(Wc), radius=1.0, xi=0.85, gamma=1.0, eta=1.0, boundary="slip")
+    assert np.abs(res.V - V_ref).max() < 1e-6 * np.abs(V_ref).max()
+    no_slip = ph.velocities(spherical(Wc), radius=1.0, xi=0.85, gamma=1.0, eta=1.0)
+    assert np.abs(res.V - no_slip.V).max() > 0.1 * np.abs(no_slip.V).max()  # a different answer
+    assert np.all(np.isnan(res.Omega)) and res.as_dict()["Omega"] is None
+    assert abs(ph.kernel_A_slip(1.0, 1.0)) == 0.0
+    with pytest.raises(GrainflowInputError, match="boundary"):
+        ph.velocities(spherical(Wc), radius=1.0, xi=0.85, gamma=1.0, eta=1.0, boundary="rough")
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("xi", [0.3, 4.0])
 def test_chiral_against_reciprocal_integral_other_xi(xi):

@@ -33,6 +33,14 @@ phoresis_app = typer.Typer(rich_markup_mode=None,
                            no_args_is_help=True)
 
 
+class Boundary(str, Enum):
+    no_slip = "no-slip"
+    slip = "slip"
+
+
+BOUNDARY = Annotated[Boundary, typer.Option(help="the intruder's surface: no-slip (the paper's) or slip (perfect slip)")]
+
+
 class PhoresisExample(str, Enum):
     janus = "janus"
     active = "active"
@@ -46,6 +54,7 @@ def phoresis_janus(
     p: Annotated[float, typer.Option(help="dipole strength p of W = W0 e^{-r/R}(1 + p cos theta)", callback=FINITE)] = 1.0,
     gamma: GAMMA = 1.0,
     eta: ETA = 1.0,
+    boundary: BOUNDARY = Boundary.no_slip,
     as_json: JSON = False,
 ):
     """Velocity of the Janus intruder, Eqs. (partW)-(partV)."""
@@ -53,7 +62,7 @@ def phoresis_janus(
 
     def work():
         res = velocities(janus_multipoles(radius=radius, W0=w0, p=p), radius=radius, xi=xi, gamma=gamma,
-                         eta=eta, estimate_error=True)
+                         eta=eta, estimate_error=True, boundary=boundary.value)
         return res.as_dict()
 
     emit(guarded(work), as_json, "Janus intruder")
@@ -69,6 +78,7 @@ def phoresis_velocities(
     lmax: Annotated[Optional[int], typer.Option(help="harmonic degree (default: from the decay of the coefficients)",
                                                 min=0)] = None,
     tol: Annotated[float, typer.Option(help="relative truncation tolerance", callback=POSITIVE)] = 1e-8,
+    boundary: BOUNDARY = Boundary.no_slip,
     as_json: JSON = False,
 ):
     """V and Omega of an intruder with any potential W(r, theta, phi) given in a Python file."""
@@ -76,7 +86,8 @@ def phoresis_velocities(
 
     def work():
         W = load_user_function(potential_file)  # its errors are reported as 'your potential raised: ...'
-        res = velocities(W, radius=radius, xi=xi, gamma=gamma, eta=eta, lmax=lmax, tol=tol, estimate_error=True)
+        res = velocities(W, radius=radius, xi=xi, gamma=gamma, eta=eta, lmax=lmax, tol=tol, estimate_error=True,
+                         boundary=boundary.value)
         out = res.as_dict()
         out["pairs_V"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_V.items() if abs(h) > 0]
         out["pairs_Omega"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_Omega.items() if abs(h) > 0]

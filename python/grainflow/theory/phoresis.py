@@ -63,6 +63,29 @@ def kernel_A(r, R):
     return 0.75 * R * (1.0 - 2.0 * r / (3.0 * R) - (R / r) ** 2 / 3.0)
 
 
+def kernel_A_slip(r, R):
+    """A(r) of the translation kernel of a perfect-slip sphere: A = (R - r)/2.
+
+    Derivation (the no-slip A follows the same way). For a sphere translating at U the
+    flow is u = M(x) U; with a(r) = -A(r)/r the field curl(a(r) x x U) equals
+    -(2a + r a') U + r a' e_r (e_r.U), so u - U = curl(...) asks r a' = c2 and
+    -(2a + r a') = c1 - 1 for u = (c1 I + c2 e_r e_r) U. The perfect-slip sphere (a
+    bubble) drives a pure Stokeslet, c1 = c2 = R/(2r), with drag 4 pi eta R: a = 1/2 - R/(2r),
+    A = (R - r)/2, which vanishes at r = R as the no-slip A does. (No slip: c1 = 3R/(4r) +
+    R^3/(4r^3), c2 = 3R/(4r) - 3R^3/(4r^3) give the paper's A.)"""
+    r = np.asarray(r, dtype=float)
+    return 0.5 * (R - r)
+
+
+#: boundary condition -> (drag factor zeta/(eta R), r A(r), d(r A)/dr) of the translation kernel
+_TRANSLATION_KERNELS: dict[str, tuple[float, Callable, Callable]] = {
+    "no-slip": (6 * math.pi, lambda r, R: r * kernel_A(r, R),
+                lambda r, R: 0.75 * R * (1.0 - 4.0 * r / (3.0 * R) + (R / r) ** 2 / 3.0)),
+    "slip": (4 * math.pi, lambda r, R: r * kernel_A_slip(r, R), lambda r, R: 0.5 * R - r),
+}
+BOUNDARIES = tuple(_TRANSLATION_KERNELS)
+
+
 def kernel_Phi_prime(r, R):
     """dPhi/dr of the rotation kernel, Eq. (MOmspher): Phi' = r - R^3/r^2."""
     r = np.asarray(r, dtype=float)
@@ -466,8 +489,9 @@ class PhoreticResult:
         return float(np.linalg.norm(self.V))
 
     def as_dict(self) -> dict:
-        return {"V": self.V.tolist(), "Omega": self.Omega.tolist(), "speed": self.speed,
-                "angular_speed": float(np.linalg.norm(self.Omega)), "lmax": self.lmax,
+        omega_known = bool(np.all(np.isfinite(self.Omega)))
+        return {"V": self.V.tolist(), "Omega": self.Omega.tolist() if omega_known else None, "speed": self.speed,
+                "angular_speed": float(np.linalg.norm(self.Omega)) if omega_known else None, "lmax": self.lmax,
                 "truncation": self.truncation, "imaginary_residual": self.imaginary_residual,
                 "quadrature_error": self.quadrature_error, "r_max": self.r_max}
 
@@ -506,17 +530,26 @@ XI_OVER_R_MIN = 1e-5
 
 
 def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: int | None = None,
-               tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = False) -> PhoreticResult:
+               tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = False,
+               boundary: str = "no-slip") -> PhoreticResult:
     """Phoretic translation V and rotation Omega of a spherical intruder.
 
     Eqs. (rholm), (Vspher3), (hV), (Gpar), (Omspher3), (hOm), (Gtau); rotation with
     the corrected prefactor 1/(8 pi eta R^3) (see the module docstring).
+
+    boundary: "no-slip" (the paper's sphere; drag 6 pi eta R) or "slip" (a perfect-slip
+    sphere: the same reciprocal theorem with its Stokeslet flow, drag 4 pi eta R and
+    kernel `kernel_A_slip`). A perfect-slip sphere has no rotational resistance (rotating
+    it moves no fluid, so no fluid torque acts on it either): Omega is then undetermined
+    by hydrodynamics and returned as NaN.
 
     W: callable W(r, theta, phi) (analysed on radial shells, lmax from the decay of the
     coefficients unless given), a mapping {(l, m): w_lm(r)} or `Multipoles`.
     `estimate_error` repeats the radial quadrature on a grid refined by 2 and reports
     the relative change as `quadrature_error`."""
     R = positive("radius", radius)
+    if boundary not in _TRANSLATION_KERNELS:
+        raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
     xi, eta = positive("xi", xi), positive("eta", eta)
     gamma = finite("gamma", gamma)
     tol = positive("tol", tol)
@@ -530,23 +563,23 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
     rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
     grid = RadialGrid(R, rmax, xi)
     rho, drho, w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
-    result = _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax)
+    result = _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax, boundary)
     if estimate_error:
         fine = RadialGrid(R, rmax, xi, refine=0.5)
         rho2, drho2, w2 = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=fine, sub_order=12)
-        other = _assemble(mp.lm, w2, rho2, drho2, fine, R, eta, mp.truncation, rmax)
-        scale = max(np.abs(other.V).max(), np.abs(other.Omega).max(), 1e-300)
-        result.quadrature_error = float(max(np.abs(result.V - other.V).max(),
-                                            np.abs(result.Omega - other.Omega).max()) / scale)
+        other = _assemble(mp.lm, w2, rho2, drho2, fine, R, eta, mp.truncation, rmax, boundary)
+        both = np.concatenate([result.V - other.V, np.nan_to_num(result.Omega - other.Omega)])
+        scale = max(np.abs(other.V).max(), np.abs(np.nan_to_num(other.Omega)).max(), 1e-300)
+        result.quadrature_error = float(np.abs(both).max() / scale)
     return result
 
 
-def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax) -> PhoreticResult:
-    """V = sum h^par G^par (Eqs. Vspher3, hV) and Omega = sum h^tau G^tau (Eqs. Omspher3, hOm)."""
+def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax, boundary="no-slip") -> PhoreticResult:
+    """V = sum h^par G^par (Eqs. Vspher3, hV) and Omega = sum h^tau G^tau (Eqs. Omspher3, hOm);
+    for a slip sphere the translation kernel and drag of `kernel_A_slip` and no Omega."""
     r, wr = grid.nodes, grid.weights
-    A = kernel_A(r, R)
-    rA = r * A
-    drA = 0.75 * R * (1.0 - 4.0 * r / (3.0 * R) + (R / r) ** 2 / 3.0)  # d(r A)/dr
+    drag, rA_of, drA_of = _TRANSLATION_KERNELS[boundary]
+    rA, drA = rA_of(r, R), drA_of(r, R)  # r A(r) and d(r A)/dr
     rPhi = r * kernel_Phi_prime(r, R)
     index = {key: i for i, key in enumerate(lm)}
     V = np.zeros(3, dtype=complex)
@@ -557,7 +590,7 @@ def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax) -> PhoreticResul
             if allowed_par(l, m, lp, mp_):
                 # Eq. (hV), the dw/dr term integrated by parts (r A vanishes at R)
                 integrand = rA * drho[i] * w[j] + w[i] * (drA * rho[j] + rA * drho[j])
-                h = -(lp + 1) / (6 * np.pi * eta * R) * np.sum(wr * integrand)
+                h = -(lp + 1) / (drag * eta * R) * np.sum(wr * integrand)
                 G = G_par(l, m, lp, mp_)
                 V += h * G
                 pairs_V[(l, m, lp, mp_)] = (complex(h), G)
@@ -568,6 +601,9 @@ def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax) -> PhoreticResul
                 pairs_O[(l, m, lp, mp_)] = (complex(h), G)
     scale = max(np.abs(V).max(), np.abs(Om).max(), 1e-300)
     imag = float(max(np.abs(V.imag).max(), np.abs(Om.imag).max()) / scale)
+    if boundary == "slip":  # no rotational resistance: Omega is not set by the flow
+        Om = np.full(3, np.nan, dtype=complex)
+        pairs_O = {}
     if imag > 1e-6:
         warnings.warn(f"the velocities have a relative imaginary part {imag:.1e}: is W real "
                       "(w_l,-m = (-1)^m conj(w_lm))?", GrainflowWarning, stacklevel=3)
@@ -589,9 +625,10 @@ def janus_potential(r, theta, phi, *, radius=1.0, W0=1.0, p=1.0):
     return W0 * np.exp(-r / radius) * (1 + p * np.cos(theta))
 
 
-def janus_velocity(xi, *, radius=1.0, W0=1.0, p=1.0, gamma=1.0, eta=1.0) -> PhoreticResult:
+def janus_velocity(xi, *, radius=1.0, W0=1.0, p=1.0, gamma=1.0, eta=1.0, boundary="no-slip") -> PhoreticResult:
     """Velocity of the Janus intruder, Eqs. (partW)-(partV): V along e_z, Omega = 0."""
-    return velocities(janus_multipoles(radius=radius, W0=W0, p=p), radius=radius, xi=xi, gamma=gamma, eta=eta)
+    return velocities(janus_multipoles(radius=radius, W0=W0, p=p), radius=radius, xi=xi, gamma=gamma, eta=eta,
+                      boundary=boundary)
 
 
 def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.0, Gamma=1.0, c0=1.0,
