@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import time
 from enum import Enum
+from pathlib import Path
 from typing import Annotated, Optional
 
 import numpy as np
@@ -16,13 +17,16 @@ from ._common import (
     FINITE,
     GAMMA,
     JSON,
+    NONNEGATIVE,
     OUT,
     PLOT,
     POSITIVE,
     RADIUS,
     console,
+    dask_executor,
     draw,
     emit,
+    folder_option,
     guarded,
     load_user_function,
     write_dataset,
@@ -138,3 +142,69 @@ def phoresis_scan(
     emit(guarded(work), as_json, f"{example.value} phoresis scan")
 
 
+
+
+@phoresis_app.command("md")
+def phoresis_md(
+    potential: Annotated[str, typer.Option(help="janus (W0 e^{-r/R}(1 + p cos theta)), isotropic (W0 e^{-r/R}), "
+                                                "none, or FILE.py:FUNCTION defining W(r, theta, phi)")] = "janus",
+    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic (units of T_init)",
+                                      callback=FINITE)] = 4.0,
+    p: Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)] = 1.0,
+    radius: Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
+                                          callback=POSITIVE)] = 6.0,
+    box: Annotated[float, typer.Option(help="side L of the cubic periodic box (sigma)", callback=POSITIVE)] = 24.0,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    density: Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)] = 0.2,
+    boundary: BOUNDARY = Boundary.no_slip,
+    realisations: Annotated[int, typer.Option(help="independent realisations", min=1)] = 4,
+    duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 1e4,
+    equilibrate: Annotated[Optional[float], typer.Option(
+        help="transient per realisation (default: 5 N m/zeta + 20 sound crossings)", callback=NONNEGATIVE)] = None,
+    seed: Annotated[int, typer.Option(help="master seed", min=0)] = 0,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="folder: measurement.json, fields.nc and the "
+                                                "realisations (resumable)", callback=folder_option())] = None,
+    as_json: JSON = False,
+):
+    """Measure self-phoresis in MD: a held intruder sourcing W in the driven gas; the free
+    intruder's velocity V = -<gas velocity> against the theory (Eqs. Vspher, partV)."""
+    from .. import phoresis_md as pmd
+
+    def work():
+        if potential == "janus":
+            W, name = pmd.janus_potential(w0, p, radius), f"janus W0 = {w0:g}, p = {p:g}"
+        elif potential == "isotropic":
+            W, name = pmd.isotropic_potential(w0, radius), f"isotropic W0 = {w0:g}"
+        elif potential == "none":
+            W, name = pmd.no_potential(), "none"
+        elif ":" in potential:
+            W, name = load_user_function(potential), potential
+        else:
+            raise GrainflowInputError(f"--potential must be janus, isotropic, none or FILE.py:FUNCTION, got "
+                                      f"{potential!r}")
+        with dask_executor(scheduler) as executor:
+            m = pmd.measure(W, radius=radius, box=box, alpha=alpha, delta=delta, density=density,
+                            boundary=boundary.value, realisations=realisations, duration=duration,
+                            equilibrate=equilibrate, seed=seed, executor=executor, workers=workers,
+                            store=None if out is None else out / "md", progress=not as_json, description=name)
+        result = m.to_dict()
+        if out is not None:
+            from ..io import write_json, write_netcdf
+            write_json(out / "measurement.json", result)
+            write_netcdf(m.fields, out / "fields.nc")
+            result["out"] = str(out)
+        return result
+
+    result = guarded(work)
+    if as_json:
+        emit(result, True, "")
+        return
+    flat = {k: v for k, v in result.items() if not isinstance(v, list)}
+    for key in ("velocity", "velocity_theory", "force", "torque"):
+        err = result.get(f"{key}_err")
+        flat[key] = "(" + ", ".join(f"{v:.3g}" + (f" +- {e:.2g}" if e is not None else "")
+                                    for v, e in zip(result[key], err or [None] * 3, strict=True)) + ")"
+    emit(flat, False, "self-phoresis in MD")

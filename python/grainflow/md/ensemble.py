@@ -77,12 +77,64 @@ def run_realization(config: MDConfig, seed: int, equilibrate: float, duration: f
     if equilibrate > 0:
         sim.run(equilibrate, progress=False)
     sim.start_measuring()
-    sim.run(duration, progress=False)
-    ds = sim.fields()
+    if config.obstacle is None:
+        sim.run(duration, progress=False)
+        ds = sim.fields()
+    else:
+        ds = _measure_around_obstacle(sim, duration)
     wall = time.perf_counter() - t0
     ds.attrs.update(realization=int(index), wall_seconds=wall, equilibrate=float(equilibrate),
                     duration=float(duration), events_per_second=sim.events / wall if wall > 0 else float("nan"),
                     energy_drift=sim.energy_drift())
+    return ds
+
+
+def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:
+    """Measure for `duration` in blocks of the configuration's `block` length (one run,
+    split: bit for bit the same trajectory) and add, per block, the mean gas velocity
+    (exact: the momentum integral over the block / (N time)) and the mean force and
+    torque the held obstacle received (contact + the potential's reaction), as variables
+    on a "block" dimension of the fields Dataset."""
+    cfg = sim.config
+    axes = cfg.grid.axes
+    n_blocks = max(1, int(round(duration / cfg.block)))
+    span = duration / n_blocks
+    rows: dict[str, list] = {k: [] for k in ("gas_velocity", "force", "force_contact", "torque")}
+    times = []
+
+    def totals():
+        ob = sim.obstacle()
+        assert ob is not None  # configs with an obstacle only
+        force = ob["contact_impulse"] + ob["potential_impulse"]
+        torque = ob["contact_torque_impulse"] + ob["potential_torque_impulse"]
+        return sim.gas_momentum_integral(), force, ob["contact_impulse"], torque
+
+    before = totals()
+    for _ in range(n_blocks):
+        t_start = sim.measured_time
+        sim.run(span, progress=False)
+        tau = sim.measured_time - t_start
+        after = totals()
+        rows["gas_velocity"].append((after[0] - before[0]) / (cfg.n_particles * tau))
+        rows["force"].append((after[1] - before[1]) / tau)
+        rows["force_contact"].append((after[2] - before[2]) / tau)
+        rows["torque"].append((after[3] - before[3]) / tau)
+        times.append(tau)
+        before = after
+    ds = sim.fields()
+    ob = sim.obstacle()
+    assert ob is not None
+    ds["block_time"] = ("block", np.asarray(times), {"long_name": "measured time of the block"})
+    ds["gas_velocity"] = (("block", "axis"), np.asarray(rows["gas_velocity"]),
+                          {"long_name": "block mean of the gas velocity (total momentum / (N m))"})
+    ds["obstacle_force"] = (("block", "axis"), np.asarray(rows["force"]),
+                            {"long_name": "block mean force on the held obstacle: contacts + the potential's reaction"})
+    ds["obstacle_force_contact"] = (("block", "axis"), np.asarray(rows["force_contact"]),
+                                    {"long_name": "block mean force of the contacts alone"})
+    ds["obstacle_torque"] = (("block", "component"), np.asarray(rows["torque"]),
+                             {"long_name": "block mean torque about the obstacle's centre (x, y, z)"})
+    ds = ds.assign_coords(axis=("axis", list(axes)), component=("component", ["x", "y", "z"]))
+    ds.attrs.update(obstacle_hits=int(ob["hits"]), obstacle_radius=float(ob["radius"]), obstacle_rule=ob["rule"])
     return ds
 
 

@@ -397,6 +397,12 @@ class Simulation:
             return None
         return {k: (np.asarray(v, dtype=float) if isinstance(v, list) else v) for k, v in d.items()}
 
+    def gas_momentum_integral(self) -> np.ndarray:
+        """The measured time integral of the particles' summed velocity, one component per
+        axis (exact: the sum over cells of the per-cell momentum integrals, per unit mass)."""
+        m = self._engine.measured()
+        return np.array([float(np.sum(m[f"p{a}"])) for a in self.config.grid.axes])
+
     def has_overlap(self) -> bool:
         """True if any two particles overlap (a broken state; checked by the tests)."""
         return bool(self._engine.has_overlap())

@@ -1,0 +1,313 @@
+"""Self-phoresis measured in MD: a held spherical intruder that sources W, in a 3D
+periodic box of the driven gas (Delta model), against `theory.phoresis`.
+
+The set-up. The intruder is a fixed obstacle at the box centre (`MDConfig.obstacle`):
+grain centres stay at r >= R, so R here is the distance of closest approach (an intruder
+of radius R - sigma/2), the surface where the hydrodynamic boundary condition applies.
+It sources W(r, theta, phi) (theta from +z, about its centre), sampled at the cell centres
+(r clamped to R for cells that reach inside). Grains bounce off its surface elastically:
+`bounce_back` (v -> -v, no slip on average: the paper's assumption) or `specular` (perfect
+slip). The engine integrates exactly what the grains deliver to it: the contact impulses
+and the reaction of every potential-step impulse (the intruder sources W).
+
+What is measured, and why the force is not the answer by itself. The held intruder is the
+gas's only exchange of momentum with the outside (Delta-model collisions conserve it, the
+box is periodic): the gas momentum P obeys dP/dt = -F(t), F the force on the intruder.
+So in the steady state the time-mean force vanishes, <F> = 0, and the gas streams past the
+intruder at a mean velocity U instead: the phoretic push F_ph is balanced by the drag of
+that stream, F_ph + zeta_box U = 0. This is the steady state of a free intruder moving at
+V = -U through a gas at rest (the Delta model is Galilean invariant, the potential moves
+with the intruder), and the relation V = F_ph / zeta of the theory: F_ph is the force that
+holds the intruder in a gas at rest, and zeta (6 pi eta R no-slip, 4 pi eta R slip; in a
+periodic box the larger zeta_box) converts it to the velocity of the free intruder. The MD
+estimate needs no zeta at all:
+
+    velocity = -<U>,   U = (total gas momentum) / (N m), time-averaged exactly
+                        (sum over cells of the exact per-cell momentum integrals);
+
+`force` (the measured <F>) is reported as the check that the steady state was reached
+(zero within errors), `force_equivalent` = zeta V is F_ph with the unbounded-space zeta.
+Errors come from the block means of all realisations (each block many relaxation times
+long, so nearly independent); the spread of the realisation means is reported beside
+them. The gas-momentum relaxation time is N m / zeta_box; the default transient is
+5 N m / zeta (zeta < zeta_box, so this is an upper bound) plus 20 sound crossings.
+
+Knudsen number at the intruder scale: the kinetic theory's mean free path over R.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+import numpy as np
+import xarray as xr
+
+from . import __version__
+from .errors import GrainflowInputError, GrainflowWarning
+from .io import json_safe
+from .kinetics import DeltaModel
+from .md import MDConfig, run_ensemble
+from .md.relaxation import rounded_up
+from .theory.phoresis import velocities
+from .validation import finite, positive
+
+#: the intruder's boundary condition -> (the engine's surface rule, zeta / (eta R))
+BOUNDARIES = {"no-slip": ("bounce_back", 6 * math.pi), "slip": ("specular", 4 * math.pi)}
+
+
+def janus_potential(w0: float = 1.0, p: float = 1.0, radius: float = 1.0) -> Callable:
+    """W = W0 e^{-r/R}(1 + p cos theta), Eq. (partW)."""
+    def W(r, theta, phi):
+        return w0 * np.exp(-np.asarray(r) / radius) * (1.0 + p * np.cos(theta))
+    return W
+
+
+def isotropic_potential(w0: float = 1.0, radius: float = 1.0) -> Callable:
+    """W = W0 e^{-r/R}: no preferred direction, so no phoretic velocity (a null test)."""
+    def W(r, theta, phi):
+        return w0 * np.exp(-np.asarray(r) / radius) + 0.0 * np.asarray(theta)
+    return W
+
+
+def no_potential() -> Callable:
+    """W = 0: a held sphere in the driven gas, no phoresis (a null test)."""
+    def W(r, theta, phi):
+        return 0.0 * np.asarray(r)
+    return W
+
+
+@dataclass
+class PhoresisMeasurement:
+    """One MD measurement of self-phoresis (module docstring). Vectors are (x, y, z);
+    the intruder's axis is z. `to_dict()` is the JSON record (vectors as 3-lists)."""
+
+    potential: str
+    radius: float
+    box: list
+    alpha: float
+    delta: float
+    density: float
+    boundary: str
+    n_particles: int
+    realisations: int
+    duration: float
+    equilibrate: float
+    seed: int
+    #: the kinetic theory of the gas (DeltaModel(dim=3)) and the intruder's scale
+    xi: float
+    gamma: float
+    eta: float
+    zeta: float
+    mean_free_path: float
+    knudsen: float
+    temperature: float
+    temperature_err: float
+    temperature_theory: float
+    #: the measured mean force and torque on the held intruder (contacts + potential reaction)
+    force: list
+    force_err: list
+    force_contact: list
+    torque: list
+    torque_err: list
+    #: V_md = -<U_gas>, with errors from realisations (and from blocks)
+    velocity: list
+    velocity_err: list
+    velocity_err_realisations: list
+    velocity_theory: list
+    #: zeta V_md: the force that would hold the intruder in a gas at rest (unbounded zeta)
+    force_equivalent: list
+    #: V_md / V_theory along the theory's velocity, and its error
+    ratio: float | None
+    ratio_err: float | None
+    gas_relaxation_bound: float
+    #: measured time of one block (errors need blocks much longer than the relaxation)
+    block_length: float
+    events: int
+    wall_seconds: float
+    fields: xr.Dataset = field(repr=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        d = asdict(self)
+        d.pop("fields")
+        return json_safe(d)
+
+
+def cell_potential(W: Callable, *, lengths, centre, radius: float, cell_size: float = 1.0) -> np.ndarray:
+    """W(r, theta, phi) about `centre` at the MD cell centres (theta from +z), with r
+    clamped to `radius` in cells that reach inside the intruder."""
+    from .md.cells import CellGrid
+
+    grid = CellGrid(*lengths, cell_size=cell_size)
+    X = np.meshgrid(*grid.centres(), indexing="ij")
+    d = [X[k] - centre[k] for k in range(3)]
+    r = np.sqrt(d[0] ** 2 + d[1] ** 2 + d[2] ** 2)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        theta = np.arccos(np.clip(np.where(r > 0, d[2] / r, 1.0), -1.0, 1.0))
+    phi = np.arctan2(d[1], d[0])
+    try:
+        values = np.asarray(W(np.maximum(r, radius), theta, phi), dtype=float)
+    except Exception as exc:  # the user's function
+        raise GrainflowInputError(f"your potential raised: {exc!r}") from None
+    values = np.broadcast_to(values, r.shape).copy()
+    if not np.all(np.isfinite(values)):
+        raise GrainflowInputError("the potential is not finite at every cell centre")
+    return values
+
+
+def _mean_err(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Mean over axis 0 and its standard error (NaN with one row)."""
+    mean = rows.mean(0)
+    if rows.shape[0] < 2:
+        return mean, np.full(mean.shape, np.nan)
+    return mean, rows.std(0, ddof=1) / math.sqrt(rows.shape[0])
+
+
+def _polar_fields(datasets: list[xr.Dataset], centre, radius: float, half_box: float,
+                  n_r: int = 8, n_theta: int = 9) -> xr.Dataset:
+    """Density, temperature and the flow (u_r, u_theta) around the intruder in the (r, theta)
+    plane, averaged over phi and the realisations (cells binned by their centres; flows
+    from the summed momentum and counts, so sparse cells weigh by what they hold)."""
+    first = datasets[0]
+    X = np.meshgrid(*(first[a].values for a in ("x", "y", "z")), indexing="ij")
+    d = [X[k] - centre[k] for k in range(3)]
+    r = np.sqrt(sum(c**2 for c in d))
+    theta = np.arccos(np.clip(d[2] / np.maximum(r, 1e-12), -1, 1))
+    rho = np.sqrt(d[0] ** 2 + d[1] ** 2)
+    e_r = [c / np.maximum(r, 1e-12) for c in d]
+    # e_theta = (cos theta cos phi, cos theta sin phi, -sin theta)
+    cphi, sphi = d[0] / np.maximum(rho, 1e-12), d[1] / np.maximum(rho, 1e-12)
+    e_t = [np.cos(theta) * cphi, np.cos(theta) * sphi, -np.sin(theta)]
+    count = np.sum([ds["count_integral"].values for ds in datasets], axis=0)
+    p = [np.sum([ds[f"p{a}_integral"].values for ds in datasets], axis=0) for a in ("x", "y", "z")]
+    kin = np.sum([ds["kinetic_integral"].values for ds in datasets], axis=0)
+    time_total = sum(float(ds.attrs["measured_time"]) for ds in datasets)
+    h3 = float(first.attrs.get("config_cell_size", 1.0)) ** 3
+    r_edges = np.linspace(radius, half_box, n_r + 1)
+    t_edges = np.linspace(0.0, math.pi, n_theta + 1)
+    ir = np.digitize(r, r_edges) - 1
+    it = np.minimum(np.digitize(theta, t_edges) - 1, n_theta - 1)
+    out = {k: np.full((n_r, n_theta), np.nan) for k in ("n", "T", "u_r", "u_theta")}
+    for i in range(n_r):
+        for j in range(n_theta):
+            sel = (ir == i) & (it == j)
+            cells = int(sel.sum())
+            c = float(count[sel].sum())
+            if cells == 0 or c <= 0:
+                continue
+            out["n"][i, j] = c / (time_total * cells * h3)
+            u = [float(q[sel].sum()) / c for q in p]
+            out["u_r"][i, j] = float(sum((q[sel] * e[sel]).sum() for q, e in zip(p, e_r, strict=True))) / c
+            out["u_theta"][i, j] = float(sum((q[sel] * e[sel]).sum() for q, e in zip(p, e_t, strict=True))) / c
+            out["T"][i, j] = (2.0 / 3.0) * (float(kin[sel].sum()) / c - 0.5 * sum(x * x for x in u))
+    coords = {"r": ("r", 0.5 * (r_edges[1:] + r_edges[:-1]), {"long_name": "distance from the intruder's centre"}),
+              "theta": ("theta", 0.5 * (t_edges[1:] + t_edges[:-1]), {"long_name": "polar angle from +z"})}
+    return xr.Dataset({"n": (("r", "theta"), out["n"], {"long_name": "number density"}),
+                       "T": (("r", "theta"), out["T"], {"long_name": "granular temperature"}),
+                       "u_r": (("r", "theta"), out["u_r"], {"long_name": "radial flow (intruder frame)"}),
+                       "u_theta": (("r", "theta"), out["u_theta"], {"long_name": "polar flow (intruder frame)"})},
+                      coords=coords, attrs={"grainflow_version": __version__,
+                                            "averaged": "over phi (cells binned by centre) and realisations"})
+
+
+def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
+            boundary: str = "no-slip", realisations: int = 4, duration: float = 1e4,
+            equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
+            cell_size: float = 1.0, blocks: int = 10, store=None, progress: bool = False,
+            description: str = "user W") -> PhoresisMeasurement:
+    """MD of a held intruder of radius R sourcing W(r, theta, phi) at the centre of a cubic
+    (`box` = L) or rectangular (`box` = (Lx, Ly, Lz)) periodic box of the Delta-model gas
+    at number density `density` (over the free volume), against
+    `theory.phoresis.velocities(W, ..., boundary=boundary)` with the 3D kinetic theory's
+    xi, gamma and eta. See the module docstring for what is measured.
+
+    executor: any concurrent.futures Executor (Dask: `Client.get_executor()`); default the
+    local process pool (`workers`). `store`: a folder keeping finished realisations (resumable)."""
+    R = positive("radius", radius)
+    lengths = (float(box),) * 3 if np.ndim(box) == 0 else tuple(float(v) for v in box)
+    if len(lengths) != 3:
+        raise GrainflowInputError(f"box must be L (a cube) or (Lx, Ly, Lz), got {box!r}")
+    lengths = tuple(positive(f"box[{k}]", v) for k, v in enumerate(lengths))
+    if boundary not in BOUNDARIES:
+        raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
+    if not isinstance(realisations, int | np.integer) or realisations < 1:
+        raise GrainflowInputError(f"realisations must be a positive integer, got {realisations!r}")
+    duration = positive("duration", duration)
+    density = positive("density", density)
+    finite("alpha", alpha)
+    if not isinstance(blocks, int | np.integer) or blocks < 2:
+        raise GrainflowInputError(f"blocks must be an integer >= 2, got {blocks!r}")
+    rule, drag = BOUNDARIES[boundary]
+    centre = [0.5 * v for v in lengths]
+    free = math.prod(lengths) - 4.0 / 3.0 * math.pi * R**3
+    n_particles = int(round(density * free))
+    if n_particles < 2:
+        raise GrainflowInputError(f"density {density:g} leaves {n_particles} particles in the free volume {free:.4g}")
+    model = DeltaModel(alpha, delta, n_particles / free, dim=3)
+    state = model.reference_state()
+    values = cell_potential(W, lengths=lengths, centre=centre, radius=R, cell_size=cell_size)
+    config = MDConfig(n_particles=n_particles, lengths=lengths, alpha=alpha, delta=delta, potential=values,
+                      cell_size=cell_size, block=duration / blocks,
+                      obstacle={"centre": centre, "radius": R, "rule": rule})
+    # theory first: a W it cannot handle fails before any MD is spent
+    theory = velocities(W, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0, boundary=boundary)
+    zeta = drag * model.eta0 * R
+    T = model.steady_temperature
+    relax = n_particles * model.mass / zeta  # an upper bound of N m / zeta_box
+    if equilibrate is None:
+        equilibrate = rounded_up(5.0 * relax + 20.0 * max(lengths) / math.sqrt(T / model.mass))
+    if not (math.isfinite(equilibrate) and equilibrate >= 0):
+        raise GrainflowInputError(f"equilibrate must be >= 0, got {equilibrate}")
+    t0 = time.perf_counter()
+    res = run_ensemble(config, int(realisations), seed=seed, equilibrate=float(equilibrate), duration=duration,
+                       executor=executor, store=store, workers=workers, progress=progress,
+                       description=f"phoresis MD ({boundary}, N = {n_particles})")
+    wall = time.perf_counter() - t0
+    dsets = res.datasets
+    per_real_V = np.array([-ds["gas_velocity"].values.mean(0) for ds in dsets])
+    per_real_Fc = np.array([ds["obstacle_force_contact"].values.mean(0) for ds in dsets])
+    # Errors from the blocks of every realisation (R x `blocks` of them): a block lasts
+    # duration/blocks, many gas-momentum relaxation times (checked below), so its means are
+    # nearly independent, and R x blocks samples estimate the spread far better than R
+    # realisation means do (those are reported too, as velocity_err_realisations).
+    def pooled(name, sign=1.0):
+        rows = np.concatenate([sign * ds[name].values for ds in dsets])
+        return rows.mean(0), rows.std(0, ddof=1) / math.sqrt(rows.shape[0])
+
+    V, V_err = pooled("gas_velocity", -1.0)
+    F, F_err = pooled("obstacle_force")
+    tq, tq_err = pooled("obstacle_torque")
+    V_err_real = _mean_err(per_real_V)[1]
+    block_length = duration / blocks
+    temps = np.array([float(ds.attrs["temperature"]) for ds in dsets])
+    T_md, T_err = float(temps.mean()), (float(temps.std(ddof=1) / math.sqrt(len(temps))) if len(temps) > 1
+                                         else float("nan"))
+    v_th = np.asarray(theory.V, dtype=float)
+    norm = float(np.linalg.norm(v_th))
+    ratio = ratio_err = None
+    if norm > 0:
+        e = v_th / norm
+        ratio = float(V @ e) / norm
+        ratio_err = float(np.sqrt(np.sum((V_err * e) ** 2))) / norm
+    if block_length < 5 * relax:
+        warnings.warn(GrainflowWarning(
+            f"a block lasts {block_length:.3g}, less than 5 gas-momentum relaxation times ({relax:.3g}): the "
+            "block errors may be too small; give fewer blocks or a longer duration"), stacklevel=2)
+    fields = _polar_fields(dsets, centre, R, 0.5 * min(lengths))
+    fields.attrs.update(boundary=boundary, radius=R, potential=description)
+    return PhoresisMeasurement(
+        potential=description, radius=R, box=list(lengths), alpha=float(alpha), delta=float(delta),
+        density=n_particles / free, boundary=boundary, n_particles=n_particles, realisations=len(dsets),
+        duration=duration, equilibrate=float(equilibrate), seed=int(seed), xi=state.xi, gamma=state.gamma,
+        eta=model.eta0, zeta=zeta, mean_free_path=model.mean_free_path, knudsen=model.mean_free_path / R,
+        temperature=T_md, temperature_err=T_err, temperature_theory=T,
+        force=F.tolist(), force_err=F_err.tolist(), force_contact=per_real_Fc.mean(0).tolist(),
+        torque=tq.tolist(), torque_err=tq_err.tolist(), velocity=V.tolist(), velocity_err=V_err.tolist(),
+        velocity_err_realisations=V_err_real.tolist(), velocity_theory=v_th.tolist(),
+        force_equivalent=(zeta * V).tolist(), ratio=ratio, ratio_err=ratio_err,
+        gas_relaxation_bound=relax, block_length=block_length,
+        events=int(sum(int(ds.attrs["events"]) for ds in dsets)), wall_seconds=wall, fields=fields)

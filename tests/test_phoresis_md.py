@@ -1,0 +1,105 @@
+"""Self-phoresis in MD (grainflow.phoresis_md): the held intruder's bookkeeping, the null
+tests (no potential, an isotropic one, the Janus force off its axis), the record's
+contract and the CLI."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from grainflow.cli import app
+from grainflow.errors import GrainflowInputError
+from grainflow.md import MDConfig, Simulation
+from grainflow.phoresis_md import PhoresisMeasurement, cell_potential, isotropic_potential, janus_potential, measure
+from grainflow.phoresis_md import no_potential as zero_potential
+
+SMALL = dict(radius=3.0, box=14.0, alpha=0.85, delta=0.1643, density=0.1)
+
+
+def within(value, err, sigmas=4.0):
+    return abs(value) <= sigmas * err
+
+
+def test_the_held_intruder_takes_what_the_gas_loses():
+    """Newton's third law, exactly: the gas momentum changes by minus the contact impulses
+    plus the potential's reaction, with the Janus potential switched on."""
+    L, R = 14.0, 3.0
+    values = cell_potential(janus_potential(2.0, 1.0, R), lengths=(L, L, L), centre=[L / 2] * 3, radius=R)
+    cfg = MDConfig(n_particles=200, lengths=(L, L, L), potential=values,
+                   obstacle={"centre": [L / 2] * 3, "radius": R, "rule": "bounce_back"})
+    sim = Simulation(cfg, 5)
+    p0 = sim.momentum()
+    sim.run(200.0, progress=False)
+    ob = sim.obstacle()
+    np.testing.assert_allclose(sim.momentum() - p0, -(ob["contact_impulse"] + ob["potential_impulse"]), atol=1e-9)
+    assert np.abs(ob["potential_impulse"]).max() > 1.0 and ob["hits"] > 100
+    # no grain inside the intruder
+    st = sim.state()
+    d = np.stack([st[a] - L / 2 for a in "xyz"], axis=1)
+    d -= L * np.round(d / L)
+    assert np.min(np.linalg.norm(d, axis=1)) >= R * (1 - 1e-9)
+
+
+def test_without_a_potential_the_intruder_does_not_move():
+    m = measure(zero_potential(), **SMALL, realisations=2, duration=1500.0, equilibrate=200.0, seed=3, workers=2,
+                description="none")
+    for k in range(3):
+        assert within(m.velocity[k], m.velocity_err[k]), (m.velocity, m.velocity_err)
+        assert within(m.force[k], m.force_err[k]), (m.force, m.force_err)
+    assert m.velocity_theory == [0.0, 0.0, 0.0]
+    assert abs(m.temperature - m.temperature_theory) < 0.05
+    assert m.fields["n"].dims == ("r", "theta") and np.isfinite(m.fields["n"].values).any()
+
+
+def test_the_record_has_the_documented_keys():
+    m = measure(janus_potential(1.0, 1.0, 3.0), **SMALL, realisations=1, duration=300.0, equilibrate=50.0,
+                blocks=3, seed=1, workers=1, description="janus")
+    d = m.to_dict()
+    for key in ("force", "force_err", "torque", "torque_err", "velocity", "velocity_err", "velocity_theory"):
+        assert isinstance(d[key], list) and len(d[key]) == 3, key
+    assert d["xi"] > 0 and d["knudsen"] == pytest.approx(d["mean_free_path"] / 3.0)
+    assert d["velocity_theory"][2] > 0 and abs(d["velocity_theory"][0]) < 1e-12  # Janus: along +z
+    json.dumps(d, allow_nan=False)
+    assert isinstance(m, PhoresisMeasurement)
+
+
+@pytest.mark.parametrize("kwargs,match", [
+    (dict(boundary="rough"), "boundary"),
+    (dict(box=(14.0, 14.0)), "box"),
+    (dict(radius=7.0), "fit"),
+    (dict(realisations=0), "realisations"),
+    (dict(density=-1.0), "density"),
+])
+def test_bad_arguments_are_refused_before_any_md(kwargs, match):
+    args = dict(SMALL, realisations=1, duration=10.0)
+    args.update(kwargs)
+    with pytest.raises(GrainflowInputError, match=match):
+        measure(janus_potential(), **args)
+
+
+def test_cli_phoresis_md_json():
+    out = CliRunner().invoke(app, ["phoresis", "md", "--potential", "none", "--radius", "3", "--box", "14",
+                                   "--density", "0.1", "--realisations", "1", "--duration", "200",
+                                   "--equilibrate", "20", "--workers", "1", "--json"])
+    assert out.exit_code == 0, out.output
+    d = json.loads(out.stdout)
+    assert d["boundary"] == "no-slip" and len(d["velocity"]) == 3 and d["potential"] == "none"
+    bad = CliRunner().invoke(app, ["phoresis", "md", "--potential", "sphere", "--json"])
+    assert bad.exit_code == 2 and "--potential" in bad.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("boundary", ["no-slip", "slip"])
+def test_null_tests_isotropic_potential_and_janus_off_axis(boundary):
+    """An isotropic W(r) gives no velocity; the Janus intruder none perpendicular to its axis."""
+    iso = measure(isotropic_potential(3.0, 3.0), **SMALL, boundary=boundary, realisations=4, duration=1e4,
+                  seed=7, workers=2)
+    for k in range(3):
+        assert within(iso.velocity[k], iso.velocity_err[k]), (iso.velocity, iso.velocity_err)
+    jan = measure(janus_potential(3.0, 1.0, 3.0), **SMALL, boundary=boundary, realisations=4, duration=1e4,
+                  seed=8, workers=2)
+    for k in (0, 1):
+        assert within(jan.velocity[k], jan.velocity_err[k]), (jan.velocity, jan.velocity_err)
+        assert within(jan.torque[2], jan.torque_err[2]) or math.isnan(jan.torque_err[2])
