@@ -55,7 +55,7 @@ def test_without_a_potential_the_intruder_does_not_move():
 
 def test_the_record_has_the_documented_keys():
     m = measure(janus_potential(1.0, 1.0, 3.0), **SMALL, realisations=1, duration=300.0, equilibrate=50.0,
-                blocks=3, seed=1, workers=1, description="janus")
+                blocks=2, seed=1, workers=1, description="janus")
     d = m.to_dict()
     for key in ("force", "force_err", "torque", "torque_err", "velocity", "velocity_err", "velocity_theory"):
         assert isinstance(d[key], list) and len(d[key]) == 3, key

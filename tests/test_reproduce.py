@@ -64,3 +64,17 @@ def test_reproduce_cli_and_bad_input(tmp_path):
     result = runner.invoke(app, ["reproduce", "fig1", "--preset", "smoke", "--out", str(tmp_path),
                                  "--scheduler", "tcp://127.0.0.1:9"])
     assert result.exit_code == 2 and "cannot reach the Dask scheduler" in result.output
+
+
+def test_fig2md_smoke(tmp_path):
+    """The fig2md pipeline: summary key `fig2md` is a list of measurement records, with the
+    figure and the polar fields written."""
+    summary = reproduce("fig2md", preset="smoke", out=tmp_path, progress=False, workers=1)
+    records = summary["fig2md"]
+    assert isinstance(records, list) and len(records) == 1
+    rec = records[0]
+    assert rec["boundary"] == "no-slip" and len(rec["velocity"]) == 3 and rec["velocity_theory"][2] > 0
+    assert (tmp_path / "fig2md_phoresis_janus_md.png").stat().st_size > 1000
+    assert (tmp_path / "fig2md" / "fields_n0.1_no-slip.nc").exists()
+    assert "Fig. 2 in MD" in (tmp_path / "summary.md").read_text()
+    json.dumps(summary, allow_nan=False)

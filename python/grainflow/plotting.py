@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import textwrap
 from pathlib import Path
 
 import matplotlib
@@ -328,4 +329,44 @@ def plot_figK(records: list[dict], extrapolations: dict, fields: xr.Dataset | No
         axt.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=3, frameon=False)
     if title:
         fig.suptitle("\n".join(textwrap.wrap(title, 110)), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_fig2md(records: list[dict], curves: dict, path, *, title: str) -> Path:
+    """Fig. 2 with MD: the measured velocity of the Janus intruder along its axis (points
+    with error bars, one marker per surface rule) on the theory's curves V_z(xi/R) in
+    absolute units (sigma sqrt(T_init/m)), and beside it the same numbers scaled by the
+    theory (V_md / V_theory, 1 = agreement). `curves`: boundary -> (xi/R array, V_z array)."""
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.4))
+    styles = {"no-slip": ("o", "C0"), "slip": ("s", "C3")}
+    for boundary, (x, v) in curves.items():
+        marker, colour = styles[boundary]
+        ax.semilogx(x, v, "-", color=colour, lw=1.2, label=f"theory, {boundary} sphere")
+    for boundary in styles:
+        rows = [r for r in records if r["boundary"] == boundary]
+        if not rows:
+            continue
+        marker, colour = styles[boundary]
+        xr_ = [r["xi"] / r["radius"] for r in rows]
+        ax.errorbar(xr_, [r["velocity"][2] for r in rows], yerr=[r["velocity_err"][2] for r in rows], fmt=marker,
+                    color=colour, ms=6, capsize=3, mfc="white", label=f"MD, {boundary} (bounce-back)"
+                    if boundary == "no-slip" else "MD, slip (specular)")
+        ratio = [r["ratio"] if r["ratio"] is not None else np.nan for r in rows]
+        ratio_err = [r["ratio_err"] if r["ratio_err"] is not None else np.nan for r in rows]
+        bx.errorbar(xr_, ratio, yerr=ratio_err, fmt=marker, color=colour, ms=6, capsize=3, mfc="white",
+                    label=boundary)
+    ax.axhline(0.0, color="0.6", lw=0.8)
+    ax.set_xlabel(r"$\xi/R$")
+    ax.set_ylabel(r"$V_z$  ($\sigma\,\sqrt{T_\mathrm{init}/m}$)")
+    ax.set_title("velocity along the Janus axis", fontsize=10)
+    ax.legend(fontsize=8, loc="best")
+    bx.axhline(1.0, color="0.4", lw=1, ls="--", label="theory")
+    bx.axhline(0.0, color="0.6", lw=0.8)
+    bx.set_xscale("log")
+    bx.set_xlabel(r"$\xi/R$")
+    bx.set_ylabel(r"$V_\mathrm{MD}/V_\mathrm{theory}$ along the axis")
+    bx.set_title("MD over theory", fontsize=10)
+    bx.legend(fontsize=8, loc="best")
+    fig.suptitle(textwrap.fill(title, 120), fontsize=9)
+    fig.tight_layout()
     return _save(fig, path)

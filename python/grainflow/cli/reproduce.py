@@ -27,6 +27,7 @@ class Figure(str, Enum):
     figE = "figE"
     kinetics = "kinetics"
     figK = "figK"
+    fig2md = "fig2md"
     all = "all"
 
 

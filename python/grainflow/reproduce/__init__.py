@@ -32,7 +32,7 @@ from .figures import Reproduction
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, Preset, md_config
 from .summary import markdown
 
-FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figK")
+FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figK", "fig2md")
 
 __all__ = ["ALPHA", "ASPECT_RATIOS", "DELTA", "FIGURES", "LY", "PRESETS", "W0", "EnsembleRecord", "Ensembles",
            "Preset", "Reproduction", "md_config", "reproduce", "run_ensembles"]

@@ -249,6 +249,48 @@ class Reproduction:
     def figE(self) -> dict:
         return self._phoresis("active", "figE")
 
+    def fig2md(self) -> list[dict]:
+        """Fig. 2 measured: the held Janus intruder in MD (`phoresis_md.measure`) at the
+        preset's points, on the theory's curves in absolute units."""
+        from ..phoresis_md import janus_potential, measure
+        from ..plotting import plot_fig2md
+        from ..theory.phoresis import janus_velocity
+        from .presets import PHORESIS_PRESETS
+
+        pp = PHORESIS_PRESETS[self.preset_name]
+        records, models = [], []
+        for k, (density, boundary) in enumerate(pp.points):
+            tag = f"n{density:g}_{boundary}"
+            m = measure(janus_potential(pp.w0, pp.p, pp.radius), radius=pp.radius, box=pp.box, alpha=ALPHA,
+                        delta=DELTA, density=density, boundary=boundary, realisations=pp.realisations,
+                        duration=pp.duration, blocks=pp.blocks, seed=self.seed + k, executor=self.executor,
+                        workers=self.workers,
+                        store=self.out / "fig2md" / tag, progress=self.progress,
+                        description=f"janus W0 = {pp.w0:g}, p = {pp.p:g}")
+            write_netcdf(m.fields, self.out / "fig2md" / f"fields_{tag}.nc")
+            rec = m.to_dict()
+            records.append(rec)
+            models.append((density, boundary))
+            self.say(f"fig2md n = {density:g} ({boundary}): xi/R = {rec['xi'] / rec['radius']:.3g}, V_z = "
+                     f"{rec['velocity'][2]:.3e} +- {rec['velocity_err'][2]:.1e} (theory {rec['velocity_theory'][2]:.3e}),"
+                     f" Kn(R) = {rec['knudsen']:.2f}")
+        # the theory's curves for the first point's gas (gamma, eta fixed, xi varied as in Fig. 2)
+        first = records[0]
+        x = np.geomspace(0.1, 10.0, 41)
+        curves = {}
+        for boundary in sorted({b for _, b in pp.points}):
+            v = [janus_velocity(xi * pp.radius, radius=pp.radius, W0=pp.w0, p=pp.p, gamma=first["gamma"],
+                                eta=first["eta"], boundary=boundary).V[2] for xi in x]
+            curves[boundary] = (x, np.asarray(v))
+        title = (f"Fig. 2 measured in MD ({self.preset_name} preset): the Janus intruder W = W0 e^(-r/R)(1 + p cos "
+                 f"theta), W0 = {pp.w0:g} T_init, p = {pp.p:g}, R = {pp.radius:g}, held in a {pp.box:g}^3 box of the "
+                 f"Delta-model gas; {pp.realisations} x {pp.duration:.0e} per point; V_md = -(mean gas velocity). "
+                 f"Curves: the theory for the gas of the first point (n = {pp.points[0][0]:g})")
+        figs = _save_both(plot_fig2md, records, curves, stem=self.out / "fig2md_phoresis_janus_md", title=title)
+        for rec in records:
+            rec["figures"] = figs
+        return records
+
     def kinetics(self) -> dict:
         from ..plotting import plot_kinetics_scan
         alphas = np.linspace(0.5, 0.99, 25)

@@ -59,11 +59,12 @@ class PhoresisPreset:
     duration: float
     points: tuple[tuple[float, str], ...]
     description: str
+    blocks: int = 10  # per realisation; each must last several gas-momentum relaxation times
 
 
 PHORESIS_PRESETS = {
     # seconds: the pipeline only (the numbers are noise)
-    "smoke": PhoresisPreset(2.0, 1.0, 3.0, 14.0, 1, 400.0, ((0.1, "no-slip"),), "pipeline check: 1 x 400"),
+    "smoke": PhoresisPreset(2.0, 1.0, 3.0, 14.0, 1, 400.0, ((0.1, "no-slip"),), "pipeline check: 1 x 400", blocks=2),
     # one point near the theory's maximum (xi/R = 0.91 at n = 0.2, R = 6): ~8 min on 2 cores, V to ~30 %.
     # W0 = 3 T: resolving V at W0 = T within minutes here is impossible (the error falls as
     # (duration)^-1/2 and V as W0^2: W0 = 1 needs ~80 times the MD), so this point is in the

@@ -136,6 +136,17 @@ def markdown(summary: dict) -> str:
         g = k["paper_gas"]
         lines += ["## Kinetic theory of the simulated gas", "",
                   ", ".join(f"{key} = {g[key]:.5g}" for key in ("T_st", "a2", "xi", "gamma", "eta0") if key in g), ""]
+    if summary.get("fig2md"):
+        lines += ["## Fig. 2 in MD: the held Janus intruder", "",
+                  "V_md = -(mean gas velocity) along the axis (z); errors from blocks of all realisations.", "",
+                  "| n | surface | xi/R | Kn = l/R | V_z MD | +- | V_z theory | MD/theory | force_z (0 expected) |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for r in summary["fig2md"]:
+            ratio = "-" if r.get("ratio") is None else f"{r['ratio']:.2f} +- {r['ratio_err']:.2f}"
+            lines.append(f"| {r['density']:.3g} | {r['boundary']} | {r['xi'] / r['radius']:.3g} | {r['knudsen']:.2f} | "
+                         f"{r['velocity'][2]:.3e} | {r['velocity_err'][2]:.1e} | {r['velocity_theory'][2]:.3e} | "
+                         f"{ratio} | {r['force'][2]:.1e} +- {r['force_err'][2]:.1e} |")
+        lines.append("")
     if summary.get("figK"):
         lines += _figK_markdown(summary["figK"])
     lines += [f"Total wall time {summary['wall_seconds']:.0f} s.", ""]
