@@ -9,6 +9,7 @@ from typer.testing import CliRunner
 from grainflow.cli import app
 from grainflow.errors import GrainflowInputError
 from grainflow.reproduce import ASPECT_RATIOS, reproduce
+from test_report import check_page
 
 FIG1_LISTS = ("aspect_ratios", "u_kin_md", "u_kin_md_err", "u_kin_theory", "reynolds", "mach", "knudsen",
               "density_contrast")
@@ -48,6 +49,8 @@ def test_fig1_and_figC_smoke(tmp_path):
     assert h[0] < 1e-2 * h[-1]  # the square box: no O(W^2) flow, only a higher-order one
     assert all(u < t for u, t in zip(h[1:], with_hydro["u_kin_theory"][1:], strict=False))  # below the O(W0^2) theory
     assert "Nonlinear hydrodynamics" in (out / "summary.md").read_text()
+    page = check_page(out)  # index.html: every figure, every number as in summary.json
+    assert page.sections == ["fig1", "figC"]
 
 
 def test_reproduce_cli_and_bad_input(tmp_path):
@@ -77,4 +80,5 @@ def test_fig2md_smoke(tmp_path):
     assert (tmp_path / "fig2md_phoresis_janus_md.png").stat().st_size > 1000
     assert (tmp_path / "fig2md" / "fields_n0.1_no-slip.nc").exists()
     assert "Fig. 2 in MD" in (tmp_path / "summary.md").read_text()
+    assert check_page(tmp_path).sections == ["fig2md"]
     json.dumps(summary, allow_nan=False)

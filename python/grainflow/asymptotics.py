@@ -50,3 +50,51 @@ def asymptotes(x, y, decades: float = 1.0) -> tuple[PowerLaw, PowerLaw]:
 def local_slopes(x, y) -> np.ndarray:
     """d log y / d log x by centred differences."""
     return np.gradient(np.log(np.abs(np.asarray(y, dtype=float))), np.log(np.asarray(x, dtype=float)))
+
+
+def end_slopes(x, y, *, known: tuple[float | None, float | None] = (None, None), tol: float = 0.05) -> dict:
+    """The asymptotic exponents a scan can claim: the local log-log slope at each end of
+    the scanned range (one-sided difference of the last two points), with the known law
+    where the caller knows it and whether the local slope has converged to it (within
+    `tol`); also the power laws fitted over the first and the last decade, which lag
+    behind the asymptote when it is approached slowly (the Janus intruder's xi^3).
+
+    Keys: slope_small_xi, slope_large_xi (local), law_small_xi, law_large_xi (or None),
+    slope_small_xi_converged, slope_large_xi_converged (None without a law),
+    slope_small_xi_fit, slope_large_xi_fit (None below two decades)."""
+    x, y = np.asarray(x, dtype=float), np.abs(np.asarray(y, dtype=float))
+    if x.size < 2 or np.any(x <= 0) or np.any(y <= 0):
+        raise GrainflowInputError("end slopes need at least two points with x > 0 and y != 0")
+    lx, ly = np.log(x), np.log(y)
+    small = float((ly[1] - ly[0]) / (lx[1] - lx[0]))
+    large = float((ly[-1] - ly[-2]) / (lx[-1] - lx[-2]))
+    out: dict = {"slope_small_xi": small, "slope_large_xi": large,
+                 "law_small_xi": known[0], "law_large_xi": known[1],
+                 "slope_small_xi_converged": None if known[0] is None else bool(abs(small - known[0]) < tol),
+                 "slope_large_xi_converged": None if known[1] is None else bool(abs(large - known[1]) < tol),
+                 "slope_small_xi_fit": None, "slope_large_xi_fit": None}
+    if np.log10(x.max() / x.min()) >= 2:
+        lo, hi = asymptotes(x, y)
+        out.update(slope_small_xi_fit=lo.exponent, slope_large_xi_fit=hi.exponent)
+    return out
+
+
+def refined_maximum(f, x_grid, y_grid, *, log: bool = True) -> tuple[float, float]:
+    """The maximum of f found by a bounded scalar optimisation (Brent) between the grid
+    neighbours of the largest sampled value, in log x when `log`: (x_max, f(x_max)).
+    A maximum at an end of the grid is returned as sampled (it is not bracketed)."""
+    from scipy.optimize import minimize_scalar
+
+    x_grid, y_grid = np.asarray(x_grid, dtype=float), np.asarray(y_grid, dtype=float)
+    i = int(np.argmax(y_grid))
+    if i == 0 or i == x_grid.size - 1:
+        return float(x_grid[i]), float(y_grid[i])
+    to_x = np.exp if log else (lambda s: s)
+    lo, hi = (np.log(x_grid[i - 1]), np.log(x_grid[i + 1])) if log else (x_grid[i - 1], x_grid[i + 1])
+    res = minimize_scalar(lambda s: -float(f(float(to_x(s)))), bounds=(lo, hi), method="bounded",
+                          options={"xatol": 1e-6})
+    x_best = float(to_x(res.x))
+    y_best = -float(res.fun)
+    if y_best < y_grid[i]:  # never report less than what was sampled
+        return float(x_grid[i]), float(y_grid[i])
+    return x_best, y_best

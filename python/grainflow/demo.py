@@ -17,11 +17,10 @@ from typing import Any
 import numpy as np
 
 from . import __version__
-from .asymptotics import asymptotes
 from .io import write_json, write_netcdf
 from .kinetics import DeltaModel
 from .plotting import plot_aspect_scan, plot_flow, plot_scan
-from .theory.periodic import scan_aspect_ratio, scan_xi, solve, two_mode_potential, two_mode_ukin
+from .theory.periodic import scan_aspect_ratio, solve, two_mode_potential, two_mode_ukin, two_mode_xi_scan
 from .theory.quiescent import assess
 
 LY = 30.0
@@ -46,6 +45,9 @@ def _quiescent_examples() -> dict:
     return out
 
 
+#: the paper's figure each phoresis scan reproduces
+FIGURE_OF = {"janus": "Fig. 2, the Janus intruder |V| vs xi/R", "active": "Fig. E, the active particle |V| vs xi/R"}
+
 PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi^2 term\n"
                  "vanishes for the radial profile e^{-r/R} (Janus) and for a harmonic\n"
                  "delta mu (active): only the surface-layer xi^3 term remains")
@@ -54,17 +56,16 @@ PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi
 def phoresis_scan(name: str, out: Path, stem: str, *, formats=(".png",)) -> dict:
     """|V| versus xi/R for the Janus intruder (Fig. 2) or the active particle (Fig. E):
     data (NetCDF), figure(s), maximum and fitted asymptotic slopes."""
-    from .theory.phoresis import speed_scan
+    from .theory.phoresis import KNOWN_LAWS, speed_scan
 
     ds = speed_scan(name, np.geomspace(1e-2, 1e2, 41))
-    result: dict[str, Any] = {k: ds.attrs[k] for k in ("xi_at_max", "speed_max", "slope_small_xi", "slope_large_xi",
-                                                       "local_slope_at_xi_min", "local_slope_at_xi_max")}
+    result: dict[str, Any] = {k: v for k, v in ds.attrs.items() if k != "example"}
     write_netcdf(ds, out / f"{stem}.nc")
     result["figures"] = [str(plot_scan(ds["xi"].values, ds["speed"].values, out / f"{stem}{ext}", xlabel=r"$\xi/R$",
                                        ylabel=r"$|V|$", surface=lambda t, p: 1 + np.cos(t),
                                        data_label="harmonic expansion",
-                                       title=f"{name}: maximum at xi/R = {result['xi_at_max']:.3g}",
-                                       note=PHORESIS_NOTE))
+                                       title=f"{FIGURE_OF[name]}: maximum at xi/R = {result['xi_at_max']:.3g}",
+                                       note=PHORESIS_NOTE, laws=KNOWN_LAWS[name]))
                          for ext in formats]
     return result
 
@@ -99,20 +100,15 @@ def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
         say(f"flow Lx/Ly = {r:g}: u_kin = {ds.attrs['u_kin']:.6g}")
     summary["flows"] = flows
 
-    lx = 4.0 * LY
-    xis = np.geomspace(1e-2, 1e4, 49)
-    scan = scan_xi(two_mode_potential((lx, LY), W0), (lx, LY), xis, gamma=GAMMA, eta0=ETA0, shape=(16, 8))
-    closed = np.array([two_mode_ukin(lx, LY, x, GAMMA, ETA0, W0) for x in xis])
-    scan["u_kin_closed_form"] = ("xi", closed)
-    lo, hi = asymptotes(xis, scan["u_kin"].values)
-    scan.attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+    scan = two_mode_xi_scan((4.0 * LY, LY), np.geomspace(1e-2, 1e4, 49), gamma=GAMMA, eta0=ETA0, W0=W0)
     write_netcdf(scan, out / "figA_ukin_vs_xi.nc")
-    plot_scan(xis, scan["u_kin"].values, out / "figA_ukin_vs_xi.png", xlabel=r"$\xi$", closed_form=closed,
-              title="two-mode potential, Lx/Ly = 4")
-    i = int(np.argmax(scan["u_kin"].values))
-    summary["figA"] = {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent,
-                       "xi_at_max": float(xis[i]), "u_kin_max": float(scan["u_kin"][i])}
-    say(f"u_kin ~ xi^{lo.exponent:.4f} (xi -> 0), xi^{hi.exponent:.4f} (xi -> inf)")
+    plot_scan(scan["xi"].values, scan["u_kin"].values, out / "figA_ukin_vs_xi.png", xlabel=r"$\xi$",
+              closed_form=scan["u_kin_closed_form"].values,
+              title="Fig. A (right): u_kin vs xi, two-mode potential, Lx/Ly = 4")
+    summary["figA"] = {k: v for k, v in scan.attrs.items() if k not in ("grainflow_version", "lengths", "shape")}
+    lo, hi = scan.attrs["slope_small_xi"], scan.attrs["slope_large_xi"]
+    say(f"u_kin: local slopes {lo:.4f} (xi = 0.01), {hi:.4f} (xi = 1e4); laws 2, -2; maximum at "
+        f"xi = {scan.attrs['xi_at_max']:.4g}")
 
     aspect = scan_aspect_ratio(np.linspace(1.0, 4.0, 31), ly=LY, xi=XI, gamma=GAMMA, eta0=ETA0, W0=W0)
     write_netcdf(aspect, out / "fig1_theory_ukin_vs_aspect.nc")
@@ -142,4 +138,4 @@ def run_demo(out: Path | str = "results", *, progress: bool = True) -> dict:
     write_json(out / "summary.json", summary)
     say(f"results written under {out}/ in {summary['wall_seconds']:.1f} s")
     return {"out": str(out), "wall_seconds": summary["wall_seconds"],
-            "slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent}
+            "slope_small_xi": lo, "slope_large_xi": hi}

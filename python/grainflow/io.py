@@ -136,7 +136,9 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 
 def write_json(path, obj) -> Path:
-    return atomic_write_bytes(path, (json.dumps(obj, indent=2, sort_keys=True, default=float) + "\n").encode())
+    """Standard JSON, atomically: NaN and infinities are written as null (`json_safe`)."""
+    text = json.dumps(json_safe(obj), indent=2, sort_keys=True, default=float, allow_nan=False)
+    return atomic_write_bytes(path, (text + "\n").encode())
 
 
 def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:

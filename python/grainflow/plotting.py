@@ -16,6 +16,11 @@ import xarray as xr  # noqa: E402
 from .asymptotics import asymptotes  # noqa: E402
 
 
+def _wrapped(text: str, width: int = 90) -> str:
+    """A long title broken into lines (no title runs past its figure)."""
+    return "\n".join(textwrap.wrap(text, width)) if text else text
+
+
 def _save(fig, path) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -85,7 +90,7 @@ def plot_flow_pairs(pairs, path, *, suptitle: str = "") -> Path:
             x, y, ux, uy, u_kin, title = panel
             flow_panel(ax, x, y, ux, uy, u_kin, title=title)
     if suptitle:
-        fig.suptitle(suptitle)
+        fig.suptitle(_wrapped(suptitle, 130))
     fig.tight_layout()
     return _save(fig, path)
 
@@ -102,7 +107,7 @@ def plot_flow_and_density(flow, density, path, *, suptitle: str = "") -> Path:
     axes[1].set_xlabel("x / sigma (well centred)")
     fig.colorbar(mesh, ax=axes[1], label=r"$\log_{10} n\sigma^2$", shrink=0.8)
     if suptitle:
-        fig.suptitle(suptitle)
+        fig.suptitle(_wrapped(suptitle, 100), fontsize=10)
     fig.tight_layout()
     return _save(fig, path)
 
@@ -140,33 +145,53 @@ def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *,
 
 def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", closed_form=None,
               fit_asymptotes: bool = True, title: str | None = None, surface=None,
-              data_label: str = "spectral solver", note: str | None = None) -> Path:
+              data_label: str = "spectral solver", note: str | None = None,
+              laws: tuple[float | None, float | None] | None = None) -> Path:
     """Log-log plot of a scan with the fitted asymptotic power laws (dashed).
 
-    `surface`: optional callable W(theta, phi) drawn as an inset heat map on the
-    sphere (orthographic side view, z up), as in the paper's Figs. 2 and E."""
+    Nothing is drawn over the data: the legend (and, with `surface`, the heat map of
+    W(theta, phi) on the sphere, orthographic side view, z up, as in the paper's Figs. 2
+    and E, with its colour bar) sit in a column beside the axes, the note under them.
+    `laws`: the known exponents at the small and large ends; the legend then gives the
+    local slope at each end against them."""
+    from .asymptotics import end_slopes
+
     x, y = np.asarray(x), np.asarray(y)
-    fig, ax = plt.subplots(figsize=(6, 4.5))
+    side = surface is not None or fit_asymptotes
+    fig = plt.figure(figsize=(8.6 if side else 6.0, 4.6))
+    grid = fig.add_gridspec(2, 2, width_ratios=(3.0, 1.25), height_ratios=(1.0, 1.0), wspace=0.05) if side else None
+    ax = fig.add_subplot(grid[:, 0]) if grid is not None else fig.add_subplot(1, 1, 1)
     ax.loglog(x, np.abs(y), "o", ms=4, label=data_label)
     y = np.abs(y)
     if closed_form is not None:
         ax.loglog(x, closed_form, "-", lw=1, label="closed form")
     if fit_asymptotes:
         lo, hi = asymptotes(x, y)
-        for law, name in ((lo, "first"), (hi, "last")):
+        ends = end_slopes(x, y, known=laws or (None, None))
+        for fit, end, name in ((lo, "small", "first"), (hi, "large", "last")):
             xs = np.geomspace(x.min(), x.max(), 50)
-            ax.loglog(xs, law(xs), "--", lw=1, label=f"power law fitted on the {name} decade: slope {law.exponent:+.3f}")
+            label = f"fit over the {name} decade: {fit.exponent:+.3f}\nlocal slope at the end: {ends[f'slope_{end}_xi']:+.3f}"
+            law = ends[f"law_{end}_xi"]
+            if law is not None:
+                reached = "reached" if ends[f"slope_{end}_xi_converged"] else "not reached"
+                label += f"\n(law {law:+g}: {reached})"
+            ax.loglog(xs, fit(xs), "--", lw=1, label=label)
         ax.set_ylim(y[y > 0].min() / 3, y.max() * 3)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.legend(fontsize=8, loc="lower center")
     if title:
-        ax.set_title(title)
+        ax.set_title(_wrapped(title, 60), fontsize=10)
     if note:
-        ax.text(0.02, 0.02, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="left",
-                bbox=dict(boxstyle="round", fc="white", ec="0.8"))
-    if surface is not None:
-        inset = ax.inset_axes((0.70, 0.62, 0.28, 0.36))
+        ax.text(0.0, -0.14, note, transform=ax.transAxes, fontsize=7, va="top", ha="left")
+    handles, labels = ax.get_legend_handles_labels()
+    if grid is not None:
+        legend_ax = fig.add_subplot(grid[1, 1])
+        legend_ax.set_axis_off()
+        legend_ax.legend(handles, labels, fontsize=7, loc="upper left", frameon=False)
+    else:
+        ax.legend(fontsize=8, loc="best")
+    if surface is not None and grid is not None:
+        inset = fig.add_subplot(grid[0, 1])
         u = np.linspace(-1, 1, 201)
         X, Z = np.meshgrid(u, u)
         inside = X**2 + Z**2 <= 1
@@ -176,8 +201,9 @@ def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", clo
         values = np.where(inside, surface(theta, phi), np.nan)
         im = inset.imshow(values, origin="lower", extent=(-1, 1, -1, 1), cmap="coolwarm")
         inset.set_axis_off()
-        inset.set_title("W on the surface", fontsize=7)
-        fig.colorbar(im, ax=inset, fraction=0.046, pad=0.02).ax.tick_params(labelsize=6)
+        inset.set_title("W on the surface (z up)", fontsize=7)
+        bar = fig.colorbar(im, ax=inset, orientation="horizontal", fraction=0.06, pad=0.04)
+        bar.ax.tick_params(labelsize=6)
     return _save(fig, path)
 
 
@@ -206,7 +232,7 @@ def plot_kinetics_scan(alphas, table: dict, path, *, title: str = "") -> Path:
         ax.axhline(0.0, color="0.7", lw=0.5) if key in ("a2", "gamma") else None
     for ax in axes[1]:
         ax.set_xlabel(r"$\alpha$")
-    fig.suptitle(title)
+    fig.suptitle(_wrapped(title, 100))
     fig.tight_layout()
     return _save(fig, path)
 

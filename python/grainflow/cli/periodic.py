@@ -141,9 +141,9 @@ def periodic_scan(
     """u_kin versus xi or versus the aspect ratio, with fitted asymptotic slopes."""
     from rich.progress import Progress
 
-    from ..asymptotics import asymptotes
+    from ..asymptotics import end_slopes, refined_maximum
     from ..plotting import plot_aspect_scan, plot_scan
-    from ..theory.periodic import scan_aspect_ratio, scan_xi, two_mode_ukin
+    from ..theory.periodic import TWO_MODE_LAWS, scan_aspect_ratio, scan_xi, solve, two_mode_ukin
 
     def work():
         if points < 2:
@@ -165,12 +165,14 @@ def periodic_scan(
                     closed = np.array([two_mode_ukin(L[0], L[1], x, gamma, eta0, w0) for x in xis])
                     ds["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
                     result["u_kin_closed_form"] = closed.tolist()
-                i = int(np.argmax(u))
-                result.update(xi_at_max=float(xis[i]), u_kin_max=float(u[i]))
-                if math.log10(stop / start) >= 2:
-                    lo, hi = asymptotes(xis, u)
-                    result.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
-                    ds.attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+                def ukin(x):  # the solver itself, for the refined maximum
+                    return solve(W, L, xi=x, gamma=gamma, eta0=eta0).attrs["u_kin"]
+                x_max, u_max = refined_maximum(ukin, xis, u)
+                ends = end_slopes(xis, u, known=TWO_MODE_LAWS if two_mode else (None, None))
+                numbers = {"xi_at_max": x_max, "u_kin_max": u_max, "xi_at_max_grid": float(xis[int(np.argmax(u))]),
+                           **ends}
+                result.update(numbers)
+                ds.attrs.update({k: v for k, v in numbers.items() if v is not None})
                 figure = partial(plot_scan, xis, u, xlabel=r"$\xi$", closed_form=closed,
                                  fit_asymptotes=math.log10(stop / start) >= 2,
                                  title=f"u_kin vs xi, Lx = {L[0]:g}, Ly = {L[1]:g}")

@@ -47,9 +47,11 @@ def reproduce(
     seed: Annotated[int, typer.Option(help="master seed of the MD ensembles", min=0)] = 1,
     hydro: Annotated[Optional[bool], typer.Option("--hydro/--no-hydro", help="fig1's nonlinear-hydrodynamics "
                                                    "column (default: on for quick and paper, off for smoke)")] = None,
+    open_report: Annotated[bool, typer.Option("--open", help="open results/index.html in the browser afterwards")] = False,
     as_json: JSON = False,
 ):
-    """Regenerate the paper's figures (PNG, PDF), their data (NetCDF) and summary.json / summary.md."""
+    """Regenerate the paper's figures (PNG, PDF), their data (NetCDF), summary.json / summary.md
+    and the report index.html (every figure with its caption, numbers and the paper's claim)."""
     from ..reproduce import reproduce as run
 
     def work():
@@ -61,11 +63,27 @@ def reproduce(
                 **{k: summary[k] for k in keep if k in summary}}
 
     result = guarded(work)
+    report = Path(result["out"]) / "index.html"
+    result["report"] = str(report)
     if as_json:
         typer.echo(json.dumps(result, default=float))
     else:
-        console.print(f"figures and summary.json / summary.md written under {result['out']}/ "
-                      f"in {result['wall_seconds']:.0f} s")
+        console.print(f"figures, summary.json / summary.md and the report {report} written in "
+                      f"{result['wall_seconds']:.0f} s")
+    if open_report:
+        open_in_browser(report)
+
+
+def open_in_browser(page: Path) -> bool:
+    """Open `page` in the user's browser if there is one; otherwise say where it is."""
+    import webbrowser
+
+    try:
+        webbrowser.get()
+    except webbrowser.Error:
+        console.print(f"no browser found: open {page.resolve().as_uri()} yourself")
+        return False
+    return bool(webbrowser.open(page.resolve().as_uri()))
 
 
 def demo(

@@ -30,19 +30,23 @@ from ..io import atomic_write_bytes, write_json
 from .ensembles import EnsembleRecord, Ensembles, run_ensembles
 from .figures import Reproduction
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, Preset, md_config
+from .report import write_report
 from .summary import markdown
 
 FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figK", "fig2md")
+#: what "all" makes: every figure but fig2md, whose MD (~8 min of the quick preset here) would
+#: take `make demo` past 20 minutes; `reproduce fig2md` adds it to the same summary
+ALL = tuple(f for f in FIGURES if f != "fig2md")
 
-__all__ = ["ALPHA", "ASPECT_RATIOS", "DELTA", "FIGURES", "LY", "PRESETS", "W0", "EnsembleRecord", "Ensembles",
-           "Preset", "Reproduction", "md_config", "reproduce", "run_ensembles"]
+__all__ = ["ALL", "ALPHA", "ASPECT_RATIOS", "DELTA", "FIGURES", "LY", "PRESETS", "W0", "EnsembleRecord", "Ensembles",
+           "Preset", "Reproduction", "md_config", "reproduce", "run_ensembles", "write_report"]
 
 
 def reproduce(figure: str = "all", *, preset: str = "quick", out="results", scheduler: str | None = None,
               workers: int | None = None, seed: int = 1, progress: bool = True, hydro: bool | None = None) -> dict:
-    """Regenerate `figure` (one of FIGURES, or "all") under `out`; returns the summary
+    """Regenerate `figure` (one of FIGURES, or "all": the figures of ALL) under `out`; returns the summary
     (also written to summary.json / summary.md, merged with earlier runs' entries)."""
-    wanted = FIGURES if figure == "all" else (figure,)
+    wanted = ALL if figure == "all" else (figure,)
     for f in wanted:
         if f not in FIGURES:
             raise GrainflowInputError(f"figure must be one of {', '.join(FIGURES)} or 'all', got {f!r}")
@@ -68,5 +72,6 @@ def reproduce(figure: str = "all", *, preset: str = "quick", out="results", sche
                    wall_seconds=time.perf_counter() - t0)
     write_json(summary_path, summary)
     atomic_write_bytes(out / "summary.md", markdown(summary).encode())
+    write_report(out, json.loads(summary_path.read_text()))  # the page shows exactly what summary.json holds
     job.say(f"summary written to {summary_path} and {out / 'summary.md'} ({summary['wall_seconds']:.0f} s)")
     return summary

@@ -190,21 +190,15 @@ class Reproduction:
                 "figures": figs}
 
     def figA(self) -> dict:
-        from ..asymptotics import asymptotes
         from ..plotting import plot_scan
-        from ..theory.periodic import scan_xi, two_mode_potential
-        lx = 4.0 * LY
-        xis = np.geomspace(1e-2, 1e4, 49)
-        scan = scan_xi(two_mode_potential((lx, LY), 1.0), (lx, LY), xis, shape=(16, 8))
-        closed = np.array([two_mode_ukin(lx, LY, x, 1.0, 1.0, 1.0) for x in xis])
-        scan["u_kin_closed_form"] = ("xi", closed)
-        lo, hi = asymptotes(xis, scan["u_kin"].values)
+        from ..theory.periodic import two_mode_xi_scan
+        scan = two_mode_xi_scan((4.0 * LY, LY), np.geomspace(1e-2, 1e4, 49))
         write_netcdf(scan, self.out / "figA_ukin_vs_xi.nc")
-        figs = _save_both(plot_scan, xis, scan["u_kin"].values, stem=self.out / "figA_ukin_vs_xi", xlabel=r"$\xi$",
-                          closed_form=closed, title="two-mode potential, Lx/Ly = 4 (gamma = eta0 = W0 = 1)")
-        i = int(np.argmax(scan["u_kin"].values))
-        return {"slope_small_xi": lo.exponent, "slope_large_xi": hi.exponent, "xi_at_max": float(xis[i]),
-                "u_kin_max": float(scan["u_kin"][i]), "figures": figs}
+        figs = _save_both(plot_scan, scan["xi"].values, scan["u_kin"].values, stem=self.out / "figA_ukin_vs_xi",
+                          xlabel=r"$\xi$", closed_form=scan["u_kin_closed_form"].values,
+                          title="Fig. A (right): u_kin vs xi, two-mode potential, Lx/Ly = 4 (gamma = eta0 = W0 = 1)")
+        return {**{k: v for k, v in scan.attrs.items() if k not in ("grainflow_version", "lengths", "shape")},
+                "figures": figs}
 
     def figK(self) -> dict:
         from ..knudsen_scan import run_scan

@@ -283,6 +283,39 @@ def scan_xi(W, lengths, xis: Sequence[float] | np.ndarray, *, gamma: float = 1.0
     )
 
 
+#: u_kin of the two-mode potential: xi^2 (xi -> 0) and xi^-2 (xi -> infinity), Eq. (ukinpart)
+TWO_MODE_LAWS = (2.0, -2.0)
+
+
+def two_mode_xi_scan(lengths, xis, *, gamma: float = 1.0, eta0: float = 1.0, W0: float = 1.0,
+                     shape=(16, 8)) -> xr.Dataset:
+    """Fig. A: u_kin of the two-mode potential versus xi from the spectral solver, with the
+    closed form (Eq. ukinpart), the maximum refined by a bounded scalar optimisation on the
+    solver (attrs xi_at_max, u_kin_max; the grid's own xi_at_max_grid) and the asymptotic
+    exponents as local end slopes against the known laws (`asymptotics.end_slopes`)."""
+    from ..asymptotics import end_slopes, refined_maximum
+
+    lx, ly = lengths_for("lengths", lengths)
+    W = sample_potential(two_mode_potential((lx, ly), W0), (lx, ly), shape)
+    scan = scan_xi(W, (lx, ly), xis, gamma=gamma, eta0=eta0)
+    xs = scan["xi"].values
+    closed = np.array([two_mode_ukin(lx, ly, x, gamma, eta0, W0) for x in xs])
+    scan["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
+    u = scan["u_kin"].values
+    i = int(np.argmax(u))
+
+    def ukin(xi):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", ResolutionWarning)
+            return solve(W, (lx, ly), xi=xi, gamma=gamma, eta0=eta0).attrs["u_kin"]
+
+    x_max, u_max = refined_maximum(ukin, xs, u)
+    scan.attrs.update(xi_at_max=x_max, u_kin_max=u_max, xi_at_max_grid=float(xs[i]), W0=float(W0),
+                      potential="two-mode")
+    scan.attrs.update({k: v for k, v in end_slopes(xs, u, known=TWO_MODE_LAWS).items() if v is not None})
+    return scan
+
+
 def scan_aspect_ratio(ratios: Sequence[float] | np.ndarray, *, ly: float = 30.0, xi: float, gamma: float = 1.0,
                       eta0: float = 1.0, W0: float = 1.0, points_per_length: float = 1.0,
                       progress: Callable | None = None) -> xr.Dataset:

@@ -669,31 +669,39 @@ SCAN_EXAMPLES: dict[str, Callable[..., PhoreticResult]] = {"janus": janus_veloci
                                                           "active": active_particle_velocity}
 
 
+#: the asymptotic laws of the examples, |V| ~ xi^a (xi -> 0) and xi^b (xi -> infinity):
+#: the generic xi^2 term vanishes for them (module docstring), leaving xi^3; xi^-2 far out
+KNOWN_LAWS = {"janus": (3.0, -2.0), "active": (3.0, -2.0)}
+
+
 def speed_scan(example: str, xi_over_R, *, progress: Callable[[], None] | None = None):
     """|V| versus xi/R for a named example, R = 1 (Fig. 2: "janus", Fig. E: "active"), as an
-    xarray Dataset with the scan's largest value, the local log-log slopes at both ends and,
-    when the scan spans two decades or more, power laws fitted over its first and last decade."""
+    xarray Dataset. Its attrs: the maximum refined by a bounded scalar optimisation on the
+    solver (xi_at_max, speed_max; the grid's own in xi_at_max_grid), and the asymptotic
+    exponents as the local slopes at the ends of the range with the known laws and whether
+    they have converged to them (`asymptotics.end_slopes`)."""
     import xarray as xr
 
-    from ..asymptotics import asymptotes, local_slopes
+    from ..asymptotics import end_slopes, refined_maximum
 
     if example not in SCAN_EXAMPLES:
         raise GrainflowInputError(f"example must be one of {', '.join(SCAN_EXAMPLES)}, got {example!r}")
     xis = np.asarray(xi_over_R, dtype=float)
     if xis.ndim != 1 or xis.size < 3 or not np.all(np.isfinite(xis)) or xis[0] <= 0 or np.any(np.diff(xis) <= 0):
         raise GrainflowInputError("xi_over_R must be at least 3 increasing positive finite values")
+    fn = SCAN_EXAMPLES[example]
     speeds = []
     for x in xis:
-        speeds.append(SCAN_EXAMPLES[example](x).speed)
+        speeds.append(fn(x).speed)
         if progress is not None:
             progress()
     speed = np.asarray(speeds)
     i = int(np.argmax(speed))
-    slopes = local_slopes(xis, speed)
-    attrs: dict = {"example": example, "xi_at_max": float(xis[i]), "speed_max": float(speed[i]),
-                   "local_slope_at_xi_min": float(slopes[0]), "local_slope_at_xi_max": float(slopes[-1])}
-    if math.log10(xis[-1] / xis[0]) >= 2:
-        lo, hi = asymptotes(xis, speed)
-        attrs.update(slope_small_xi=lo.exponent, slope_large_xi=hi.exponent)
+    x_max, s_max = refined_maximum(lambda x: fn(x).speed, xis, speed)
+    attrs: dict = {"example": example, "xi_at_max": x_max, "speed_max": s_max, "xi_at_max_grid": float(xis[i]),
+                   "local_slope_at_xi_min": None, "local_slope_at_xi_max": None}
+    ends = end_slopes(xis, speed, known=KNOWN_LAWS[example])
+    attrs.update(local_slope_at_xi_min=ends["slope_small_xi"], local_slope_at_xi_max=ends["slope_large_xi"])
+    attrs.update({k: v for k, v in ends.items() if v is not None})
     return xr.Dataset({"speed": ("xi", speed, {"long_name": "|V| (units of W0^2 gamma/eta with R = 1)"})},
                       coords={"xi": ("xi", xis, {"long_name": "xi/R"})}, attrs=attrs)
