@@ -58,7 +58,7 @@ def flow_panel(ax, x, y, ux, uy, u_kin: float | None = None, *, title: str = "",
     ax.set_xlabel("x / sigma" + (" (well centred)" if center_well else ""))
     ax.set_ylabel("y / sigma")
     if title:
-        ax.set_title(title, fontsize=9)
+        ax.set_title(_wrapped(title, 55), fontsize=9)
     if colorbar:
         ax.figure.colorbar(mesh, ax=ax, label=colorbar_label, shrink=0.8)
     return mesh
@@ -103,12 +103,12 @@ def plot_flow_and_density(flow, density, path, *, suptitle: str = "") -> Path:
     xs, ys, n_c, _ = _centred(np.asarray(x), np.asarray(y), np.asarray(n), np.asarray(n), True)
     mesh = axes[1].pcolormesh(xs, ys, np.log10(np.clip(n_c, 1e-6, None)).T, shading="nearest", cmap="magma")
     axes[1].set_aspect("equal")
-    axes[1].set_title(title, fontsize=9)
+    axes[1].set_title(_wrapped(title, 55), fontsize=9)
     axes[1].set_xlabel("x / sigma (well centred)")
     fig.colorbar(mesh, ax=axes[1], label=r"$\log_{10} n\sigma^2$", shrink=0.8)
     if suptitle:
         fig.suptitle(_wrapped(suptitle, 100), fontsize=10)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 1, 0.9 if suptitle else 1))  # room for the wrapped suptitle
     return _save(fig, path)
 
 
@@ -116,7 +116,7 @@ def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *,
               md_mode_err=None, noise_floor=None, note: str = "", hydro=None) -> Path:
     """The paper's Fig. 1: u_kin versus Lx/Ly (MD with error bars, theory in the same
     absolute units), and the MD flow beside the perturbative one for one aspect ratio."""
-    fig = plt.figure(figsize=(12, 8))
+    fig = plt.figure(figsize=(13, 8))
     grid = fig.add_gridspec(2, 2, height_ratios=(1.3, 1.0))
     ax = fig.add_subplot(grid[0, :])
     ax.errorbar(aspect, md, yerr=md_err, fmt="o", capsize=3, label="MD: u_kin of the flow (noise bias removed)")
@@ -132,10 +132,11 @@ def plot_fig1(aspect, md, md_err, theory_curve, md_panel, theory_panel, path, *,
         ax.axhspan(0, noise_floor, color="0.85", label="MD square box (no O(W^2) flow by symmetry)")
     ax.set_xlabel(r"$L_x/L_y$")
     ax.set_ylabel(r"$u_\mathrm{kin}\ /\ \sqrt{T_\mathrm{init}/m}$")
-    ax.legend(fontsize=8, loc="upper left")
+    ax.set_title("Fig. 1: u_kin versus the aspect ratio, MD against the theory in absolute units", fontsize=10)
+    # beside the axes and under them: nothing is drawn over the data
+    ax.legend(fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     if note:
-        ax.text(0.99, 0.02, note, transform=ax.transAxes, fontsize=7, va="bottom", ha="right",
-                bbox=dict(boxstyle="round", fc="white", ec="0.8"))
+        ax.text(1.01, 0.0, _wrapped(note, 45), transform=ax.transAxes, fontsize=7, va="bottom", ha="left")
     for k, panel in enumerate((md_panel, theory_panel)):
         x, y, ux, uy, u_kin, title = panel
         flow_panel(fig.add_subplot(grid[1, k]), x, y, ux, uy, u_kin, title=title)

@@ -3,6 +3,7 @@ writing its PNG/PDF and NetCDF and returning its entry of summary.json."""
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -157,7 +158,8 @@ class Reproduction:
                              "correlation_noise_corrected": est["correlation_noise_corrected"],
                              "mode_amplitude_ratio": (est["u_kin_mode"] / row.theory) if row.theory else None}
         out["figures"] = _save_both(plot_flow_pairs, pairs, stem=self.out / "figB_flows_md_vs_theory",
-                                    suptitle="MD (left, reflection-symmetrised ensemble mean) and perturbative theory (right)")
+                                    suptitle="Fig. B: MD (left, reflection-symmetrised ensemble mean) and the "
+                                             "perturbative theory Eq. (upart) (right)")
         return out
 
     def figC(self) -> dict:
@@ -181,9 +183,10 @@ class Reproduction:
                 f"rectangular mode {est['u_kin_mode']:.1e} +- {est['u_kin_mode_err']:.1e}")
         dens = (x, y, fields["n"].values, f"MD density (contrast {row.numbers['density_contrast']:.1f})")
         figs = _save_both(plot_flow_and_density, flow, dens, stem=self.out / "figC_flow_square_box",
-                          suptitle=f"square box Lx = Ly = 30, N = 25: no O(W^2) flow; correlation of the flow "
-                                   f"with its diagonal mirror image {diag:+.2f} ({diag_corrected:+.2f} without "
-                                   "the noise power)")
+                          suptitle=f"Fig. C: the square box Lx = Ly = 30, N = 25: no O(W^2) flow; correlation of the flow "
+                                   f"with its diagonal mirror image {diag:+.2f} ("
+                                   + (f"{diag_corrected:+.2f}" if math.isfinite(diag_corrected) else "undefined")
+                                   + " without the noise power)")
         return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
                 "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"],
                 "diagonal_mirror_correlation": diag, "diagonal_mirror_correlation_noise_corrected": diag_corrected,
@@ -298,5 +301,6 @@ class Reproduction:
                                 coords={"alpha": alphas}, attrs={"delta": DELTA, "density": 0.028}),
                      self.out / "kinetics_alpha_scan.nc")
         figs = _save_both(plot_kinetics_scan, alphas, table, stem=self.out / "kinetics_alpha_scan",
-                          title=f"Delta model, Delta = {DELTA}, n = 0.028")
+                          title=f"The kinetic theory of the simulated gas (no counterpart in the paper): Delta model, "
+                                f"Delta = {DELTA}, n = 0.028")
         return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}
