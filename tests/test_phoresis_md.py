@@ -12,7 +12,14 @@ from typer.testing import CliRunner
 from grainflow.cli import app
 from grainflow.errors import GrainflowInputError
 from grainflow.md import MDConfig, Simulation
-from grainflow.phoresis_md import PhoresisMeasurement, cell_potential, isotropic_potential, janus_potential, measure
+from grainflow.phoresis_md import (
+    PhoresisMeasurement,
+    cell_potential,
+    isotropic_potential,
+    janus_potential,
+    measure,
+    taper_to_zero,
+)
 from grainflow.phoresis_md import no_potential as zero_potential
 
 SMALL = dict(radius=3.0, box=14.0, alpha=0.85, delta=0.1643, density=0.1)
@@ -103,3 +110,20 @@ def test_null_tests_isotropic_potential_and_janus_off_axis(boundary):
     for k in (0, 1):
         assert within(jan.velocity[k], jan.velocity_err[k]), (jan.velocity, jan.velocity_err)
         assert within(jan.torque[2], jan.torque_err[2]) or math.isnan(jan.torque_err[2])
+
+
+def test_the_taper_makes_w_periodic_and_the_theory_sees_it_too():
+    """W is cut off smoothly before the box faces (a W that jumps across the periodic faces
+    is a second, spurious source), and the record says where."""
+    W = taper_to_zero(janus_potential(3.0, 1.0, 3.0), inner=4.5, outer=6.0)
+    r = np.array([3.0, 4.5, 5.25, 6.0, 7.0])
+    values = W(r, 0.0 * r, 0.0 * r)
+    raw = janus_potential(3.0, 1.0, 3.0)(r, 0.0 * r, 0.0 * r)
+    assert values[0] == raw[0] and values[1] == raw[1] and values[3] == 0.0 and values[4] == 0.0
+    assert values[2] == pytest.approx(0.5 * raw[2])
+    L = 14.0
+    cells = cell_potential(W, lengths=(L, L, L), centre=[L / 2] * 3, radius=3.0)
+    for axis in range(3):  # zero on every face: continuous across the periodic boundary
+        assert np.all(np.take(cells, 0, axis=axis) == 0.0) and np.all(np.take(cells, -1, axis=axis) == 0.0)
+    with pytest.raises(GrainflowInputError, match="taper"):
+        measure(janus_potential(), **SMALL, realisations=1, duration=10.0, taper=(2.0, 6.0))

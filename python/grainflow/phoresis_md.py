@@ -32,6 +32,14 @@ long, so nearly independent); the spread of the realisation means is reported be
 them. The gas-momentum relaxation time is N m / zeta_box; the default transient is
 5 N m / zeta (zeta < zeta_box, so this is an upper bound) plus 20 sound crossings.
 
+The potential is tapered to zero before the box faces, and the theory gets the same
+tapered W. A W that is not periodic (the Janus e^{-r/R} is still 0.13 W0 at r = 2R) jumps
+across the periodic faces: that step is a second source of W on the gas, sharp and far from
+the intruder, and the engine (rightly) hands its reaction to the intruder too. Measured
+without the taper, R = 6 in a 24^3 box, W0 = 3: V_md/V_theory = -1.33 +- 0.31, the step
+dominating. `taper_to_zero` makes W exactly zero on and beyond the sphere of radius
+L/2 - cell (smoothly, cos^2 over its outer half), which is periodic and continuous.
+
 Knudsen number at the intruder scale: the kinetic theory's mean free path over R.
 """
 
@@ -124,6 +132,8 @@ class PhoresisMeasurement:
     #: V_md / V_theory along the theory's velocity, and its error
     ratio: float | None
     ratio_err: float | None
+    #: W is cut off smoothly between these radii (the theory sees the same W)
+    taper: list
     gas_relaxation_bound: float
     #: measured time of one block (errors need blocks much longer than the relaxation)
     block_length: float
@@ -135,6 +145,19 @@ class PhoresisMeasurement:
         d = asdict(self)
         d.pop("fields")
         return json_safe(d)
+
+
+def taper_to_zero(W: Callable, *, inner: float, outer: float) -> Callable:
+    """W times a smooth (C^1) cut-off: 1 for r <= inner, cos^2 down to 0 at r = outer, 0 beyond."""
+    if not 0 < inner < outer:
+        raise GrainflowInputError(f"the taper needs 0 < inner < outer, got {inner:g}, {outer:g}")
+
+    def tapered(r, theta, phi):
+        r = np.asarray(r, dtype=float)
+        s = np.clip((r - inner) / (outer - inner), 0.0, 1.0)
+        cut = np.where(s >= 1.0, 0.0, np.cos(0.5 * np.pi * s) ** 2)  # exactly 0 from `outer` on
+        return np.asarray(W(r, theta, phi), dtype=float) * cut
+    return tapered
 
 
 def cell_potential(W: Callable, *, lengths, centre, radius: float, cell_size: float = 1.0) -> np.ndarray:
@@ -218,7 +241,7 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
             boundary: str = "no-slip", realisations: int = 4, duration: float = 1e4,
             equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
             cell_size: float = 1.0, blocks: int = 10, store=None, progress: bool = False,
-            description: str = "user W") -> PhoresisMeasurement:
+            description: str = "user W", taper: tuple[float, float] | None = None) -> PhoresisMeasurement:
     """MD of a held intruder of radius R sourcing W(r, theta, phi) at the centre of a cubic
     (`box` = L) or rectangular (`box` = (Lx, Ly, Lz)) periodic box of the Delta-model gas
     at number density `density` (over the free volume), against
@@ -226,7 +249,9 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     xi, gamma and eta. See the module docstring for what is measured.
 
     executor: any concurrent.futures Executor (Dask: `Client.get_executor()`); default the
-    local process pool (`workers`). `store`: a folder keeping finished realisations (resumable)."""
+    local process pool (`workers`). `store`: a folder keeping finished realisations (resumable).
+    `taper` = (inner, outer): where W is cut off (module docstring); default outer = L/2 -
+    cell_size and inner halfway between R and it. The theory is given the same tapered W."""
     R = positive("radius", radius)
     lengths = (float(box),) * 3 if np.ndim(box) == 0 else tuple(float(v) for v in box)
     if len(lengths) != 3:
@@ -241,6 +266,9 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     finite("alpha", alpha)
     if not isinstance(blocks, int | np.integer) or blocks < 2:
         raise GrainflowInputError(f"blocks must be an integer >= 2, got {blocks!r}")
+    if 2 * R + 1.0 >= min(lengths):
+        raise GrainflowInputError(f"an intruder of radius {R:g} does not fit the box {lengths} "
+                                  "(need 2 R + diameter < the smallest side)")
     rule, drag = BOUNDARIES[boundary]
     centre = [0.5 * v for v in lengths]
     free = math.prod(lengths) - 4.0 / 3.0 * math.pi * R**3
@@ -249,12 +277,22 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         raise GrainflowInputError(f"density {density:g} leaves {n_particles} particles in the free volume {free:.4g}")
     model = DeltaModel(alpha, delta, n_particles / free, dim=3)
     state = model.reference_state()
+    outer = 0.5 * min(lengths) - cell_size
+    inner, outer = taper if taper is not None else (0.5 * (R + outer), outer)
+    if not R < inner < outer <= 0.5 * min(lengths):
+        raise GrainflowInputError(f"the taper ({inner:g}, {outer:g}) must lie between the intruder (R = {R:g}) "
+                                  f"and the box faces ({0.5 * min(lengths):g})")
+    W = taper_to_zero(W, inner=inner, outer=outer)
     values = cell_potential(W, lengths=lengths, centre=centre, radius=R, cell_size=cell_size)
     config = MDConfig(n_particles=n_particles, lengths=lengths, alpha=alpha, delta=delta, potential=values,
                       cell_size=cell_size, block=duration / blocks,
                       obstacle={"centre": centre, "radius": R, "rule": rule})
     # theory first: a W it cannot handle fails before any MD is spent
-    theory = velocities(W, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0, boundary=boundary)
+    if np.any(values != 0):
+        v_th = np.asarray(velocities(W, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0,
+                                     boundary=boundary, r_max=outer).V, dtype=float)
+    else:  # no potential: no phoresis
+        v_th = np.zeros(3)
     zeta = drag * model.eta0 * R
     T = model.steady_temperature
     relax = n_particles * model.mass / zeta  # an upper bound of N m / zeta_box
@@ -286,7 +324,6 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     temps = np.array([float(ds.attrs["temperature"]) for ds in dsets])
     T_md, T_err = float(temps.mean()), (float(temps.std(ddof=1) / math.sqrt(len(temps))) if len(temps) > 1
                                          else float("nan"))
-    v_th = np.asarray(theory.V, dtype=float)
     norm = float(np.linalg.norm(v_th))
     ratio = ratio_err = None
     if norm > 0:
@@ -309,5 +346,5 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         torque=tq.tolist(), torque_err=tq_err.tolist(), velocity=V.tolist(), velocity_err=V_err.tolist(),
         velocity_err_realisations=V_err_real.tolist(), velocity_theory=v_th.tolist(),
         force_equivalent=(zeta * V).tolist(), ratio=ratio, ratio_err=ratio_err,
-        gas_relaxation_bound=relax, block_length=block_length,
+        taper=[inner, outer], gas_relaxation_bound=relax, block_length=block_length,
         events=int(sum(int(ds.attrs["events"]) for ds in dsets)), wall_seconds=wall, fields=fields)
