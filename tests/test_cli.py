@@ -179,6 +179,7 @@ def test_the_scans_behind_the_cli_are_library_functions():
     assert ds["T_st"].values[1] == DeltaModel(0.9, 0.1643, 0.028).steady_temperature
     scan = speed_scan("janus", np.geomspace(0.1, 10.0, 5))
     assert scan["speed"].values[2] == pytest.approx(janus_velocity(1.0).speed, rel=1e-12)
-    assert scan.attrs["xi_at_max"] == 1.0 and "slope_small_xi" in scan.attrs  # two decades: fitted
+    assert scan.attrs["xi_at_max_grid"] == 1.0 and 0.84 < scan.attrs["xi_at_max"] < 0.86  # refined on the solver
+    assert "slope_small_xi_fit" in scan.attrs  # two decades: fitted too
     with pytest.raises(GrainflowInputError, match="example"):
         speed_scan("nope", [1, 2, 3])
