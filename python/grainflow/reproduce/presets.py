@@ -65,12 +65,12 @@ class PhoresisPreset:
 PHORESIS_PRESETS = {
     # seconds: the pipeline only (the numbers are noise)
     "smoke": PhoresisPreset(2.0, 1.0, 3.0, 14.0, 1, 400.0, ((0.1, "no-slip"),), "pipeline check: 1 x 400", blocks=2),
-    # one point near the theory's maximum (xi/R = 0.91 at n = 0.2, R = 6): ~10 min on 2 cores, V to
-    # ~30 %. W0 = 4 T: resolving V at W0 = T within minutes here is impossible (the error falls as
+    # one point near the theory's maximum (xi/R = 0.91 at n = 0.2, R = 6): ~13 min on 2 cores
+    # (2.5e9 events at 3.1 M/s), V to ~30 % of the theory's (measured: 4.8e-4 at 4 x 5e4). W0 = 4 T: resolving V at W0 = T within minutes here is impossible (the error falls as
     # (duration)^-1/2 and V as W0^2: W0 = 1 needs ~250 times the MD), so this point is in the
     # nonlinear range of W; the paper preset measures at W0 = 1.
-    "quick": PhoresisPreset(4.0, 1.0, 6.0, 24.0, 4, 5e4, ((0.2, "no-slip"),),
-                            "one point: n = 0.2 (xi/R = 0.91), W0 = 4, no-slip, 4 x 5e4"),
+    "quick": PhoresisPreset(4.0, 1.0, 6.0, 24.0, 4, 7e4, ((0.2, "no-slip"),),
+                            "one point: n = 0.2 (xi/R = 0.91), W0 = 4, no-slip, 4 x 7e4"),
     # for a Dask cluster (~2e12 events): xi/R from 0.5 to 3 for both surfaces at W0 = 1
     "paper": PhoresisPreset(1.0, 1.0, 6.0, 24.0, 64, 4e5,
                             tuple((n, b) for b in ("no-slip", "slip") for n in (0.36, 0.2, 0.113, 0.06)),
