@@ -257,7 +257,7 @@ def _fig2md(s: dict) -> Entry:
                     Number(f"MD / theory ({tag})", f"fig2md/{i}/ratio", f"fig2md/{i}/ratio_err"),
                     Number(f"force on the held intruder, z (0 expected) ({tag})", f"fig2md/{i}/force/2",
                            f"fig2md/{i}/force_err/2")]
-        if r.get("ratio") is not None and r.get("ratio_err"):
+        if r.get("ratio") is not None and r.get("ratio_err") and r["ratio_err"] <= 0.5:  # else too noisy
             statuses.append(abs(r["ratio"] - 1) <= 2 * r["ratio_err"])
     status = "open" if not statuses else ("agrees" if all(statuses) else "disagrees")
     first = records[0]
@@ -268,8 +268,10 @@ def _fig2md(s: dict) -> Entry:
                  f"realisations x {first['duration']:g}; the theory's curve in absolute units. Preset "
                  f"{s.get('preset', '?')}; {sum(r['events'] for r in records):.3g} events.",
                  numbers, "The paper's Fig. 2 rests on theory alone: no simulation has tested it.",
-                 "MD / theory along the axis: " + ", ".join(f"{_fmt(r['ratio'])} +- {_fmt(r['ratio_err'])}"
-                                                            for r in records) + ".", status)
+                 "MD / theory along the axis (1 = agreement): "
+                 + ", ".join(f"{_fmt(r['ratio'])} +- {_fmt(r['ratio_err'])}"
+                             + (" (too noisy to tell)" if not r.get("ratio_err") or r["ratio_err"] > 0.5 else "")
+                             for r in records) + ".", status)
 
 
 ENTRIES: dict[str, Callable[[dict], Entry]] = {
