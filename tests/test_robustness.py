@@ -144,8 +144,11 @@ def _signal_and_wait(proc: subprocess.Popen, signum: int, timeout: float, failur
 def test_ctrl_c_stops_a_long_md_run(tmp_path):
     toml = tmp_path / "run.toml"
     toml.write_text("n_particles = 2000\nlengths = [400.0, 200.0]\nw0 = 1.0\n")
+    # as from a terminal: a shell without job control starts background jobs (a CI run in
+    # the background, say) with SIGINT ignored, and Python then never installs its handler
     proc = subprocess.Popen([GRAINFLOW, "md", "run", str(toml), "--duration", "1e9", "--equilibrate", "0",
-                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+                             "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     time.sleep(4)
     _signal_and_wait(proc, signal.SIGINT, 15, "md run ignored SIGINT")
     assert proc.returncode != 0
