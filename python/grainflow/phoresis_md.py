@@ -50,6 +50,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from typing import Any
 
 import numpy as np
@@ -59,8 +60,9 @@ from . import __version__
 from .errors import GrainflowInputError, GrainflowWarning
 from .io import json_safe
 from .kinetics import DeltaModel
-from .md import MDConfig, run_ensemble
+from .md import MDConfig, dataset_config, run_ensemble
 from .md.relaxation import rounded_up
+from .theory.phoresis import janus_potential as theory_janus_potential
 from .theory.phoresis import velocities
 from .validation import finite, positive
 
@@ -69,17 +71,15 @@ BOUNDARIES = {"no-slip": ("bounce_back", 6 * math.pi), "slip": ("specular", 4 * 
 
 
 def janus_potential(w0: float = 1.0, p: float = 1.0, radius: float = 1.0) -> Callable:
-    """W = W0 e^{-r/R}(1 + p cos theta), Eq. (partW)."""
-    def W(r, theta, phi):
-        return w0 * np.exp(-np.asarray(r) / radius) * (1.0 + p * np.cos(theta))
-    return W
+    """W = W0 e^{-r/R}(1 + p cos theta), Eq. (partW): `theory.phoresis.janus_potential` with
+    its parameters bound (picklable, for worker processes)."""
+    return partial(theory_janus_potential, radius=radius, W0=w0, p=p)
 
 
 def isotropic_potential(w0: float = 1.0, radius: float = 1.0) -> Callable:
-    """W = W0 e^{-r/R}: no preferred direction, so no phoretic velocity (a null test)."""
-    def W(r, theta, phi):
-        return w0 * np.exp(-np.asarray(r) / radius) + 0.0 * np.asarray(theta)
-    return W
+    """W = W0 e^{-r/R}, the Janus profile without its dipole: no preferred direction, so
+    no phoretic velocity (a null test)."""
+    return janus_potential(w0, 0.0, radius)
 
 
 def no_potential() -> Callable:
@@ -209,7 +209,7 @@ def _polar_fields(datasets: list[xr.Dataset], centre, radius: float, half_box: f
     p = [np.sum([ds[f"p{a}_integral"].values for ds in datasets], axis=0) for a in ("x", "y", "z")]
     kin = np.sum([ds["kinetic_integral"].values for ds in datasets], axis=0)
     time_total = sum(float(ds.attrs["measured_time"]) for ds in datasets)
-    h3 = float(first.attrs.get("config_cell_size", 1.0)) ** 3
+    h3 = float(dataset_config(first)["cell_size"]) ** 3
     r_edges = np.linspace(radius, half_box, n_r + 1)
     t_edges = np.linspace(0.0, math.pi, n_theta + 1)
     ir = np.digitize(r, r_edges) - 1

@@ -52,7 +52,7 @@ def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64)
 
 
 def scan_w0(lengths, model, amplitudes, *, shape, tol: float = 1e-10, progress=None) -> xr.Dataset:
-    """u_kin of the two-mode potential W0 (cos 2pi x/Lx + cos 4pi y/Ly)-type field (Eq. Wpart)
+    """u_kin of the two-mode potential W = -W0 [cos(2 pi x/Lx) + cos(2 pi y/Ly)] (Eq. Wpart)
     versus W0, nonlinear (steady_state) beside the perturbative closed form (Eq. ukinpart).
 
     A continuation along the scan: each W0 starts from the last converged steady state, so

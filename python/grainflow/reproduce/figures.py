@@ -289,18 +289,13 @@ class Reproduction:
         return records
 
     def kinetics(self) -> dict:
+        from ..kinetics import alpha_scan
         from ..plotting import plot_kinetics_scan
-        alphas = np.linspace(0.5, 0.99, 25)
         keys = ("T_st", "a2", "xi", "gamma")
-        table: dict[str, list[float]] = {k: [] for k in keys}
-        for a in alphas:
-            m = DeltaModel(float(a), DELTA, 0.028)
-            for k, v in zip(keys, (m.steady_temperature, m.a2, m.xi, m.gamma), strict=False):
-                table[k].append(v)
-        write_netcdf(xr.Dataset({k: ("alpha", np.asarray(v)) for k, v in table.items()},
-                                coords={"alpha": alphas}, attrs={"delta": DELTA, "density": 0.028}),
-                     self.out / "kinetics_alpha_scan.nc")
-        figs = _save_both(plot_kinetics_scan, alphas, table, stem=self.out / "kinetics_alpha_scan",
+        scan = alpha_scan(np.linspace(0.5, 0.99, 25), DELTA, 0.028)[list(keys)]
+        write_netcdf(scan, self.out / "kinetics_alpha_scan.nc")
+        figs = _save_both(plot_kinetics_scan, scan["alpha"].values, {k: scan[k].values.tolist() for k in keys},
+                          stem=self.out / "kinetics_alpha_scan",
                           title=f"The kinetic theory of the simulated gas (no counterpart in the paper): Delta model, "
                                 f"Delta = {DELTA}, n = 0.028")
         return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}

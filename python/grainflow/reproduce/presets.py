@@ -66,7 +66,7 @@ PHORESIS_PRESETS = {
     # seconds: the pipeline only (the numbers are noise)
     "smoke": PhoresisPreset(2.0, 1.0, 3.0, 14.0, 1, 400.0, ((0.1, "no-slip"),), "pipeline check: 1 x 400", blocks=2),
     # one point near the theory's maximum (xi/R = 0.91 at n = 0.2, R = 6): ~13 min on 2 cores
-    # (2.5e9 events at 3.1 M/s), V to ~30 % of the theory's (measured: 4.8e-4 at 4 x 5e4).
+    # (2.5e9 events), V to ~30 % of the theory's (measured: 4.8e-4 at 4 x 5e4).
     # W0 = 4 T: resolving V at W0 = T within minutes here is impossible (the error falls as
     # (duration)^-1/2 and V as W0^2: W0 = 1 needs ~250 times the MD), so this point is in the
     # nonlinear range of W; the paper preset measures at W0 = 1.
