@@ -143,6 +143,22 @@ def test_a_checkpoint_of_the_2d_only_engine_still_loads_and_continues_as_recorde
     assert measured["v4"] == expected["v4"]
 
 
+def test_a_format_5_checkpoint_with_stored_block_sums_continues_to_the_same_block_statistics():
+    """Format 5 stored the per-cell sums of block means; format 6 derives them from the
+    totals (all blocks have one length). The format-5 file (an obstacle, an open block)
+    continued by the current engine gives the events and the block statistics that the
+    format-5 engine itself gave (recorded next to the file)."""
+    expected = json.loads((DATA / "md_checkpoint_format5.json").read_text())
+    sim = Simulation.load(DATA / "md_checkpoint_format5.ckpt")
+    for _ in range(100):
+        sim.run(0.6, progress=False)
+    assert sim.counts() == expected["counts"]
+    m = sim.measured()
+    assert m["blocks"] == expected["blocks"] and m["time"] == pytest.approx(expected["time"], rel=1e-14)
+    for key in ("block_sum_count", "block_sq_count", "block_sum_kinetic", "count"):
+        np.testing.assert_allclose(m[key], expected[key], rtol=1e-11, atol=1e-13, err_msg=key)
+
+
 def test_a_header_and_state_of_different_dimensions_are_refused(tmp_path):
     two = Simulation(MDConfig(n_particles=10, lengths=(16.0, 8.0)), seed=1)
     three = Simulation(small_3d(), seed=1)

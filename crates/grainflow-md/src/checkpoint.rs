@@ -4,10 +4,11 @@
 //! (D), the cell side, the parameters, the potential's cell values, then per particle
 //! the positions axis by axis, the velocities axis by axis, the local clocks, the
 //! accumulation clocks, cells, trajectory counters, cell lists, scheduled events, the
-//! scalars, counters, per-cell totals, block sums and the RNG, then the obstacle (a
-//! presence word; if present its centre, radius, surface rule and the impulses it has
-//! received). Format 4 is the same without the obstacle section; format 3 (written by
-//! the 2D-only engine) also lacks the dimension word. Both are still read.
+//! scalars, counters, per-cell totals, block squares and open-block integrals and the RNG,
+//! then the obstacle (a presence word; if present its centre, radius, surface rule and
+//! the impulses it has received). Format 5 also stores the block sums (now derived from
+//! the totals: read and dropped); format 4 is 5 without the obstacle section; format 3
+//! (written by the 2D-only engine) also lacks the dimension word. All three are read.
 
 use crate::collision::CollisionRule;
 use crate::error::SetupError;
@@ -22,9 +23,10 @@ fn corrupt(what: &str) -> SetupError {
 }
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 5;
-/// Formats `from_bytes` reads: 3 (2D only, no dimension word), 4 (no obstacle) and the current one.
-pub const READABLE_CHECKPOINT_FORMATS: [u64; 3] = [3, 4, CHECKPOINT_FORMAT];
+pub const CHECKPOINT_FORMAT: u64 = 6;
+/// Formats `from_bytes` reads: 3 (2D only, no dimension word), 4 (no obstacle), 5 (stored
+/// block sums) and the current one.
+pub const READABLE_CHECKPOINT_FORMATS: [u64; 4] = [3, 4, 5, CHECKPOINT_FORMAT];
 /// Face codes of format 3 started here (the 2D engine had four faces).
 const FORMAT3_FACE_BASE: u32 = u32::MAX - 3;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
@@ -173,7 +175,6 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             w.f64s(self.acc.quantity(q).iter().copied());
         }
         for q in 0..quantities {
-            w.f64s(self.acc.block_sum[q].iter().copied());
             w.f64s(self.acc.block_sq[q].iter().copied());
             w.f64s(self.block_acc.iter().skip(q).step_by(quantities).copied());
         }
@@ -342,12 +343,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             }
         }
         for q in 0..quantities {
-            sim.acc.block_sum[q] = r.f64s()?;
+            // formats up to 5 stored the block sums, which are now derived from the totals
+            let stored_sums = if format <= 5 { r.f64s()?.len() } else { cells };
             sim.acc.block_sq[q] = r.f64s()?;
             let column = r.f64s()?;
-            if column.len() != cells
-                || sim.acc.block_sum[q].len() != cells
-                || sim.acc.block_sq[q].len() != cells
+            if column.len() != cells || stored_sums != cells || sim.acc.block_sq[q].len() != cells
             {
                 return Err(corrupt("block arrays of inconsistent lengths"));
             }
@@ -511,6 +511,31 @@ mod checkpoint_tests {
         // and it is written back in the current format, which restores to the same state
         let again: Simulation = Simulation::from_bytes(&sim.to_bytes()).unwrap();
         assert_eq!(again.to_bytes(), sim.to_bytes());
+    }
+
+    #[test]
+    fn a_format_5_checkpoint_continues_with_its_block_sums_derived_from_the_totals() {
+        // format 5 stored the block sums; the file (30 disks, an obstacle, 17 closed
+        // blocks of 5 and an open one) and the numbers below are from that engine
+        let file = include_bytes!("../../../tests/data/md_checkpoint_format5.ckpt");
+        let body = &file[file.iter().position(|&b| b == b'\n').unwrap() + 1..];
+        let mut sim: Simulation = Simulation::from_bytes(body).unwrap();
+        assert!(sim.obstacle().is_some());
+        for _ in 0..100 {
+            sim.run(0.6, |_| false);
+        }
+        let c = sim.counts();
+        assert_eq!(
+            (c.collisions, c.crossings, c.reflections, c.stale),
+            (1861, 4470, 743, 363)
+        );
+        let m = sim.measured();
+        assert_eq!(m.blocks, 17);
+        let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
+        // the sum of the block means of the count is N per block exactly
+        assert!(close(m.block_sum[0].iter().sum(), 510.0));
+        assert!(close(m.block_sq[0].iter().sum(), 192.88560432331838));
+        assert!(close(m.count.iter().sum(), 2625.0000000000646));
     }
 
     #[test]

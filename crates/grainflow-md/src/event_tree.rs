@@ -37,6 +37,18 @@ fn pick(take: bool, a: Key, b: Key) -> Key {
     }
 }
 
+/// A cache hint for the line holding `p` (nothing where the target has no such hint).
+#[inline(always)]
+pub(crate) fn prefetch<T>(p: *const T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch never faults, whatever the address
+    unsafe {
+        std::arch::x86_64::_mm_prefetch(p.cast::<i8>(), std::arch::x86_64::_MM_HINT_T0);
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = p;
+}
+
 #[inline(always)]
 fn time_of(k: Key) -> f64 {
     f64::from_bits(k.bits)
@@ -63,7 +75,7 @@ pub(crate) struct EventTree {
 impl EventTree {
     pub(crate) fn new(n: usize) -> Self {
         let size = n.max(1).next_power_of_two();
-        let mut node = vec![key(f64::INFINITY, 0); 2 * size];
+        let mut node = crate::memory::filled(2 * size, key(f64::INFINITY, 0));
         for i in 0..size {
             node[size + i] = key(f64::INFINITY, i);
         }
@@ -99,6 +111,24 @@ impl EventTree {
                 k >>= 1;
                 *node.add(k) = cur;
             }
+        }
+    }
+
+    /// Ask the cache for the siblings on particle i's path below the top of the tree (a
+    /// large tree's lower levels are cold): an event reads them only at its end, when
+    /// the new time is set, and by then the loads have been under way for the whole event
+    /// instead of one after another. A hint only: no effect on the results.
+    #[inline(always)]
+    pub(crate) fn prefetch_path(&self, i: usize) {
+        // the top 2^12 nodes (64 KiB) stay cached by themselves
+        const COLD: u32 = 12;
+        if self.levels <= COLD {
+            return;
+        }
+        let mut k = self.size + i;
+        for _ in 0..self.levels - COLD {
+            prefetch(self.node.as_ptr().wrapping_add(k ^ 1));
+            k >>= 1;
         }
     }
 

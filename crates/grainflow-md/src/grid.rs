@@ -293,6 +293,8 @@ impl<const D: usize> CellPotential<D> {
         if let Some((index, &value)) = values.iter().enumerate().find(|(_, v)| !v.is_finite()) {
             return Err(GridError::NonFinite { index, value });
         }
+        // the crossing reads it at random cells every event: on huge pages (memory.rs)
+        let values = crate::memory::copied(&values);
         Ok(CellPotential { grid, values })
     }
 

@@ -14,6 +14,7 @@ pub mod error;
 pub(crate) mod event_tree;
 pub mod grid;
 pub mod measure;
+pub(crate) mod memory;
 pub mod obstacle;
 pub mod rng;
 pub mod sim;

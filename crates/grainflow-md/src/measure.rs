@@ -23,7 +23,11 @@ pub struct Accumulators<const D: usize> {
     /// time integral of the summed velocity along each axis
     pub momentum: [Vec<f64>; D],
     pub kinetic: Vec<f64>,
-    /// sums over completed blocks of the block means, and of their squares (D + 2 quantities)
+    /// number of completed blocks, and per quantity (D + 2) the sums over them of the
+    /// block means and of their squares. Blocks all have the configured length, so the
+    /// sum of the means is the completed-block total over the block length: the running
+    /// engine stores only the squares (a third less memory per cell) and `block_sum` is
+    /// filled in by `Simulation::measured` (it is empty in the engine's own state).
     pub blocks: u64,
     pub block_sum: Vec<Vec<f64>>,
     pub block_sq: Vec<Vec<f64>>,
@@ -36,6 +40,7 @@ impl<const D: usize> Accumulators<D> {
     /// Number of per-cell quantities: count, D momenta, kinetic energy.
     pub const QUANTITIES: usize = D + 2;
 
+    /// The engine's running state: zero totals and squares, no stored block sums.
     pub(crate) fn new(cells: usize) -> Self {
         let z = || vec![0.0; cells];
         Accumulators {
@@ -44,11 +49,26 @@ impl<const D: usize> Accumulators<D> {
             momentum: std::array::from_fn(|_| z()),
             kinetic: z(),
             blocks: 0,
-            block_sum: (0..Self::QUANTITIES).map(|_| z()).collect(),
+            block_sum: (0..Self::QUANTITIES).map(|_| Vec::new()).collect(),
             block_sq: (0..Self::QUANTITIES).map(|_| z()).collect(),
             v2: 0.0,
             v4: 0.0,
         }
+    }
+
+    /// The block sums from the completed-block totals (call before adding the open block):
+    /// sum_b I_b / tau = total / tau, with tau the common block length (time / blocks).
+    pub(crate) fn derive_block_sums(&mut self) {
+        let tau = self.time / self.blocks as f64;
+        self.block_sum = (0..Self::QUANTITIES)
+            .map(|q| {
+                if self.blocks == 0 {
+                    vec![0.0; self.quantity(q).len()]
+                } else {
+                    self.quantity(q).iter().map(|v| v / tau).collect()
+                }
+            })
+            .collect();
     }
 
     /// The per-cell total of quantity q (numbering as above).
@@ -118,7 +138,7 @@ struct Line([f64; 8]);
 impl CacheAligned {
     pub(crate) fn zeros(len: usize) -> Self {
         CacheAligned {
-            lines: vec![Line([0.0; 8]); len.div_ceil(8)],
+            lines: crate::memory::filled(len.div_ceil(8), Line([0.0; 8])),
             len,
         }
     }

@@ -33,6 +33,7 @@ use crate::collision::{CollisionRule, DeltaRule};
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face};
+use crate::memory;
 use crate::measure::{add_segment, dot, Accumulators, CacheAligned, Counts};
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 use crate::rng::Rng;
@@ -176,7 +177,8 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let cells = grid.n_cells();
         Simulation {
             n,
-            particles: vec![
+            particles: memory::filled(
+                n,
                 Particle {
                     r: [0.0; D],
                     v: [0.0; D],
@@ -184,20 +186,19 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                     acc_t: 0.0,
                     cell: 0,
                     next: NONE,
-                };
-                n
-            ],
-            book: vec![
+                },
+            ),
+            book: memory::filled(
+                n,
                 Book {
                     cidx: [0; D],
                     prev: NONE,
                     partner: u32::MAX,
                     traj: 0,
                     partner_traj: 0,
-                };
-                n
-            ],
-            head: vec![NONE; cells],
+                },
+            ),
+            head: memory::filled(cells, NONE),
             events: EventTree::new(n),
             geo: Geometry::of(&grid),
             neighbour_offsets: neighbour_offsets(&grid),
@@ -776,7 +777,6 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 for (q, v) in open.iter_mut().enumerate() {
                     self.acc.quantity_mut(q)[c] += *v;
                     let mean = *v / span;
-                    self.acc.block_sum[q][c] += mean;
                     self.acc.block_sq[q][c] += mean * mean;
                     *v = 0.0;
                 }
@@ -878,6 +878,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 break;
             }
             self.now = top_time.max(self.now);
+            self.events.prefetch_path(i);
             let j = self.book[i].partner;
             if j >= FACE_BASE {
                 if j == OBSTACLE {
@@ -923,30 +924,41 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// particle's pending segment (read-only, so reading does not perturb the run).
     pub fn measured(&self) -> Accumulators<D> {
         let mut acc = self.acc.clone();
-        let mut open = self.block_acc.to_vec();
-        if self.measuring {
-            for i in 0..self.n {
-                let dt = self.now - self.particles[i].acc_t;
-                if dt > 0.0 {
-                    let (a2, a4) = add_segment(
-                        &mut open,
-                        self.particles[i].cell as usize,
-                        &self.particles[i].v,
-                        dt,
-                        self.params.mass,
-                    );
-                    acc.v2 += a2;
-                    acc.v4 += a4;
-                }
-            }
-            let q_count = Accumulators::<D>::QUANTITIES;
-            for (c, o) in open.chunks_exact(q_count).enumerate() {
-                for (q, v) in o.iter().enumerate() {
-                    acc.quantity_mut(q)[c] += v;
-                }
-            }
-            acc.time += self.now - self.block_start;
+        acc.derive_block_sums();
+        if !self.measuring {
+            return acc;
         }
+        // The open block plus the pending segments, per cell, then onto the totals. The
+        // open block is not copied (a large box's is gigabytes): the cells with pending
+        // segments are few (at most N), so they are gathered, sorted by cell (and within a
+        // cell by particle, the order of the sums), and added cell by cell.
+        let q_count = Accumulators::<D>::QUANTITIES;
+        let mut pending: Vec<(u32, u32)> = Vec::new();
+        for i in 0..self.n {
+            let p = &self.particles[i];
+            let dt = self.now - p.acc_t;
+            if dt > 0.0 {
+                let v2 = dot(&p.v, &p.v);
+                acc.v2 += dt * v2; // as add_segment returns them
+                acc.v4 += dt * v2 * v2;
+                pending.push((p.cell, i as u32));
+            }
+        }
+        pending.sort_unstable();
+        let mut next = pending.iter().peekable();
+        let mut open = [0.0; 8];
+        for (c, block) in self.block_acc.chunks_exact(q_count).enumerate() {
+            let open = &mut open[..q_count];
+            open.copy_from_slice(block);
+            while let Some(&(_, i)) = next.next_if(|&&(cell, _)| cell as usize == c) {
+                let p = &self.particles[i as usize];
+                add_segment(open, 0, &p.v, self.now - p.acc_t, self.params.mass);
+            }
+            for (q, v) in open.iter().enumerate() {
+                acc.quantity_mut(q)[c] += v;
+            }
+        }
+        acc.time += self.now - self.block_start;
         acc
     }
 
@@ -1469,6 +1481,42 @@ mod tests {
         let mut d = setup(0.85, 0.1643, 2.0, 300, 5);
         d.run(500.0, |_| false);
         assert!(!d.collapsed());
+    }
+
+    /// The block sums `measured` derives (total / block length) are the sums of the block
+    /// means taken block by block, and the block squares their squares.
+    #[test]
+    fn derived_block_sums_are_the_sums_of_the_block_means() {
+        let mut sim = setup(0.9, 0.1, 1.0, 60, 4); // blocks of 50
+        sim.run(20.0, |_| false);
+        sim.start_measuring();
+        let cells = sim.grid().n_cells();
+        let q_count = Accumulators::<2>::QUANTITIES;
+        let mut previous = vec![vec![0.0; cells]; q_count];
+        let mut sums = vec![vec![0.0; cells]; q_count];
+        let mut squares = vec![vec![0.0; cells]; q_count];
+        for _ in 0..6 {
+            sim.run(50.0, |_| false);
+            let m = sim.measured();
+            for q in 0..q_count {
+                for c in 0..cells {
+                    let mean = (m.quantity(q)[c] - previous[q][c]) / 50.0;
+                    sums[q][c] += mean;
+                    squares[q][c] += mean * mean;
+                    previous[q][c] = m.quantity(q)[c];
+                }
+            }
+        }
+        let m = sim.measured();
+        assert_eq!(m.blocks, 6);
+        for q in 0..q_count {
+            for c in 0..cells {
+                let scale = 1e-10 * (1.0 + sums[q][c].abs());
+                assert!((m.block_sum[q][c] - sums[q][c]).abs() < scale, "sum q {q} cell {c}");
+                let scale = 1e-10 * (1.0 + squares[q][c].abs());
+                assert!((m.block_sq[q][c] - squares[q][c]).abs() < scale, "sq q {q} cell {c}");
+            }
+        }
     }
 
     #[test]

@@ -181,7 +181,9 @@ fn measured_dict<'py, const D: usize>(
     py: Python<'py>,
     sim: &Simulation<D>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let a = sim.measured();
+    // the arrays are moved into numpy, not copied: a large box's measurements are
+    // gigabytes, and reading them must not hold them twice
+    let mut a = sim.measured();
     let d = PyDict::new(py);
     d.set_item("time", a.time)?;
     d.set_item("blocks", a.blocks)?;
@@ -193,14 +195,14 @@ fn measured_dict<'py, const D: usize>(
         .chain(std::iter::once("kinetic"))
         .collect();
     for (q, name) in names.iter().enumerate() {
-        d.set_item(*name, a.quantity(q).to_vec().into_pyarray(py))?;
+        d.set_item(*name, std::mem::take(a.quantity_mut(q)).into_pyarray(py))?;
         d.set_item(
             format!("block_sum_{name}"),
-            a.block_sum[q].clone().into_pyarray(py),
+            std::mem::take(&mut a.block_sum[q]).into_pyarray(py),
         )?;
         d.set_item(
             format!("block_sq_{name}"),
-            a.block_sq[q].clone().into_pyarray(py),
+            std::mem::take(&mut a.block_sq[q]).into_pyarray(py),
         )?;
     }
     Ok(d)
