@@ -15,7 +15,11 @@ fn params() -> Params {
         delta: 0.1643,
         mass: 1.0,
         diameter: 1.0,
-        block: 1000.0,
+        // BLOCK=... shortens the blocks (a memory measurement wants one closed)
+        block: std::env::var("BLOCK")
+            .ok()
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(1000.0),
     }
 }
 
@@ -33,6 +37,14 @@ fn time_it<const D: usize, R: CollisionRule>(mut sim: Simulation<D, R>, target: 
     }
     let secs = start.elapsed().as_secs_f64();
     let c = sim.counts();
+    let m = sim.memory();
+    println!(
+        "memory: {:.1} B per cell ({} cells), {:.1} B per particle, {:.3} GB in all",
+        m.cell_bytes as f64 / m.cells as f64,
+        m.cells,
+        m.particle_bytes as f64 / m.particles as f64,
+        m.total() as f64 / 1e9
+    );
     println!(
         "D = {D}, N = {n}: {events} events in {secs:.2} s = {:.2} M events/s, {:.1} ns/event \
          (collisions {}, crossings {}, reflections {}, stale {})",

@@ -175,7 +175,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             w.f64s(self.acc.quantity(q).iter().copied());
         }
         for q in 0..quantities {
-            w.f64s(self.acc.block_sq[q].iter().copied());
+            w.f64s(self.acc.block_m2[q].iter().map(|&v| v as f64));
             w.f64s(self.block_acc.iter().skip(q).step_by(quantities).copied());
         }
         for v in self.rng.s {
@@ -343,14 +343,23 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             }
         }
         for q in 0..quantities {
-            // formats up to 5 stored the block sums, which are now derived from the totals
-            let stored_sums = if format <= 5 { r.f64s()?.len() } else { cells };
-            sim.acc.block_sq[q] = r.f64s()?;
+            // formats up to 5 stored the sums of the block means and of their squares,
+            // format 6 their spread (f32 values, written as f64)
+            let spread = if format <= 5 {
+                let sums = r.f64s()?;
+                let squares = r.f64s()?;
+                if sums.len() != cells || squares.len() != cells {
+                    return Err(corrupt("block arrays of inconsistent lengths"));
+                }
+                Accumulators::<D>::spread_from_sums(sim.acc.blocks, &sums, &squares)
+            } else {
+                r.f64s()?.into_iter().map(|v| v as f32).collect()
+            };
             let column = r.f64s()?;
-            if column.len() != cells || stored_sums != cells || sim.acc.block_sq[q].len() != cells
-            {
+            if column.len() != cells || spread.len() != cells {
                 return Err(corrupt("block arrays of inconsistent lengths"));
             }
+            sim.acc.block_m2[q] = spread;
             for (c, v) in column.into_iter().enumerate() {
                 sim.block_acc[c * quantities + q] = v;
             }
@@ -534,7 +543,9 @@ mod checkpoint_tests {
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
         // the sum of the block means of the count is N per block exactly
         assert!(close(m.block_sum[0].iter().sum(), 510.0));
-        assert!(close(m.block_sq[0].iter().sum(), 192.88560432331838));
+        // the squares come back through the f32 spread: to ~1e-7 of the spread
+        let squares: f64 = m.block_sq[0].iter().sum();
+        assert!((squares - 192.88560432331838).abs() < 1e-6 * 192.9, "{squares}");
         assert!(close(m.count.iter().sum(), 2625.0000000000646));
     }
 

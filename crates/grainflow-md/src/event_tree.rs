@@ -132,6 +132,11 @@ impl EventTree {
         }
     }
 
+    /// Heap bytes held.
+    pub(crate) fn bytes(&self) -> usize {
+        self.node.capacity() * std::mem::size_of::<Key>()
+    }
+
     #[inline(always)]
     pub(crate) fn time(&self, i: usize) -> f64 {
         time_of(self.node[self.size + i])

@@ -24,13 +24,20 @@ pub struct Accumulators<const D: usize> {
     pub momentum: [Vec<f64>; D],
     pub kinetic: Vec<f64>,
     /// number of completed blocks, and per quantity (D + 2) the sums over them of the
-    /// block means and of their squares. Blocks all have the configured length, so the
-    /// sum of the means is the completed-block total over the block length: the running
-    /// engine stores only the squares (a third less memory per cell) and `block_sum` is
-    /// filled in by `Simulation::measured` (it is empty in the engine's own state).
+    /// block means and of their squares (what the error bars are computed from). Both are
+    /// filled in by `Simulation::measured`; the running engine keeps neither (they are
+    /// empty in its own state) but `block_m2`, from which they follow with the totals.
     pub blocks: u64,
     pub block_sum: Vec<Vec<f64>>,
     pub block_sq: Vec<Vec<f64>>,
+    /// The engine's state: per quantity, the sum over completed blocks of the squared
+    /// deviations of the block means from their running mean (Welford's M2), in f32.
+    /// Why this and not sums of means and squares in f64: the blocks all have one length,
+    /// so the sum of the means is the total over that length, and the spread of the means
+    /// is well conditioned (no cancellation), so single precision gives the error bars
+    /// to ~1e-6 of themselves: 92 instead of 140 bytes per 2D cell (a box of 1e6 disks
+    /// fits in 4 GB). Empty in what `measured` returns.
+    pub(crate) block_m2: Vec<Vec<f32>>,
     /// global velocity moments: time integrals of sum_i |v_i|^2 and |v_i|^4
     pub v2: f64,
     pub v4: f64,
@@ -40,7 +47,7 @@ impl<const D: usize> Accumulators<D> {
     /// Number of per-cell quantities: count, D momenta, kinetic energy.
     pub const QUANTITIES: usize = D + 2;
 
-    /// The engine's running state: zero totals and squares, no stored block sums.
+    /// The engine's running state: zero totals and spreads, no block sums or squares.
     pub(crate) fn new(cells: usize) -> Self {
         let z = || vec![0.0; cells];
         Accumulators {
@@ -50,25 +57,83 @@ impl<const D: usize> Accumulators<D> {
             kinetic: z(),
             blocks: 0,
             block_sum: (0..Self::QUANTITIES).map(|_| Vec::new()).collect(),
-            block_sq: (0..Self::QUANTITIES).map(|_| z()).collect(),
+            block_sq: (0..Self::QUANTITIES).map(|_| Vec::new()).collect(),
+            block_m2: (0..Self::QUANTITIES).map(|_| vec![0.0f32; cells]).collect(),
             v2: 0.0,
             v4: 0.0,
         }
     }
 
-    /// The block sums from the completed-block totals (call before adding the open block):
-    /// sum_b I_b / tau = total / tau, with tau the common block length (time / blocks).
+    /// Add a closed block (per cell, the D + 2 integrals `open`, interleaved) of length
+    /// `span`: onto the totals, and its means onto the spread (Welford: M2 += (m - mean
+    /// before) (m - mean after), the running means being total / time).
+    pub(crate) fn close_block(&mut self, open: &[f64], span: f64) {
+        let q_count = Self::QUANTITIES;
+        let before = if self.time > 0.0 { 1.0 / self.time } else { 0.0 };
+        let after = 1.0 / (self.time + span);
+        for q in 0..q_count {
+            let (total, m2) = match q {
+                0 => (&mut self.count, &mut self.block_m2[0]),
+                q if q <= D => (&mut self.momentum[q - 1], &mut self.block_m2[q]),
+                _ => (&mut self.kinetic, &mut self.block_m2[q]),
+            };
+            for ((t, s), v) in total.iter_mut().zip(m2.iter_mut()).zip(open.iter().skip(q).step_by(q_count)) {
+                let mean = v / span;
+                let old = *t * before;
+                *t += v;
+                *s += ((mean - old) * (mean - *t * after)) as f32;
+            }
+        }
+        self.time += span;
+        self.blocks += 1;
+    }
+
+    /// The block sums and squares from the completed-block totals and spreads (call
+    /// before adding the open block): with tau = time / blocks the common block length,
+    /// sum_b m_b = total / tau and sum_b m_b^2 = M2 + blocks (total / time)^2; the
+    /// spreads are then dropped.
     pub(crate) fn derive_block_sums(&mut self) {
-        let tau = self.time / self.blocks as f64;
-        self.block_sum = (0..Self::QUANTITIES)
-            .map(|q| {
+        let b = self.blocks as f64;
+        let (tau, time) = (self.time / b, self.time);
+        let m2 = std::mem::take(&mut self.block_m2);
+        let (sums, squares): (Vec<Vec<f64>>, Vec<Vec<f64>>) = m2
+            .iter()
+            .enumerate()
+            .map(|(q, spread)| {
+                let total = self.quantity(q);
                 if self.blocks == 0 {
-                    vec![0.0; self.quantity(q).len()]
-                } else {
-                    self.quantity(q).iter().map(|v| v / tau).collect()
+                    return (vec![0.0; total.len()], vec![0.0; total.len()]);
                 }
+                let sums = total.iter().map(|v| v / tau).collect();
+                let squares = total
+                    .iter()
+                    .zip(spread)
+                    .map(|(v, &s)| s as f64 + b * (v / time) * (v / time))
+                    .collect();
+                (sums, squares)
             })
-            .collect();
+            .unzip();
+        self.block_sum = sums;
+        self.block_sq = squares;
+    }
+
+    /// The spread M2 from stored sums of block means and of their squares (checkpoint
+    /// formats up to 5): M2 = sum m^2 - (sum m)^2 / blocks.
+    pub(crate) fn spread_from_sums(blocks: u64, sums: &[f64], squares: &[f64]) -> Vec<f32> {
+        let b = blocks.max(1) as f64;
+        sums.iter()
+            .zip(squares)
+            .map(|(s, q)| (q - s * s / b).max(0.0) as f32)
+            .collect()
+    }
+
+    /// Heap bytes held by the per-cell arrays.
+    pub fn bytes(&self) -> usize {
+        let f64s: usize = (0..Self::QUANTITIES)
+            .map(|q| self.quantity(q).len() + self.block_sum[q].capacity() + self.block_sq[q].capacity())
+            .sum();
+        let f32s: usize = self.block_m2.iter().map(Vec::capacity).sum();
+        f64s * std::mem::size_of::<f64>() + f32s * std::mem::size_of::<f32>()
     }
 
     /// The per-cell total of quantity q (numbering as above).
@@ -141,6 +206,13 @@ impl CacheAligned {
             lines: crate::memory::filled(len.div_ceil(8), Line([0.0; 8])),
             len,
         }
+    }
+}
+
+impl CacheAligned {
+    /// Heap bytes held.
+    pub(crate) fn bytes(&self) -> usize {
+        self.lines.capacity() * std::mem::size_of::<Line>()
     }
 }
 

@@ -164,6 +164,24 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     pub(crate) obstacle: Option<HeldObstacle<D>>,
 }
 
+/// Heap bytes of a simulation's state: the per-cell arrays (list heads, potential, open
+/// block, totals, block squares) and the per-particle ones (hot record, bookkeeping,
+/// event tree).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MemoryUse {
+    pub cells: usize,
+    pub particles: usize,
+    pub cell_bytes: usize,
+    pub particle_bytes: usize,
+}
+
+impl MemoryUse {
+    /// All of it.
+    pub fn total(&self) -> usize {
+        self.cell_bytes + self.particle_bytes
+    }
+}
+
 /// Events per particle per unit time above which `run` stops and reports an inelastic
 /// collapse: a driven gas at T ~ T_init makes a few to a few tens (collisions plus cell
 /// crossings), and a collapsing cluster makes infinitely many in a finite time.
@@ -771,18 +789,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             self.accumulate(i, now); // measurements only: the dynamics is not touched
         }
         let span = now - self.block_start;
-        let q_count = Accumulators::<D>::QUANTITIES;
         if span > 0.0 {
-            for (c, open) in self.block_acc.chunks_exact_mut(q_count).enumerate() {
-                for (q, v) in open.iter_mut().enumerate() {
-                    self.acc.quantity_mut(q)[c] += *v;
-                    let mean = *v / span;
-                    self.acc.block_sq[q][c] += mean * mean;
-                    *v = 0.0;
-                }
-            }
-            self.acc.time += span;
-            self.acc.blocks += 1;
+            self.acc.close_block(&self.block_acc, span);
+            self.block_acc.iter_mut().for_each(|v| *v = 0.0);
         }
         self.block_start = now;
     }
@@ -803,6 +812,25 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             self.acc.time + (self.now - self.block_start)
         } else {
             self.acc.time
+        }
+    }
+
+    /// The heap memory of the state, by what it scales with (the checkpointed state; the
+    /// copies `measured` returns are the caller's).
+    pub fn memory(&self) -> MemoryUse {
+        let cells = self.head.len();
+        let per_cell = self.head.capacity() * std::mem::size_of::<u32>()
+            + self.potential.values().len() * std::mem::size_of::<f64>()
+            + self.block_acc.bytes()
+            + self.acc.bytes();
+        let per_particle = self.particles.capacity() * std::mem::size_of::<Particle<D>>()
+            + self.book.capacity() * std::mem::size_of::<Book<D>>()
+            + self.events.bytes();
+        MemoryUse {
+            cells,
+            particles: self.n,
+            cell_bytes: per_cell,
+            particle_bytes: per_particle,
         }
     }
 
@@ -1509,14 +1537,21 @@ mod tests {
         }
         let m = sim.measured();
         assert_eq!(m.blocks, 6);
+        // the sums exactly (to rounding); the spread sum m^2 - (sum m)^2 / B, what the
+        // error bars are made of, to the f32 precision it is kept in
+        let b = 6.0;
+        let mut worst: f64 = 0.0;
         for q in 0..q_count {
             for c in 0..cells {
                 let scale = 1e-10 * (1.0 + sums[q][c].abs());
                 assert!((m.block_sum[q][c] - sums[q][c]).abs() < scale, "sum q {q} cell {c}");
-                let scale = 1e-10 * (1.0 + squares[q][c].abs());
-                assert!((m.block_sq[q][c] - squares[q][c]).abs() < scale, "sq q {q} cell {c}");
+                let spread = squares[q][c] - sums[q][c] * sums[q][c] / b;
+                let got = m.block_sq[q][c] - m.block_sum[q][c] * m.block_sum[q][c] / b;
+                let error = (got - spread).abs() / (spread.abs() + 1e-12 * squares[q][c].abs() + 1e-300);
+                worst = worst.max(error);
             }
         }
+        assert!(worst < 1e-5, "spread off by {worst:e} of itself");
     }
 
     #[test]
