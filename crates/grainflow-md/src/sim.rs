@@ -445,6 +445,65 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
     }
 
+    /// The list heads of the 3^D cells around particle i's cell, in the order of
+    /// `for_each_neighbour_cell`, into `heads`, and the bit mask of the non-empty ones.
+    /// Away from the box faces along the last (contiguous) axis, the three cells
+    /// y - 1, y, y + 1 of each column of the block are adjacent in memory: one 16-byte
+    /// load and one compare give their heads and occupancy (x86_64; elsewhere, and at
+    /// the faces, one cell at a time).
+    #[inline(always)]
+    pub(crate) fn gather_heads(&self, i: usize, heads: &mut [u32; 28]) -> u32 {
+        let index = self.book[i].cidx;
+        let y = index[D - 1] as usize;
+        let head = &self.head[..];
+        #[cfg(target_arch = "x86_64")]
+        if y >= 1 && y + 3 <= self.geo.shape[D - 1] {
+            use std::arch::x86_64::*;
+            let table = &self.neighbour_offsets;
+            let first = &table[0][index[0] as usize];
+            let mut occupied = 0u32;
+            let mut slot = 0;
+            // SAFETY: each column base is a flat cell index with last coordinate 0, so
+            // base + y - 1 .. base + y + 2 are the cells (column, y - 1 ..= y + 2) with
+            // y + 2 < shape[D - 1]: inside the column, below head.len(). The store writes
+            // heads[slot .. slot + 4] with slot <= 3 (2D: 6, 3D: 24) + 3 < 28. SSE2 is
+            // part of x86_64.
+            unsafe {
+                let none = _mm_set1_epi32(-1);
+                let mut column = |base: usize, heads: &mut [u32; 28]| {
+                    debug_assert!(base + y + 2 < head.len() && slot + 4 <= heads.len());
+                    let v = _mm_loadu_si128(head.as_ptr().add(base + y - 1).cast());
+                    _mm_storeu_si128(heads.as_mut_ptr().add(slot).cast(), v);
+                    let empty = _mm_movemask_ps(_mm_castsi128_ps(_mm_cmpeq_epi32(v, none)));
+                    occupied |= ((!empty as u32) & 7) << slot;
+                    slot += 3;
+                };
+                for &a in first {
+                    if D == 2 {
+                        column(a as usize, heads);
+                    } else {
+                        for &b in &table[1][index[1] as usize] {
+                            column((a + b) as usize, heads);
+                        }
+                    }
+                }
+            }
+            return occupied;
+        }
+        let mut occupied = 0u32;
+        let mut len = 0;
+        self.for_each_neighbour_cell(i, |c| {
+            debug_assert!(c < head.len());
+            // SAFETY: c is a sum of `neighbour_offsets` entries, one per axis, each below
+            // shape[k] * strides[k]: a flat cell index, below n_cells = head.len()
+            let first = unsafe { *head.get_unchecked(c) };
+            heads[len] = first;
+            occupied |= ((first != NONE) as u32) << len;
+            len += 1;
+        });
+        occupied
+    }
+
     pub(crate) fn neighbours(&self, i: usize) -> Vec<usize> {
         let mut out = Vec::new();
         self.for_each_neighbour_cell(i, |c| {
@@ -531,20 +590,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         // gather the 3^D list heads and a bit mask of the occupied ones without branching,
         // then visit only those (in block order). The own cell counts only if it holds
         // another particle.
-        let head = &self.head[..];
-        let mut heads = [NONE; 27];
-        let mut occupied = 0u32;
-        let mut len = 0;
-        self.for_each_neighbour_cell(i, |c| {
-            debug_assert!(c < head.len());
-            // SAFETY: c is a sum of `neighbour_offsets` entries, one per axis, each below
-            // shape[k] * strides[k]: a flat cell index, below n_cells = head.len()
-            let first = unsafe { *head.get_unchecked(c) };
-            heads[len] = first;
-            occupied |= ((first != NONE) as u32) << len;
-            len += 1;
-        });
-        let centre = len / 2;
+        let mut heads = [NONE; 28];
+        let mut occupied = self.gather_heads(i, &mut heads);
+        let centre = if D == 2 { 4 } else { 13 };
         let alone = heads[centre] == i as u32 && particles[i].next == NONE;
         occupied &= !((alone as u32) << centre);
         while occupied != 0 {
