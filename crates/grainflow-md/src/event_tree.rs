@@ -49,43 +49,44 @@ pub(crate) fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
-#[inline(always)]
-fn time_of(k: Key) -> f64 {
-    f64::from_bits(k.bits)
-}
-
-#[inline(always)]
-fn id_of(k: Key) -> usize {
-    k.id as usize
-}
-
 /// Complete binary tournament tree: leaf `size + i` holds particle i's next event;
 /// each inner node holds a copy of the earlier of its children. Carrying the time in
 /// the node (not only the index) makes an update a chain of compares whose sibling
 /// loads are independent of each other, instead of dependent index-then-time loads.
+/// Times and winners are two arrays (not one array of 16-byte keys) so that a node's
+/// address is an index scaled by the load itself: no shifts in the update loop.
 /// The inner nodes are a function of the leaves (ties go to the lower index), so a
 /// tree rebuilt from a checkpoint's leaves is the tree that was saved.
 #[derive(Debug, Clone)]
 pub(crate) struct EventTree {
     size: usize,
     levels: u32,
-    node: Vec<Key>,
+    /// per node, the bits of the winning time
+    bits: Vec<u64>,
+    /// per node, the winning particle
+    ids: Vec<u32>,
 }
 
 impl EventTree {
     pub(crate) fn new(n: usize) -> Self {
         let size = n.max(1).next_power_of_two();
-        let mut node = crate::memory::filled(2 * size, key(f64::INFINITY, 0));
+        let never = key(f64::INFINITY, 0);
+        let mut bits = crate::memory::filled(2 * size, never.bits);
+        let mut ids = crate::memory::filled(2 * size, 0u32);
         for i in 0..size {
-            node[size + i] = key(f64::INFINITY, i);
+            ids[size + i] = i as u32;
         }
         for k in (1..size).rev() {
-            node[k] = earlier(node[2 * k], node[2 * k + 1]);
+            let a = Key { bits: bits[2 * k], id: ids[2 * k] };
+            let b = Key { bits: bits[2 * k + 1], id: ids[2 * k + 1] };
+            let e = earlier(a, b);
+            (bits[k], ids[k]) = (e.bits, e.id);
         }
         EventTree {
             size,
             levels: size.trailing_zeros(),
-            node,
+            bits,
+            ids,
         }
     }
 
@@ -95,21 +96,26 @@ impl EventTree {
         assert!(i < self.size, "particle {i} outside the event tree");
         let mut k = self.size + i;
         let mut cur = key(time, i);
-        let node = self.node.as_mut_ptr();
-        // SAFETY: node has 2 size entries and k starts below 2 size; each of the `levels`
-        // steps reads the sibling k ^ 1 (< 2 size) and then halves k (>= 1), so every
-        // index stays in bounds. Unchecked access removes two bounds checks per level
-        // from the hottest loop of the engine.
+        let (bits, ids) = (self.bits.as_mut_ptr(), self.ids.as_mut_ptr());
+        // SAFETY: both arrays have 2 size entries and k starts below 2 size; each of the
+        // `levels` steps reads the sibling k ^ 1 (< 2 size) and then halves k (>= 1), so
+        // every index stays in bounds. Unchecked access removes four bounds checks per
+        // level from the hottest loop of the engine.
         // Ties go to the lower index, and every index of a left subtree is below every
         // index of its right sibling: so the sibling wins a tie exactly when it is the left
         // child (k odd), and `earlier`'s index comparison reduces to adding k & 1.
         unsafe {
-            *node.add(k) = cur;
+            *bits.add(k) = cur.bits;
+            *ids.add(k) = cur.id;
             for _ in 0..self.levels {
-                let sibling = *node.add(k ^ 1);
-                cur = pick(sibling.bits < cur.bits + (k & 1) as u64, cur, sibling);
+                let s = k ^ 1;
+                let sibling = *bits.add(s);
+                let take = sibling < cur.bits + (k & 1) as u64;
+                cur.bits = std::hint::select_unpredictable(take, sibling, cur.bits);
+                cur.id = std::hint::select_unpredictable(take, *ids.add(s), cur.id);
                 k >>= 1;
-                *node.add(k) = cur;
+                *bits.add(k) = cur.bits;
+                *ids.add(k) = cur.id;
             }
         }
     }
@@ -127,33 +133,34 @@ impl EventTree {
         }
         let mut k = self.size + i;
         for _ in 0..self.levels - COLD {
-            prefetch(self.node.as_ptr().wrapping_add(k ^ 1));
+            prefetch(self.bits.as_ptr().wrapping_add(k ^ 1));
+            prefetch(self.ids.as_ptr().wrapping_add(k ^ 1));
             k >>= 1;
         }
     }
 
     /// Heap bytes held.
     pub(crate) fn bytes(&self) -> usize {
-        self.node.capacity() * std::mem::size_of::<Key>()
+        self.bits.capacity() * std::mem::size_of::<u64>()
+            + self.ids.capacity() * std::mem::size_of::<u32>()
     }
 
     #[inline(always)]
     pub(crate) fn time(&self, i: usize) -> f64 {
-        time_of(self.node[self.size + i])
+        f64::from_bits(self.bits[self.size + i])
     }
 
     /// The earliest event: (particle, time).
     #[inline(always)]
     pub(crate) fn top(&self) -> (usize, f64) {
-        let e = self.node[1];
-        (id_of(e), time_of(e))
+        (self.ids[1] as usize, f64::from_bits(self.bits[1]))
     }
 
     /// Shift every time by -dt: the order, hence the tree, is unchanged (every
     /// inner node is a copy of a leaf, so it shifts to the same value).
     pub(crate) fn shift(&mut self, dt: f64) {
-        for e in self.node.iter_mut() {
-            *e = key(time_of(*e) - dt, id_of(*e));
+        for b in self.bits.iter_mut() {
+            *b = key(f64::from_bits(*b) - dt, 0).bits;
         }
     }
 
@@ -195,6 +202,6 @@ mod tests {
         for (i, time) in a.leaf_times(37).into_iter().enumerate() {
             b.set(i, time);
         }
-        assert_eq!(a.node, b.node);
+        assert_eq!((a.bits, a.ids), (b.bits, b.ids));
     }
 }
