@@ -88,9 +88,11 @@ impl<const D: usize> Geometry<D> {
 
 /// The hot record of one particle: position and velocity at its local clock `t`, the
 /// clock of its accumulated measurements, its cell and the next member of that cell's
-/// list: what predicting a collision with it reads and what its own crossing updates,
-/// in one record (one or two cache lines instead of one per array).
+/// list and the potential there: what predicting a collision with it reads and what its
+/// own crossing updates, in one record. Aligned to a cache line: in 2D it is exactly one
+/// (64 bytes; unaligned, three records in four straddle two), in 3D two.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(64))]
 pub(crate) struct Particle<const D: usize> {
     pub(crate) r: [f64; D],
     pub(crate) v: [f64; D],
@@ -102,14 +104,18 @@ pub(crate) struct Particle<const D: usize> {
     pub(crate) cell: u32,
     /// next member of its cell's list (NONE at the end)
     pub(crate) next: u32,
+    /// the potential of its cell (a crossing then reads only the new cell's: one
+    /// random load fewer in a large box)
+    pub(crate) w: f64,
 }
 
 /// The bookkeeping of one particle that only its own events read: cell coordinates
 /// (kept with `cell`: no divisions in the hot loop), the previous list member, the
 /// trajectory counter, and the scheduled event (collision partner, or a face code at
 /// or above FACE_BASE, with the partner's trajectory counter when it was predicted; the
-/// time is in the event tree).
+/// time is in the event tree). Aligned so that a record never straddles two cache lines.
 #[derive(Debug, Clone, Copy, PartialEq)]
+#[repr(align(32))]
 pub(crate) struct Book<const D: usize> {
     pub(crate) cidx: [u32; D],
     pub(crate) prev: u32,
@@ -204,6 +210,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                     acc_t: 0.0,
                     cell: 0,
                     next: NONE,
+                    w: 0.0,
                 },
             ),
             book: memory::filled(
@@ -534,6 +541,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
         self.head[c] = i as u32;
         self.particles[i].cell = c as u32;
+        self.particles[i].w = self.potential.values()[c];
         self.book[i].cidx = index;
     }
 
@@ -755,7 +763,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let here = self.particles[i].cell as usize;
         let next = here - c * g.strides[k] + nc * g.strides[k];
         let vn = self.particles[i].v[k];
-        let du = self.potential.values()[next] - self.potential.values()[here];
+        let du = self.potential.values()[next] - self.particles[i].w;
         match barrier_crossing(vn, du, self.params.mass) {
             Crossing::Crossed { normal_velocity } => {
                 // onto the face, wrapped into the box (the new cell index is set explicitly)
@@ -1049,7 +1057,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let pe: f64 = self
             .particles
             .iter()
-            .map(|p| self.potential.values()[p.cell as usize])
+            .map(|p| p.w)
             .sum();
         (ke, pe)
     }
