@@ -249,6 +249,7 @@ def test_newton_checkpoint_resumes_to_the_identical_state(tmp_path):
         steady_state(W, BOX, MODEL, n0=0.028, shape=(16, 8), checkpoint=ckpt, method="march")
 
 
+@pytest.mark.slow  # two minutes: the default suite stays under ten
 def test_continuation_in_the_amplitude_rescues_a_strong_potential():
     # W0 = 2.6: the hill holds n_max/n_min = 7.7e5 and the direct Newton from the
     # barometric start stalls; ramping W in (0.5 W, then W) converges

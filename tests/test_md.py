@@ -114,6 +114,21 @@ def test_fields_are_exact_time_integrals():
     assert float(ds.n[0, 0]) > 3 * float(ds.n[20, 10])
 
 
+def test_measured_totals_are_the_measured_arrays_summed():
+    """The engine's cell sums (what velocity_moments and gas_momentum_integral read
+    instead of gigabytes of per-cell arrays for a large box) equal the arrays' sums."""
+    sim = Simulation(config(), seed=5)
+    sim.start_measuring()
+    sim.run(123.0, progress=False)  # an open block
+    m, t = sim.measured(), sim.measured_totals()
+    assert t["time"] == m["time"] and t["blocks"] == m["blocks"]
+    assert t["v2"] == pytest.approx(m["v2"], rel=1e-14) and t["v4"] == pytest.approx(m["v4"], rel=1e-14)
+    for key in ("count", "px", "py", "kinetic"):
+        assert t[key] == pytest.approx(float(np.sum(m[key])), rel=1e-12, abs=1e-9)
+    assert t["count"] == pytest.approx(60 * 123.0, rel=1e-12)
+    np.testing.assert_allclose(sim.gas_momentum_integral(), [np.sum(m["px"]), np.sum(m["py"])], rtol=1e-12, atol=1e-9)
+
+
 def henderson_beta_mu_ex(n, sigma=1.0):
     """Excess chemical potential (units of T) of hard disks from Henderson's equation
     of state Z = (1 + phi^2/8)/(1 - phi)^2: beta mu_ex = int_0^n (Z - 1)/n' dn' + Z - 1."""

@@ -26,7 +26,7 @@ pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridEr
 pub use measure::{Accumulators, Counts};
 pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use rng::Rng;
-pub use sim::{MemoryUse, Params, Simulation, COLLAPSE_RATE};
+pub use sim::{MeasuredTotals, MemoryUse, Params, Simulation, COLLAPSE_RATE};
 
 /// Version of the engine (the Cargo package version).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -170,6 +170,17 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     pub(crate) obstacle: Option<HeldObstacle<D>>,
 }
 
+/// The measurements summed over all cells (`Simulation::measured_totals`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredTotals {
+    pub time: f64,
+    pub blocks: u64,
+    pub v2: f64,
+    pub v4: f64,
+    /// per quantity (count, momenta, kinetic energy): the time integral summed over cells
+    pub sums: Vec<f64>,
+}
+
 /// Heap bytes of a simulation's state: the per-cell arrays (list heads, potential, open
 /// block, totals, block squares) and the per-particle ones (hot record, bookkeeping,
 /// event tree).
@@ -1046,6 +1057,43 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         acc
     }
 
+    /// The measurements up to now summed over the cells (count, momenta, kinetic energy,
+    /// numbered as in `Accumulators`) with the time, blocks and velocity moments: what
+    /// `measured` gives, summed, to rounding, without building the per-cell arrays
+    /// (which are gigabytes for a large box).
+    pub fn measured_totals(&self) -> MeasuredTotals {
+        let q_count = Accumulators::<D>::QUANTITIES;
+        let mut sums: Vec<f64> = (0..q_count).map(|q| self.acc.quantity(q).iter().sum()).collect();
+        let (mut time, mut v2, mut v4) = (self.acc.time, self.acc.v2, self.acc.v4);
+        if self.measuring {
+            for cell in self.block_acc.chunks_exact(q_count) {
+                for (s, v) in sums.iter_mut().zip(cell) {
+                    *s += v;
+                }
+            }
+            let mut open = [0.0; 8];
+            for p in &self.particles[..self.n] {
+                let dt = self.now - p.acc_t;
+                if dt > 0.0 {
+                    let (a2, a4) = add_segment(&mut open[..q_count], 0, &p.v, dt, self.params.mass);
+                    v2 += a2;
+                    v4 += a4;
+                }
+            }
+            for (s, v) in sums.iter_mut().zip(&open) {
+                *s += v;
+            }
+            time += self.now - self.block_start;
+        }
+        MeasuredTotals {
+            time,
+            blocks: self.acc.blocks,
+            v2,
+            v4,
+            sums,
+        }
+    }
+
     /// Kinetic and potential energy of the current state.
     pub fn energies(&self) -> (f64, f64) {
         let m = self.params.mass;
@@ -1565,6 +1613,23 @@ mod tests {
         let mut d = setup(0.85, 0.1643, 2.0, 300, 5);
         d.run(500.0, |_| false);
         assert!(!d.collapsed());
+    }
+
+    #[test]
+    fn measured_totals_are_the_sums_of_the_measured_arrays() {
+        let mut sim = setup(0.9, 0.1, 1.0, 60, 8);
+        sim.start_measuring();
+        sim.run(123.4, |_| false); // two closed blocks of 50 and an open one
+        let (m, t) = (sim.measured(), sim.measured_totals());
+        assert_eq!((t.blocks, t.time), (m.blocks, m.time));
+        assert!((t.v2 - m.v2).abs() <= 1e-14 * m.v2 && (t.v4 - m.v4).abs() <= 1e-14 * m.v4);
+        for q in 0..Accumulators::<2>::QUANTITIES {
+            let total: f64 = m.quantity(q).iter().sum();
+            let scale = m.quantity(q).iter().map(|v| v.abs()).sum::<f64>();
+            assert!((t.sums[q] - total).abs() <= 1e-12 * scale, "quantity {q}");
+        }
+        // the count integral is N times the measured time
+        assert!((t.sums[0] - 60.0 * t.time).abs() < 1e-9 * t.sums[0]);
     }
 
     /// The block sums `measured` derives (total / block length) are the sums of the block

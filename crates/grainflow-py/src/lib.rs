@@ -512,6 +512,23 @@ impl MdEngine {
     fn measured<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         on!(&self.engine, |s| measured_dict(py, s))
     }
+
+    /// The measurements summed over the cells: time, blocks, v2, v4 and per quantity
+    /// (count, px, py[, pz], kinetic) the summed integral, without per-cell arrays.
+    fn measured_totals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let (t, dim) = on!(&self.engine, |s| (s.measured_totals(), s.potential().grid().shape().len()));
+        let d = PyDict::new(py);
+        d.set_item("time", t.time)?;
+        d.set_item("blocks", t.blocks)?;
+        d.set_item("v2", t.v2)?;
+        d.set_item("v4", t.v4)?;
+        let names = ["count", "px", "py", "pz"];
+        for (q, value) in t.sums.iter().enumerate() {
+            let name = if q == 0 { "count" } else if q <= dim { names[q] } else { "kinetic" };
+            d.set_item(name, *value)?;
+        }
+        Ok(d)
+    }
 }
 
 #[pymodule]

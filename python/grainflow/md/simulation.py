@@ -400,8 +400,8 @@ class Simulation:
     def gas_momentum_integral(self) -> np.ndarray:
         """The measured time integral of the particles' summed velocity, one component per
         axis (exact: the sum over cells of the per-cell momentum integrals, per unit mass)."""
-        m = self._engine.measured()
-        return np.array([float(np.sum(m[f"p{a}"])) for a in self.config.grid.axes])
+        m = self._engine.measured_totals()  # summed in the engine: no per-cell arrays
+        return np.array([float(m[f"p{a}"]) for a in self.config.grid.axes])
 
     def has_overlap(self) -> bool:
         """True if any two particles overlap (a broken state; checked by the tests)."""
@@ -427,10 +427,15 @@ class Simulation:
         """The engine's raw exact time integrals up to now (flat per-cell arrays and scalars)."""
         return dict(self._engine.measured())
 
+    def measured_totals(self) -> dict:
+        """The exact time integrals summed over the cells (count, p<axis>, kinetic) with
+        time, blocks, v2 and v4: `measured()` summed, without its per-cell arrays."""
+        return dict(self._engine.measured_totals())
+
     def velocity_moments(self) -> dict:
         """Time-averaged temperature T = m <v^2>/D and kurtosis
         a2 = D <v^4>/((D + 2) <v^2>^2) - 1 (first Sonine coefficient)."""
-        m = self._engine.measured()
+        m = self._engine.measured_totals()  # scalars only: cheap for any box
         if m["time"] <= 0:
             raise GrainflowInputError("nothing measured yet: call start_measuring() and run()")
         n, D = self.config.n_particles, self.dim
