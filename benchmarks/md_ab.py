@@ -42,7 +42,7 @@ def main() -> None:
     ap.add_argument("after")
     ap.add_argument("--quick", action="store_true", help="a third of the pairs, no N = 1e6")
     a = ap.parse_args()
-    print(f"| workload | before ns/event | after ns/event | speed-up (median of pairs) | pairs | same events |")
+    print("| workload | before ns/event | after ns/event | speed-up (median of pairs) | pairs | same events |")
     print("| --- | --- | --- | --- | --- | --- |")
     for label, args, events, pairs in WORKLOADS:
         if a.quick:

@@ -129,6 +129,21 @@ def test_measured_totals_are_the_measured_arrays_summed():
     np.testing.assert_allclose(sim.gas_momentum_integral(), [np.sum(m["px"]), np.sum(m["py"])], rtol=1e-12, atol=1e-9)
 
 
+def test_memory_is_92_bytes_per_2d_cell_and_one_line_per_disk_record():
+    """The state's size by what it scales with (issue 14: a box of 1e6 disks in 4 GB)."""
+    cfg = config()
+    mem = Simulation(cfg, seed=1).memory()
+    cells = int(np.prod(cfg.grid.shape))
+    assert mem["cells"] == cells and mem["particles"] == 60
+    assert mem["cell_bytes"] == 92 * cells
+    # record 64 + bookkeeping 32 + event tree (2 x 64 leaves of 12 bytes for 60 disks)
+    assert mem["particle_bytes"] == 60 * (64 + 32) + 2 * 64 * 12
+    assert mem["total_bytes"] == mem["cell_bytes"] + mem["particle_bytes"]
+    # extrapolated to 1e6 disks at the paper's density: within 4 GB
+    per_disk = 64 + 32 + 2 * 12 * 2**20 / 1e6
+    assert 1e6 * (per_disk + 92 * 3600 / 100) < 4e9
+
+
 def henderson_beta_mu_ex(n, sigma=1.0):
     """Excess chemical potential (units of T) of hard disks from Henderson's equation
     of state Z = (1 + phi^2/8)/(1 - phi)^2: beta mu_ex = int_0^n (Z - 1)/n' dn' + Z - 1."""

@@ -545,7 +545,10 @@ mod checkpoint_tests {
         assert!(close(m.block_sum[0].iter().sum(), 510.0));
         // the squares come back through the f32 spread: to ~1e-7 of the spread
         let squares: f64 = m.block_sq[0].iter().sum();
-        assert!((squares - 192.88560432331838).abs() < 1e-6 * 192.9, "{squares}");
+        assert!(
+            (squares - 192.88560432331838).abs() < 1e-6 * 192.9,
+            "{squares}"
+        );
         assert!(close(m.count.iter().sum(), 2625.0000000000646));
     }
 

@@ -77,8 +77,14 @@ impl EventTree {
             ids[size + i] = i as u32;
         }
         for k in (1..size).rev() {
-            let a = Key { bits: bits[2 * k], id: ids[2 * k] };
-            let b = Key { bits: bits[2 * k + 1], id: ids[2 * k + 1] };
+            let a = Key {
+                bits: bits[2 * k],
+                id: ids[2 * k],
+            };
+            let b = Key {
+                bits: bits[2 * k + 1],
+                id: ids[2 * k + 1],
+            };
             let e = earlier(a, b);
             (bits[k], ids[k]) = (e.bits, e.id);
         }

@@ -69,7 +69,11 @@ impl<const D: usize> Accumulators<D> {
     /// before) (m - mean after), the running means being total / time).
     pub(crate) fn close_block(&mut self, open: &[f64], span: f64) {
         let q_count = Self::QUANTITIES;
-        let before = if self.time > 0.0 { 1.0 / self.time } else { 0.0 };
+        let before = if self.time > 0.0 {
+            1.0 / self.time
+        } else {
+            0.0
+        };
         let after = 1.0 / (self.time + span);
         for q in 0..q_count {
             let (total, m2) = match q {
@@ -77,7 +81,11 @@ impl<const D: usize> Accumulators<D> {
                 q if q <= D => (&mut self.momentum[q - 1], &mut self.block_m2[q]),
                 _ => (&mut self.kinetic, &mut self.block_m2[q]),
             };
-            for ((t, s), v) in total.iter_mut().zip(m2.iter_mut()).zip(open.iter().skip(q).step_by(q_count)) {
+            for ((t, s), v) in total
+                .iter_mut()
+                .zip(m2.iter_mut())
+                .zip(open.iter().skip(q).step_by(q_count))
+            {
                 let mean = v / span;
                 let old = *t * before;
                 *t += v;
@@ -130,7 +138,9 @@ impl<const D: usize> Accumulators<D> {
     /// Heap bytes held by the per-cell arrays.
     pub fn bytes(&self) -> usize {
         let f64s: usize = (0..Self::QUANTITIES)
-            .map(|q| self.quantity(q).len() + self.block_sum[q].capacity() + self.block_sq[q].capacity())
+            .map(|q| {
+                self.quantity(q).len() + self.block_sum[q].capacity() + self.block_sq[q].capacity()
+            })
             .sum();
         let f32s: usize = self.block_m2.iter().map(Vec::capacity).sum();
         f64s * std::mem::size_of::<f64>() + f32s * std::mem::size_of::<f32>()

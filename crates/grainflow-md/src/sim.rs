@@ -33,8 +33,8 @@ use crate::collision::{CollisionRule, DeltaRule};
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face};
-use crate::memory;
 use crate::measure::{add_segment, dot, Accumulators, CacheAligned, Counts};
+use crate::memory;
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 use crate::rng::Rng;
 
@@ -887,7 +887,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     pub fn memory(&self) -> MemoryUse {
         let cells = self.head.len();
         let per_cell = self.head.capacity() * std::mem::size_of::<u32>()
-            + self.potential.values().len() * std::mem::size_of::<f64>()
+            + std::mem::size_of_val(self.potential.values())
             + self.block_acc.bytes()
             + self.acc.bytes();
         let per_particle = self.particles.capacity() * std::mem::size_of::<Particle<D>>()
@@ -1063,7 +1063,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// (which are gigabytes for a large box).
     pub fn measured_totals(&self) -> MeasuredTotals {
         let q_count = Accumulators::<D>::QUANTITIES;
-        let mut sums: Vec<f64> = (0..q_count).map(|q| self.acc.quantity(q).iter().sum()).collect();
+        let mut sums: Vec<f64> = (0..q_count)
+            .map(|q| self.acc.quantity(q).iter().sum())
+            .collect();
         let (mut time, mut v2, mut v4) = (self.acc.time, self.acc.v2, self.acc.v4);
         if self.measuring {
             for cell in self.block_acc.chunks_exact(q_count) {
@@ -1102,11 +1104,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             .iter()
             .map(|p| 0.5 * m * dot(&p.v, &p.v))
             .sum();
-        let pe: f64 = self
-            .particles
-            .iter()
-            .map(|p| p.w)
-            .sum();
+        let pe: f64 = self.particles.iter().map(|p| p.w).sum();
         (ke, pe)
     }
 
@@ -1665,10 +1663,14 @@ mod tests {
         for q in 0..q_count {
             for c in 0..cells {
                 let scale = 1e-10 * (1.0 + sums[q][c].abs());
-                assert!((m.block_sum[q][c] - sums[q][c]).abs() < scale, "sum q {q} cell {c}");
+                assert!(
+                    (m.block_sum[q][c] - sums[q][c]).abs() < scale,
+                    "sum q {q} cell {c}"
+                );
                 let spread = squares[q][c] - sums[q][c] * sums[q][c] / b;
                 let got = m.block_sq[q][c] - m.block_sum[q][c] * m.block_sum[q][c] / b;
-                let error = (got - spread).abs() / (spread.abs() + 1e-12 * squares[q][c].abs() + 1e-300);
+                let error =
+                    (got - spread).abs() / (spread.abs() + 1e-12 * squares[q][c].abs() + 1e-300);
                 worst = worst.max(error);
             }
         }

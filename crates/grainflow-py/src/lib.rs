@@ -29,7 +29,11 @@ fn lengths_of<const D: usize>(lengths: &[f64]) -> PyResult<[f64; D]> {
     })
 }
 
-fn grid_of<const D: usize>(lengths: &[f64], cell_size: f64, diameter: f64) -> PyResult<CellGrid<D>> {
+fn grid_of<const D: usize>(
+    lengths: &[f64],
+    cell_size: f64,
+    diameter: f64,
+) -> PyResult<CellGrid<D>> {
     CellGrid::new(lengths_of::<D>(lengths)?, cell_size, diameter).map_err(to_py_err)
 }
 
@@ -493,7 +497,10 @@ impl MdEngine {
 
     /// The held obstacle and the impulses it has received since the start, or None.
     fn obstacle<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        on!(&self.engine, |s| s.obstacle().map(|h| obstacle_dict(py, h)).transpose())
+        on!(&self.engine, |s| s
+            .obstacle()
+            .map(|h| obstacle_dict(py, h))
+            .transpose())
     }
 
     fn has_overlap(&self) -> bool {
@@ -501,7 +508,10 @@ impl MdEngine {
     }
 
     /// (positions, velocities) at the current time, each of shape (n, D).
-    fn state<'py>(&self, py: Python<'py>) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
+    fn state<'py>(
+        &self,
+        py: Python<'py>,
+    ) -> (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray2<f64>>) {
         on!(&self.engine, |s| (
             rows(py, &s.positions()),
             rows(py, &s.velocities())
@@ -513,10 +523,24 @@ impl MdEngine {
         on!(&self.engine, |s| measured_dict(py, s))
     }
 
+    /// Heap bytes of the engine's state: cells, particles, cell_bytes, particle_bytes.
+    fn memory<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let m = on!(&self.engine, |s| s.memory());
+        let d = PyDict::new(py);
+        d.set_item("cells", m.cells)?;
+        d.set_item("particles", m.particles)?;
+        d.set_item("cell_bytes", m.cell_bytes)?;
+        d.set_item("particle_bytes", m.particle_bytes)?;
+        Ok(d)
+    }
+
     /// The measurements summed over the cells: time, blocks, v2, v4 and per quantity
     /// (count, px, py[, pz], kinetic) the summed integral, without per-cell arrays.
     fn measured_totals<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let (t, dim) = on!(&self.engine, |s| (s.measured_totals(), s.potential().grid().shape().len()));
+        let (t, dim) = on!(&self.engine, |s| (
+            s.measured_totals(),
+            s.potential().grid().shape().len()
+        ));
         let d = PyDict::new(py);
         d.set_item("time", t.time)?;
         d.set_item("blocks", t.blocks)?;
@@ -524,7 +548,13 @@ impl MdEngine {
         d.set_item("v4", t.v4)?;
         let names = ["count", "px", "py", "pz"];
         for (q, value) in t.sums.iter().enumerate() {
-            let name = if q == 0 { "count" } else if q <= dim { names[q] } else { "kinetic" };
+            let name = if q == 0 {
+                "count"
+            } else if q <= dim {
+                names[q]
+            } else {
+                "kinetic"
+            };
             d.set_item(name, *value)?;
         }
         Ok(d)

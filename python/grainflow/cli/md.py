@@ -88,7 +88,8 @@ def md_run(
         result = {"events_per_second": stats.events / wall if wall > 0 else None,
                   "events": {k: counts[k] for k in ("collisions", "crossings", "reflections")},
                   "temperature": moments["temperature"], "a2": moments["a2"],
-                  "energy_drift": sim.energy_drift(), "wall_seconds": wall, "time": sim.time, "seed": sim.seed}
+                  "energy_drift": sim.energy_drift(), "wall_seconds": wall, "time": sim.time, "seed": sim.seed,
+                  "memory_bytes": sim.memory()["total_bytes"]}
         write_dataset(result, sim.fields(), out)
         return result
 

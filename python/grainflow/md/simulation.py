@@ -427,6 +427,14 @@ class Simulation:
         """The engine's raw exact time integrals up to now (flat per-cell arrays and scalars)."""
         return dict(self._engine.measured())
 
+    def memory(self) -> dict:
+        """Heap bytes of the engine's state: `cells`, `particles`, `cell_bytes` (list heads,
+        potential, open block, totals, block spread), `particle_bytes` (records, event tree)
+        and `total_bytes`. A 2D cell costs 92 bytes, a 3D one 112."""
+        m = dict(self._engine.memory())
+        m["total_bytes"] = m["cell_bytes"] + m["particle_bytes"]
+        return m
+
     def measured_totals(self) -> dict:
         """The exact time integrals summed over the cells (count, p<axis>, kinetic) with
         time, blocks, v2 and v4: `measured()` summed, without its per-cell arrays."""
