@@ -500,23 +500,32 @@ mod checkpoint_tests {
         );
     }
 
-    #[test]
-    fn a_format_3_checkpoint_of_the_2d_only_engine_still_loads_and_runs() {
-        // written by grainflow's Python layer: a JSON header line, then the engine bytes
-        let file = include_bytes!("../../../tests/data/md_checkpoint_format3.ckpt");
-        let body = &file[file.iter().position(|&b| b == b'\n').unwrap() + 1..];
-        assert_eq!(checkpoint_dimension(body), Ok(2));
-        let mut sim: Simulation = Simulation::from_bytes(body).unwrap();
-        assert_eq!(sim.n(), 30);
-        // continued by 60 time units, as recorded next to the file (tests/data/*.json)
+    /// The engine bytes of a checkpoint file written by grainflow's Python layer (a JSON
+    /// header line, then the bytes).
+    fn fixture_body(file: &[u8]) -> &[u8] {
+        &file[file.iter().position(|&b| b == b'\n').unwrap() + 1..]
+    }
+
+    /// A fixture restored and run for 100 x 0.6 time units, with its event counts
+    /// (collisions, crossings, reflections, stale) checked against the recorded ones.
+    fn continued_fixture(file: &[u8], counts: (u64, u64, u64, u64)) -> Simulation {
+        let mut sim: Simulation = Simulation::from_bytes(fixture_body(file)).unwrap();
         for _ in 0..100 {
             sim.run(0.6, |_| false);
         }
         let c = sim.counts();
-        assert_eq!(
-            (c.collisions, c.crossings, c.reflections, c.stale),
-            (2278, 5059, 1300, 430)
-        );
+        assert_eq!((c.collisions, c.crossings, c.reflections, c.stale), counts);
+        sim
+    }
+
+    #[test]
+    fn a_format_3_checkpoint_of_the_2d_only_engine_still_loads_and_runs() {
+        // written by grainflow's Python layer: a JSON header line, then the engine bytes
+        let file = include_bytes!("../../../tests/data/md_checkpoint_format3.ckpt");
+        assert_eq!(checkpoint_dimension(fixture_body(file)), Ok(2));
+        // continued by 60 time units, as recorded next to the file (tests/data/*.json)
+        let sim = continued_fixture(file, (2278, 5059, 1300, 430));
+        assert_eq!(sim.n(), 30);
         // and it is written back in the current format, which restores to the same state
         let again: Simulation = Simulation::from_bytes(&sim.to_bytes()).unwrap();
         assert_eq!(again.to_bytes(), sim.to_bytes());
@@ -527,17 +536,8 @@ mod checkpoint_tests {
         // format 5 stored the block sums; the file (30 disks, an obstacle, 17 closed
         // blocks of 5 and an open one) and the numbers below are from that engine
         let file = include_bytes!("../../../tests/data/md_checkpoint_format5.ckpt");
-        let body = &file[file.iter().position(|&b| b == b'\n').unwrap() + 1..];
-        let mut sim: Simulation = Simulation::from_bytes(body).unwrap();
+        let sim = continued_fixture(file, (1861, 4470, 743, 363));
         assert!(sim.obstacle().is_some());
-        for _ in 0..100 {
-            sim.run(0.6, |_| false);
-        }
-        let c = sim.counts();
-        assert_eq!(
-            (c.collisions, c.crossings, c.reflections, c.stale),
-            (1861, 4470, 743, 363)
-        );
         let m = sim.measured();
         assert_eq!(m.blocks, 17);
         let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs();
