@@ -139,9 +139,19 @@ def test_memory_is_92_bytes_per_2d_cell_and_one_line_per_disk_record():
     # record 64 + bookkeeping 32 + event tree (2 x 64 leaves of 12 bytes for 60 disks)
     assert mem["particle_bytes"] == 60 * (64 + 32) + 2 * 64 * 12
     assert mem["total_bytes"] == mem["cell_bytes"] + mem["particle_bytes"]
+    assert cfg.state_bytes() == mem["total_bytes"]
+    three = MDConfig(n_particles=50, lengths=(12.0, 10.0, 8.0), potential="three-mode", w0=1.0)
+    assert three.state_bytes() == Simulation(three, seed=1).memory()["total_bytes"]
     # extrapolated to 1e6 disks at the paper's density: within 4 GB
     per_disk = 64 + 32 + 2 * 12 * 2**20 / 1e6
     assert 1e6 * (per_disk + 92 * 3600 / 100) < 4e9
+
+
+def test_a_box_larger_than_the_machine_is_refused_before_any_allocation():
+    """2e9 cells would need ~190 GB: a clear error naming the box, not an out-of-memory kill."""
+    cfg = MDConfig(n_particles=100, lengths=(100000.0, 20000.0), w0=0.0, potential="none")
+    with pytest.raises(GrainflowInputError, match=r"needs \d+\.\d GB of memory, more than this machine"):
+        Simulation(cfg, seed=1)
 
 
 def henderson_beta_mu_ex(n, sigma=1.0):

@@ -182,6 +182,19 @@ class MDConfig:
     def number_density(self) -> float:
         return self.n_particles / self.free_volume
 
+    def state_bytes(self) -> int:
+        """Bytes of the engine state this configuration needs (what `Simulation.memory()`
+        reports once it is built): per cell the list head (4), the potential (8), the open
+        block and the totals of D + 2 quantities (8 each) and their block spread (f32);
+        per particle the aligned records (2D 64 + 32, 3D 128 + 64) and the event tree
+        (12 bytes per node, two nodes per leaf of a power-of-two tree)."""
+        q = self.dim + 2
+        cells = math.prod(self.grid.shape)
+        per_cell = 4 + 8 + 2 * 8 * q + 4 * q
+        records = 64 + 32 if self.dim == 2 else 128 + 64
+        leaves = 1 << max(self.n_particles - 1, 0).bit_length()
+        return cells * per_cell + self.n_particles * records + 2 * leaves * 12
+
     def cell_values(self) -> np.ndarray:
         """The piecewise-constant potential: W at the cell centres."""
         grid = self.grid
@@ -258,6 +271,7 @@ class Simulation:
             raise GrainflowInputError(f"seed must be a non-negative integer, got {seed!r}")
         self.config, self.seed = config, int(seed)
         if _engine is None:
+            _check_fits_in_memory(config)
             values = np.ascontiguousarray(config.cell_values())
             try:
                 ob = config.obstacle or {}
@@ -581,6 +595,23 @@ class Simulation:
     def engine_bytes(self) -> bytes:
         """The exact engine state (for comparisons)."""
         return bytes(self._engine.to_bytes())
+
+
+def _check_fits_in_memory(config: MDConfig) -> None:
+    """Refuse, before allocating anything, a box whose state (plus the potential array it
+    is built from) exceeds this machine's physical memory: it would end in the kernel's
+    out-of-memory kill, not in an error."""
+    try:
+        total = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):  # no such query here: nothing to check
+        return
+    cells = math.prod(config.grid.shape)
+    need = config.state_bytes() + 8 * cells
+    if need > total:
+        raise GrainflowInputError(
+            f"an MD box of {cells:.3g} cells (lengths {list(config.lengths)}, cell_size {config.cell_size}) and "
+            f"{config.n_particles} particles needs {need / 1e9:.1f} GB of memory, more than this machine's "
+            f"{total / 1e9:.1f} GB: use a smaller box or larger cells")
 
 
 def _check_header_against_engine(config: "MDConfig", engine, where: str, path: str) -> None:
