@@ -62,6 +62,7 @@ CASES: list[tuple[str, list[str], str]] = [
     # md run: TOML problems and values
     ("md run: lengths is a number", ["md", "run", "{d}/bad_len.toml", "--duration", "1"], "error"),
     ("md run: a directory as TOML", ["md", "run", "{d}/adir", "--duration", "1"], "error"),
+    ("md run: a box larger than the machine", ["md", "run", "{d}/huge.toml", "--duration", "1"], "error"),
     ("md run: a missing TOML", ["md", "run", "{d}/missing.toml", "--duration", "1"], "error"),
     ("md run: unknown TOML key", ["md", "run", "{d}/bad_key.toml", "--duration", "1"], "error"),
     ("md run: broken TOML", ["md", "run", "{d}/bad_syntax.toml", "--duration", "1"], "error"),
@@ -170,6 +171,7 @@ def make_fixtures(d: Path) -> Path:
     (d / "collapse.toml").write_text("n_particles = 100\nlengths = [120.0, 30.0]\nalpha = 0.5\ndelta = 0.0\n"
                                      "w0 = 2.0\n")
     (d / "bad_len.toml").write_text("n_particles = 20\nlengths = 120.0\n")
+    (d / "huge.toml").write_text('n_particles = 100\nlengths = [100000.0, 20000.0]\npotential = "none"\nw0 = 0.0\n')
     (d / "bad_key.toml").write_text("n_particles = 20\nlengths = [20.0, 10.0]\nfoo = 1\n")
     (d / "bad_syntax.toml").write_text("n_particles = \n")
     (d / "pot_raise.py").write_text("def W(r, t, p):\n    raise RuntimeError('boom')\n")
