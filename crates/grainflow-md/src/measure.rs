@@ -34,9 +34,11 @@ pub struct Accumulators<const D: usize> {
     /// deviations of the block means from their running mean (Welford's M2), in f32.
     /// Why this and not sums of means and squares in f64: the blocks all have one length,
     /// so the sum of the means is the total over that length, and the spread of the means
-    /// is well conditioned (no cancellation), so single precision gives the error bars
-    /// to ~1e-6 of themselves: 92 instead of 140 bytes per 2D cell (a box of 1e6 disks
-    /// fits in 4 GB). Empty in what `measured` returns.
+    /// is well conditioned (no cancellation), so single precision is enough: each block
+    /// adds a rounding of 6e-8 of the spread (1.6e-7 measured after six blocks; at most
+    /// 6e-4 after 1e4 blocks, whose error bars are themselves uncertain by 0.7 %), for
+    /// 92 instead of 140 bytes per 2D cell (a box of 1e6 disks fits in 4 GB). Empty in
+    /// what `measured` returns.
     pub(crate) block_m2: Vec<Vec<f32>>,
     /// global velocity moments: time integrals of sum_i |v_i|^2 and |v_i|^4
     pub v2: f64,
@@ -217,9 +219,7 @@ impl CacheAligned {
             len,
         }
     }
-}
 
-impl CacheAligned {
     /// Heap bytes held.
     pub(crate) fn bytes(&self) -> usize {
         self.lines.capacity() * std::mem::size_of::<Line>()
