@@ -5,7 +5,7 @@
 1. The paper's workload: N = 100, 120 x 30 box, unit cells, alpha = 0.85,
    Delta = 0.1643, W0 = 2, measuring on.
 2. Cost per event for N = 1e2 ... 1e6 at the same density (box scaled; N = 1e6 is a
-   12000 x 3000 box of 3.6e7 cells and needs about 2 GB: `--max-n 1e5` skips it).
+   12000 x 3000 box of 3.6e7 cells and needs 3.4 GB: `--max-n 1e5` skips it).
 The pure-Rust equivalent: `cargo run --release -p grainflow-md --example events -- EVENTS SCALE`.
 """
 
