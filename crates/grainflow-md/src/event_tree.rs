@@ -49,6 +49,16 @@ pub(crate) fn prefetch<T>(p: *const T) {
     let _ = p;
 }
 
+/// Cache hints for every line of the record `p` points to (records are line-aligned).
+#[inline(always)]
+pub(crate) fn prefetch_record<T>(p: *const T) {
+    let mut offset = 0;
+    while offset < std::mem::size_of::<T>() {
+        prefetch(p.cast::<u8>().wrapping_add(offset));
+        offset += 64;
+    }
+}
+
 /// Complete binary tournament tree: leaf `size + i` holds particle i's next event;
 /// each inner node holds a copy of the earlier of its children. Carrying the time in
 /// the node (not only the index) makes an update a chain of compares whose sibling
@@ -145,6 +155,30 @@ impl EventTree {
         }
     }
 
+    /// The particle that most likely has the next event after i's: the earliest of the
+    /// subtrees beside i's path through the top of the tree (cached, like the root).
+    /// Exact unless i's (or its partner's) new event comes sooner, or the runner-up sits
+    /// in the same bottom subtree as i (a fraction 2^(levels - 11) / N of the events);
+    /// meant as a prefetch target, so a miss costs nothing but the hint. None for a
+    /// tree small enough to stay cached.
+    #[inline(always)]
+    pub(crate) fn runner_up(&self, i: usize) -> Option<usize> {
+        const TOP: u32 = 11;
+        if self.levels <= TOP + 1 {
+            return None;
+        }
+        let mut k = (self.size + i) >> (self.levels - TOP);
+        let (mut best, mut id) = (u64::MAX, 0u32);
+        for _ in 0..TOP {
+            let s = k ^ 1;
+            let take = self.bits[s] < best;
+            best = std::hint::select_unpredictable(take, self.bits[s], best);
+            id = std::hint::select_unpredictable(take, self.ids[s], id);
+            k >>= 1;
+        }
+        Some(id as usize)
+    }
+
     /// Heap bytes held.
     pub(crate) fn bytes(&self) -> usize {
         self.bits.capacity() * std::mem::size_of::<u64>()
@@ -194,6 +228,33 @@ mod tests {
         assert_eq!(t.top().0, 4);
         t.shift(0.0);
         assert_eq!(t.leaf_times(5), vec![3.0, 4.0, 2.0, f64::INFINITY, 0.0]);
+    }
+
+    #[test]
+    fn the_runner_up_is_the_next_event_unless_it_shares_the_winners_bottom_subtree() {
+        let n = 20_000; // 2^15 leaves: 15 levels, bottom subtrees of 2^4 leaves
+        let mut t = EventTree::new(n);
+        assert_eq!(EventTree::new(4096).runner_up(0), None); // a cached tree needs no hint
+        let mut x = 0.25f64;
+        for i in 0..n {
+            x = (x * 3.7 + 0.13).fract();
+            t.set(i, x * 1e3);
+        }
+        let (mut exact, mut same_subtree) = (0, 0);
+        for _ in 0..5000 {
+            let (i, _) = t.top();
+            let r = t.runner_up(i).unwrap();
+            x = (x * 3.7 + 0.13).fract();
+            t.set(i, t.time(i) + 1e3 * (1.0 + x)); // later than every pending event
+            let (next, _) = t.top();
+            if next == r {
+                exact += 1;
+            } else {
+                assert_eq!(next >> 4, i >> 4, "the runner-up missed outside i's bottom subtree");
+                same_subtree += 1;
+            }
+        }
+        assert!(exact > 4900, "runner-up right {exact} times of 5000 ({same_subtree} in the subtree)");
     }
 
     #[test]

@@ -760,7 +760,6 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// cross the potential step or reflect.
     pub(crate) fn crossing(&mut self, i: usize, face: Face) {
         let now = self.now;
-        self.advance(i, now);
         let g = self.geo;
         let k = face.axis();
         let (c, n, l) = (self.book[i].cidx[k] as usize, g.shape[k], g.lengths[k]);
@@ -773,6 +772,10 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let face_pos = (c + positive as usize) as f64 * g.h;
         let here = self.particles[i].cell as usize;
         let next = here - c * g.strides[k] + nc * g.strides[k];
+        if self.head.len() >= PREFETCH_MIN_CELLS {
+            self.prefetch_crossing(i, here, next, k, nc);
+        }
+        self.advance(i, now);
         let vn = self.particles[i].v[k];
         let du = self.potential.values()[next] - self.particles[i].w;
         match barrier_crossing(vn, du, self.params.mass) {
@@ -810,6 +813,40 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             }
         }
         self.schedule(i);
+    }
+
+    /// Start loading, all at once, the lines a crossing of particle i from cell `here`
+    /// into `next` (coordinate `nc` along axis k) will touch at random places in a large
+    /// box: the open-block record of `here`, the potential and list head of `next`, and
+    /// the list heads of the new neighbourhood (one line per column of the block).
+    /// Without the hints these misses come one after another (each load is reached only
+    /// when the one before has retired); nothing here changes what is computed.
+    #[inline(always)]
+    fn prefetch_crossing(&self, i: usize, here: usize, next: usize, k: usize, nc: usize) {
+        use crate::event_tree::prefetch;
+        if self.measuring {
+            prefetch(
+                self.block_acc
+                    .as_ptr()
+                    .wrapping_add(here * Accumulators::<D>::QUANTITIES),
+            );
+        }
+        prefetch(self.potential.values().as_ptr().wrapping_add(next));
+        let head = self.head.as_ptr();
+        prefetch(head.wrapping_add(next));
+        let mut index = self.book[i].cidx;
+        index[k] = nc as u32;
+        let table = &self.neighbour_offsets;
+        let low = table[D - 1][index[D - 1] as usize][0] as usize; // the column's first cell
+        for &a in &table[0][index[0] as usize] {
+            if D == 2 {
+                prefetch(head.wrapping_add(a as usize + low));
+            } else {
+                for &b in &table[1][index[1] as usize] {
+                    prefetch(head.wrapping_add((a + b) as usize + low));
+                }
+            }
+        }
     }
 
     pub(crate) fn collision(&mut self, i: usize, j: usize) {
@@ -974,6 +1011,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             }
             self.now = top_time.max(self.now);
             self.events.prefetch_path(i);
+            if let Some(r) = self.events.runner_up(i) {
+                // the next event's records, loading while this event is processed
+                crate::event_tree::prefetch_record(self.book.as_ptr().wrapping_add(r));
+                crate::event_tree::prefetch_record(self.particles.as_ptr().wrapping_add(r));
+            }
             let j = self.book[i].partner;
             if j >= FACE_BASE {
                 if j == OBSTACLE {
@@ -1228,6 +1270,12 @@ pub(crate) fn face_time(u: f64, v: f64, h: f64) -> f64 {
     let distance = std::hint::select_unpredictable(v > 0.0, h - u, -u);
     std::hint::select_unpredictable(v == 0.0, f64::INFINITY, distance / v)
 }
+
+/// Grids of at least this many cells get the prefetches of `Simulation::prefetch_crossing`:
+/// their per-cell arrays (~100 bytes a cell) outgrow the 2 MB second-level cache. In a
+/// smaller grid the lines are there already and the hints only cost instructions
+/// (measured: 0.98 at 3600 cells, 1.12 at 230400, 1.30 at 3.6e6).
+pub(crate) const PREFETCH_MIN_CELLS: usize = 1 << 15;
 
 /// Scheduled-event codes FACE_BASE + `Face::code()` (0..2D) mean a face crossing;
 /// smaller values are collision partners.
