@@ -120,3 +120,29 @@ def test_md_ensemble_cli(tmp_path):
     r = runner.invoke(app, ["md", "ensemble", str(toml), "--store", str(store), "--seed", "8", "--duration", "300",
                             "--equilibrate", "50"])
     assert r.exit_code == 2 and "differs: seed" in r.output
+
+
+def _square_after(seconds, x):
+    import time
+    time.sleep(seconds)
+    if x < 0:
+        raise ValueError(f"negative {x}")
+    return x * x
+
+
+def test_background_task_runs_beside_the_caller_and_stops_on_cancel():
+    import time
+
+    from grainflow.md.ensemble import BackgroundTask
+    t0 = time.perf_counter()
+    a, b = BackgroundTask(_square_after, 1.0, 3.0), BackgroundTask(_square_after, 1.0, 4.0)
+    assert (a.result(), b.result()) == (9.0, 16.0)
+    assert time.perf_counter() - t0 < 1.9  # side by side, not one after the other
+    with pytest.raises(ValueError, match="negative -1"):  # the worker's exception, re-raised
+        BackgroundTask(_square_after, 0.0, -1.0).result()
+    slow = BackgroundTask(_square_after, 60.0, 2.0)
+    process = next(iter(slow._pool._processes.values()))
+    t0 = time.perf_counter()
+    slow.cancel()  # a minute of work: stopped, not waited for
+    process.join(5.0)
+    assert not process.is_alive() and time.perf_counter() - t0 < 5.0

@@ -12,6 +12,8 @@
    - nonlinear: the steady state of `grainflow.hydro` (Eqs. contfull - Gfull) on
      `hydro_shape`, interpolated spectrally (ln n, u, ln T) to the cell centres.
      A failure leaves `hydro = None` with the reason (`hydro_status`); MD still runs.
+     It is solved in a process of its own while steps 2 and 3 run (it needs one core
+     for seconds; they keep the pool busy and the main process waiting).
 2. The equilibration, if not given, is measured (`md.relaxation`): four pilot
    realisations from the same kind of initial state record the relaxation of the
    density, temperature and flow (the gas falls into the well, heats, cools and sloshes);
@@ -173,38 +175,91 @@ def perturbative_fields(model: DeltaModel, lengths, w0: float, x, y) -> dict:
             "T": T0 + ds["T1"].values, "u_kin_closed_form": float(ds.attrs["u_kin"]), "n0": n0, "T0": T0}
 
 
-def _hydro_fields(model: DeltaModel, lengths, w0: float, shape, x, y, store: Path | None) -> tuple[dict | None, str]:
-    """The nonlinear steady state at the cell centres, or (None, reason)."""
+def _hydro_path(model: DeltaModel, store: Path | None) -> Path | None:
+    name = "hydro.nc" if model.pressure == "ideal" else f"hydro_{model.pressure}.nc"
+    return store / name if store is not None else None
+
+
+def _cached_hydro(model: DeltaModel, w0: float, shape, store: Path | None) -> xr.Dataset | None:
+    """The steady state stored by an earlier run with the same model, W0 and grid, or None."""
+    path = _hydro_path(model, store)
+    if path is None or not path.exists():
+        return None
+    with xr.open_dataset(path) as old:
+        old = old.load()
+    same = (list(old["n"].shape) == list(shape) and abs(float(old.attrs.get("w0", -1)) - w0) < 1e-15
+            and abs(float(old.attrs.get("n0", -1)) - model.density) < 1e-15
+            and abs(float(old.attrs.get("alpha", -1)) - model.alpha) < 1e-15
+            and abs(float(old.attrs.get("delta", -1)) - model.delta) < 1e-15
+            and old.attrs.get("pressure", "ideal") == model.pressure)
+    return old if same else None
+
+
+def _solve_hydro(models: list[DeltaModel], lengths, w0: float, shape) -> list[tuple[xr.Dataset | None, str]]:
+    """The nonlinear steady state of each model (a worker task: no files), or (None, reason)."""
     from .hydro import SolverError, steady_state
     from .theory.periodic import two_mode_potential
 
-    name = "hydro.nc" if model.pressure == "ideal" else f"hydro_{model.pressure}.nc"
-    path = store / name if store is not None else None
-    ds = None
-    if path is not None and path.exists():
-        with xr.open_dataset(path) as old:
-            old = old.load()
-        same = (list(old["n"].shape) == list(shape) and abs(float(old.attrs.get("w0", -1)) - w0) < 1e-15
-                and abs(float(old.attrs.get("n0", -1)) - model.density) < 1e-15
-                and abs(float(old.attrs.get("alpha", -1)) - model.alpha) < 1e-15
-                and abs(float(old.attrs.get("delta", -1)) - model.delta) < 1e-15
-                and old.attrs.get("pressure", "ideal") == model.pressure)
-        ds = old if same else None
-    if ds is None:
+    out: list[tuple[xr.Dataset | None, str]] = []
+    for model in models:
         try:
             ds = steady_state(two_mode_potential(lengths, w0), lengths, model, n0=model.density, shape=shape)
         except SolverError as exc:
-            return None, f"hydro failed: {exc}"
+            out.append((None, f"hydro failed: {exc}"))
+            continue
         ds.attrs.update(w0=w0, alpha=model.alpha, delta=model.delta, pressure=model.pressure)
-        if path is not None:
-            write_netcdf(ds, path)
+        out.append((ds, "converged"))
+    return out
+
+
+class _HydroJob:
+    """The steady states of `models` (the dilute and, optionally, the Enskog pressure):
+    read from the store, or solved in a `BackgroundTask` while the caller runs the MD.
+    The solver uses one core for 5 - 15 s a model, while the pilots and the MD keep the
+    pool's processes busy and the main process waits: solving beside them, not before
+    them, hides it. `result()` writes what
+    was solved to the store and returns, per model, the fields at the cell centres (or
+    None) and the status."""
+
+    def __init__(self, models: list[DeltaModel], lengths, w0: float, shape, x, y, store: Path | None):
+        from .md.ensemble import BackgroundTask
+
+        self.models, self.lengths, self.w0, self.shape, self.x, self.y, self.store = (
+            models, lengths, w0, shape, x, y, store)
+        self.cached = [_cached_hydro(m, w0, shape, store) for m in models]
+        todo = [m for m, c in zip(models, self.cached, strict=True) if c is None]
+        self.task = BackgroundTask(_solve_hydro, todo, lengths, w0, shape) if todo else None
+
+    def cancel(self) -> None:
+        """Stop the solving process now (Ctrl-C, a failed MD)."""
+        if self.task is not None:
+            self.task.cancel()
+
+    def result(self) -> list[tuple[dict | None, str]]:
+        solved = iter(self.task.result() if self.task is not None else [])
+        out: list[tuple[dict | None, str]] = []
+        for model, cached in zip(self.models, self.cached, strict=True):
+            if cached is not None:
+                ds, status = cached, "converged"
+            else:
+                ds, status = next(solved)
+                path = _hydro_path(model, self.store)
+                if ds is not None and path is not None:
+                    write_netcdf(ds, path)
+            out.append((None, status) if ds is None else (_hydro_sample(ds, self.lengths, self.shape, self.x,
+                                                                          self.y), status))
+        return out
+
+
+def _hydro_sample(ds: xr.Dataset, lengths, shape, x, y) -> dict:
+    """A steady state's fields at the MD cell centres (spectral interpolation)."""
     sample = lambda f: spectral_sample(f, lengths, x, y)  # noqa: E731
     n = np.exp(sample(np.log(ds["n"].values)))
     T = np.exp(sample(np.log(ds["T"].values)))
-    return ({"n": n, "ux": sample(ds["ux"].values), "uy": sample(ds["uy"].values), "T": T,
-             "u_kin_grid": float(ds.attrs["u_kin"]), "shape": list(shape),
-             "newton_iterations": int(ds.attrs.get("newton_iterations", ds.attrs.get("steps", 0))),
-             "wall_seconds": float(ds.attrs.get("wall_seconds", float("nan")))}, "converged")
+    return {"n": n, "ux": sample(ds["ux"].values), "uy": sample(ds["uy"].values), "T": T,
+            "u_kin_grid": float(ds.attrs["u_kin"]), "shape": list(shape),
+            "newton_iterations": int(ds.attrs.get("newton_iterations", ds.attrs.get("steps", 0))),
+            "wall_seconds": float(ds.attrs.get("wall_seconds", float("nan")))}
 
 
 # --- the measured equilibration -------------------------------------------------------------
@@ -319,31 +374,30 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     mode = two_mode_shape(x, y, L)
     say = print if progress else (lambda *a, **k: None)
 
-    # 1. theories (seconds to a minute): before MD, so that a bad case fails early
+    # 1. theories: the perturbative one now (milliseconds; a bad case fails before any MD);
+    # the nonlinear hydrodynamics (one core, 5 - 15 s a solve) in a process of its own,
+    # beside the pilots and the MD (`_HydroJob`)
     pert = perturbative_fields(model, L, w0, x, y)
-    hyd, hydro_status = _hydro_fields(model, L, w0, hydro_shape, x, y, store)
-    say(f"  theories done ({hydro_status})")
-
-    # 2. equilibration
-    relaxation = None
-    if equilibrate is None:
-        relaxation = measure_relaxation(config, seed=int(seed), executor=executor, workers=workers, store=store,
-                                        progress=progress,
-                                        first_duration=max(PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY * min(L)))
-        equilibrate_used = rounded_up(relaxation.settled)
-    else:
-        equilibrate_used = float(equilibrate)
-    say(f"  equilibrate {equilibrate_used:g}" + (f" (measured, tau = {relaxation.tau:.3g})" if relaxation else ""))
-
-    # 3. MD: realisations until the mode amplitude's standard error is below target_error
-    hydro_u = (hyd["ux"], hyd["uy"]) if hyd is not None else None
-    blk = default_block((nx, ny))
-    estimate = _Estimator(mode=mode, hydro_u=hydro_u, block=blk, x=x, y=y, lengths=L, w0=w0,
+    models = [model]
+    if enskog_check:  # the equation of state of the well: the Enskog hard-disk pressure
+        models.append(DeltaModel(alpha, delta, density_used, pressure="enskog"))
+    hydro_job = _HydroJob(models, L, w0, hydro_shape, x, y, store)
+    try:
+        relaxation, equilibrate_used, res, md_arrays, md = _measure_md(
+            config, model, mode, seed=int(seed), equilibrate=equilibrate, executor=executor, workers=workers,
+            store=store, progress=progress, realisations=int(realisations), duration=duration,
+            target_error=target_error, max_realisations=int(max_realisations), say=say)
+    except BaseException:
+        hydro_job.cancel()
+        raise
+    hydro_results = hydro_job.result()
+    hyd, hydro_status = hydro_results[0]
+    say(f"  hydrodynamics done ({hydro_status})")
+    estimate = _Estimator(mode=mode, hydro_u=(hyd["ux"], hyd["uy"]) if hyd is not None else None,
+                          block=default_block((nx, ny)), x=x, y=y, lengths=L, w0=w0,
                           state=model.reference_state(), mass=config.mass)
-    res, md_arrays, md = _md_to_target(config, estimate, realisations=int(realisations), seed=int(seed),
-                                       equilibrate=equilibrate_used, duration=duration, executor=executor,
-                                       workers=workers, store=store, progress=progress,
-                                       target_error=target_error, max_realisations=int(max_realisations), say=say)
+    if hyd is not None:  # the MD estimators again, now with the hydrodynamic flow's shape
+        md = {**md, **estimate.flow(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"])}
 
     # 4. the same estimators on both theories; the perturbative flow is weighted by n0 (its order)
     pe = estimate.theory(pert, weight=np.full((nx, ny), model.density))
@@ -365,8 +419,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     # 6. the equation of state of the well (optional): the hydrodynamics with the Enskog pressure
     he_enskog, r_he, r_he_err = None, None, None
     if enskog_check:
-        dense = DeltaModel(alpha, delta, density_used, pressure="enskog")
-        hyd_e, status_e = _hydro_fields(dense, L, w0, hydro_shape, x, y, store)
+        hyd_e, status_e = hydro_results[1]
         he_enskog = {"status": status_e}
         if hyd_e is not None:
             he_enskog.update(estimate.theory(hyd_e))
@@ -442,6 +495,33 @@ class _Estimator:
 
 _RANGE_KEYS = ("density_contrast", "density_ratio", "density_min", "density_max", "temperature_range",
                "temperature_min", "temperature_max")
+
+
+def _measure_md(config: MDConfig, model: DeltaModel, mode, *, seed: int, equilibrate: float | None, executor,
+                workers, store: Path | None, progress: bool, realisations: int, duration: float,
+                target_error: float | None, max_realisations: int, say):
+    """Steps 2 and 3 of `compare`: the equilibration (measured by pilots unless given) and
+    the ensemble until the mode amplitude's relative error is at most target_error."""
+    L = config.lengths
+    relaxation = None
+    if equilibrate is None:
+        relaxation = measure_relaxation(config, seed=seed, executor=executor, workers=workers, store=store,
+                                        progress=progress,
+                                        first_duration=max(PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY * min(L)))
+        equilibrate_used = rounded_up(relaxation.settled)
+    else:
+        equilibrate_used = float(equilibrate)
+    say(f"  equilibrate {equilibrate_used:g}" + (f" (measured, tau = {relaxation.tau:.3g})" if relaxation else ""))
+    # the stopping rule needs no hydrodynamics: the mode amplitude is the MD's alone
+    x, y = config.grid.centres()
+    nx, ny = config.grid.shape
+    estimate = _Estimator(mode=mode, hydro_u=None, block=default_block((nx, ny)), x=x, y=y, lengths=L,
+                          w0=config.w0, state=model.reference_state(), mass=config.mass)
+    res, md_arrays, md = _md_to_target(config, estimate, realisations=realisations, seed=seed,
+                                       equilibrate=equilibrate_used, duration=duration, executor=executor,
+                                       workers=workers, store=store, progress=progress, target_error=target_error,
+                                       max_realisations=max_realisations, say=say)
+    return relaxation, equilibrate_used, res, md_arrays, md
 
 
 def _md_to_target(config: MDConfig, estimate: _Estimator, *, realisations: int, seed: int, equilibrate: float,

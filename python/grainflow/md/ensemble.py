@@ -244,6 +244,31 @@ def _default_executor(workers: int | None) -> cf.Executor:
     return cf.ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
 
 
+class BackgroundTask:
+    """`fn(*args)` in one local worker process (the pool's start method) while the caller
+    goes on: for a serial computation (a hydrodynamic solve) beside MD that keeps the
+    other cores busy. A process, not a thread: MD pools fork later, and a fork of a
+    process with a thread inside numpy can inherit a held lock. `result()` waits for it;
+    `cancel()` stops it at once (Ctrl-C, a failed run)."""
+
+    def __init__(self, fn: Callable, *args):
+        self._pool: cf.Executor | None = _default_executor(1)
+        self._future = self._pool.submit(fn, *args)
+
+    def result(self):
+        try:
+            return self._future.result()
+        finally:
+            self.cancel()
+
+    def cancel(self) -> None:
+        if self._pool is not None:
+            if not self._future.done():
+                _terminate_workers(self._pool)
+            self._pool.shutdown(wait=self._future.done(), cancel_futures=True)
+            self._pool = None
+
+
 class DamagedStoreError(GrainflowInputError):
     """A realisation file of an ensemble store is missing or unreadable (`.index`)."""
 

@@ -16,7 +16,7 @@ from ..io import write_netcdf
 from ..kinetics import DeltaModel
 from ..theory.periodic import two_mode_flow, two_mode_ukin
 from .ensembles import Ensembles, run_ensembles
-from .presets import ALPHA, DELTA, LY, PRESETS, W0, nominal_coefficients
+from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, nominal_coefficients
 from .summary import none_to_nan
 
 
@@ -61,7 +61,15 @@ class Reproduction:
 
     # --- figures -------------------------------------------------------------------------
     def fig1(self) -> dict:
-        md = self.md()
+        from ..md.ensemble import BackgroundTask
+        # the hydrodynamic column (one core, ~10 s a box) solves beside the MD ensembles
+        hydro = BackgroundTask(hydro_column, ASPECT_RATIOS) if self.hydro and self._md is None else None
+        try:
+            md = self.md()
+        except BaseException:
+            if hydro is not None:
+                hydro.cancel()
+            raise
         records, ratios = md.records, md.ratios
         get = lambda key: [rec.estimates[key] for rec in records]  # noqa: E731
         u_md, u_err = get("u_kin_cells"), get("u_kin_cells_err")
@@ -90,7 +98,13 @@ class Reproduction:
             "wall_seconds": md.wall_seconds,
         }
         if self.hydro:
-            summary["u_kin_hydro"], summary["hydro_status"] = self._hydro_column(ratios)
+            solved = dict(zip(ASPECT_RATIOS, zip(*hydro.result(), strict=True), strict=True)) if hydro else {}
+            if set(ratios) - set(solved):
+                solved.update(zip(ratios, zip(*hydro_column(ratios), strict=True), strict=True))
+            values, status = [solved[r][0] for r in ratios], [solved[r][1] for r in ratios]
+            for r, st in zip(ratios, status, strict=True):
+                self.say(f"hydro Lx/Ly = {r:g}: {st}")
+            summary["u_kin_hydro"], summary["hydro_status"] = values, status
         # the theory curve, dense, in the same absolute units
         curve_r = np.linspace(1.0, 4.0, 61)
         curve = [two_mode_ukin(r * LY, LY, *nominal_coefficients(), W0) for r in curve_r]
@@ -118,27 +132,6 @@ class Reproduction:
             attrs={"grainflow_version": __version__, "preset": self.preset_name}), self.out / "fig1_ukin_vs_aspect.nc")
         summary["figures"] = figs
         return summary
-
-    def _hydro_column(self, ratios):
-        """u_kin of the steady state of the full hydrodynamic equations for each box
-        (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails."""
-        from ..compare import default_hydro_shape
-        from ..hydro import SolverError, steady_state
-        values, status = [], []
-        for r in ratios:
-            lx = r * LY
-            model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
-            shape = default_hydro_shape((lx, LY))
-            from ..theory.periodic import two_mode_potential
-            try:
-                ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
-                values.append(ds.attrs["u_kin"])
-                status.append("converged")
-            except SolverError as exc:
-                values.append(None)
-                status.append(str(exc))
-            self.say(f"hydro Lx/Ly = {r:g}: {status[-1]}")
-        return values, status
 
     def figB(self) -> dict:
         from ..plotting import plot_flow_pairs
@@ -299,3 +292,27 @@ class Reproduction:
                           title=f"The kinetic theory of the simulated gas (no counterpart in the paper): Delta model, "
                                 f"Delta = {DELTA}, n = 0.028")
         return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}
+
+
+def hydro_column(ratios) -> tuple[list[float | None], list[str]]:
+    """u_kin of the steady state of the full hydrodynamic equations for each Lx/Ly box
+    (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails, with the
+    statuses (a worker task: no files, no printing)."""
+    from ..compare import default_hydro_shape
+    from ..hydro import SolverError, steady_state
+    from ..theory.periodic import two_mode_potential
+
+    values: list[float | None] = []
+    status: list[str] = []
+    for r in ratios:
+        lx = r * LY
+        model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
+        shape = default_hydro_shape((lx, LY))
+        try:
+            ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
+            values.append(float(ds.attrs["u_kin"]))
+            status.append("converged")
+        except SolverError as exc:
+            values.append(None)
+            status.append(str(exc))
+    return values, status
