@@ -60,14 +60,20 @@ class ScanPreset:
 # scan"): the spread of the mode amplitude between realisations falls about as 1/Ly^2
 # at fixed duration while the signal stays near 1e-5 (W0 = 2), so the small boxes need
 # ~1e6 time units and the large ones ~1e4; target_error then decides the count.
+# The first counts follow the errors measured with 8 realisations each (2026-12-15/18:
+# 9.4, 5.6, 4.3, 3.3 % at W0 = 2; 10.5 and, with 12, 17 % at W0 = 0.5): the boxes that
+# had several times the precision asked start with 4 (the rule adds more if the spread
+# of those says so), and the W0 = 0.5, Ly = 240 box, whose measured equilibration (6600)
+# was 40 % of its cost at 1e4 per realisation, runs half as many realisations twice as
+# long (the same measured time).
 QUICK = ScanPreset(
     boxes=(
         Box(30, 2.0, realisations=8, duration=1.5e5, max_realisations=24),
-        Box(60, 2.0, realisations=8, duration=4e4, max_realisations=24),
-        Box(120, 2.0, realisations=8, duration=2e4, max_realisations=24),
-        Box(240, 2.0, realisations=8, duration=4e3, max_realisations=24),
-        Box(120, 0.5, realisations=8, duration=6e4, target_error=0.2, max_realisations=12),
-        Box(240, 0.5, realisations=8, duration=1e4, target_error=0.2, max_realisations=12),
+        Box(60, 2.0, realisations=4, duration=4e4, max_realisations=24),
+        Box(120, 2.0, realisations=4, duration=2e4, max_realisations=24),
+        Box(240, 2.0, realisations=4, duration=4e3, max_realisations=24),
+        Box(120, 0.5, realisations=4, duration=6e4, target_error=0.2, max_realisations=12),
+        Box(240, 0.5, realisations=6, duration=2e4, target_error=0.2, max_realisations=8),
     ),
     description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20 %)",
 )

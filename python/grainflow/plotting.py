@@ -49,7 +49,9 @@ def flow_panel(ax, x, y, ux, uy, u_kin: float | None = None, *, title: str = "",
         u_kin = float(np.sqrt(np.mean(ux**2 + uy**2)))
     x, y, ux, uy = _centred(np.asarray(x), np.asarray(y), ux, uy, center_well)
     speed = np.hypot(ux, uy) / (u_kin if u_kin > 0 else 1.0)
-    mesh = ax.pcolormesh(x, y, speed.T, shading="nearest", cmap="viridis")
+    # rasterized: in a PDF a large box's mesh is otherwise one vector path per cell
+    # (230 400 at 960 x 240: a 9 MB file that took 75 s to write and long to open)
+    mesh = ax.pcolormesh(x, y, speed.T, shading="nearest", cmap="viridis", rasterized=True)
     if np.any(speed > 0):
         ax.streamplot(x, y, ux.T, uy.T, color="white", density=1.2, linewidth=0.8, arrowsize=0.8)
     ax.set_aspect("equal")
@@ -101,7 +103,8 @@ def plot_flow_and_density(flow, density, path, *, suptitle: str = "") -> Path:
     flow_panel(axes[0], *flow[:5], title=flow[5])
     x, y, n, title = density
     xs, ys, n_c, _ = _centred(np.asarray(x), np.asarray(y), np.asarray(n), np.asarray(n), True)
-    mesh = axes[1].pcolormesh(xs, ys, np.log10(np.clip(n_c, 1e-6, None)).T, shading="nearest", cmap="magma")
+    mesh = axes[1].pcolormesh(xs, ys, np.log10(np.clip(n_c, 1e-6, None)).T, shading="nearest", cmap="magma",
+                               rasterized=True)
     axes[1].set_aspect("equal")
     axes[1].set_title(_wrapped(title, 55), fontsize=9)
     axes[1].set_xlabel("x / sigma (well centred)")

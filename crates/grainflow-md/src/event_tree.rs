@@ -156,20 +156,21 @@ impl EventTree {
     }
 
     /// The particle that most likely has the next event after i's: the earliest of the
-    /// subtrees beside i's path through the top of the tree (cached, like the root).
-    /// Exact unless i's (or its partner's) new event comes sooner, or the runner-up sits
-    /// in the same bottom subtree as i (a fraction 2^(levels - 11) / N of the events);
-    /// meant as a prefetch target, so a miss costs nothing but the hint. None for a
-    /// tree small enough to stay cached.
+    /// subtrees beside i's path through the top 11 levels of the tree (cached, like the
+    /// root; the whole path in a smaller tree). Exact unless i's (or its partner's) new
+    /// event comes sooner, or the runner-up sits in the same bottom subtree as i (below
+    /// the top 11 levels: a fraction 2^(levels - 11) / N of the events); meant as a
+    /// prefetch target, so a miss costs nothing but the hint. None for a single leaf.
     #[inline(always)]
     pub(crate) fn runner_up(&self, i: usize) -> Option<usize> {
         const TOP: u32 = 11;
-        if self.levels <= TOP + 1 {
+        let top = self.levels.min(TOP);
+        if top == 0 {
             return None;
         }
-        let mut k = (self.size + i) >> (self.levels - TOP);
+        let mut k = (self.size + i) >> (self.levels - top);
         let (mut best, mut id) = (u64::MAX, 0u32);
-        for _ in 0..TOP {
+        for _ in 0..top {
             let s = k ^ 1;
             let take = self.bits[s] < best;
             best = std::hint::select_unpredictable(take, self.bits[s], best);
@@ -234,7 +235,18 @@ mod tests {
     fn the_runner_up_is_the_next_event_unless_it_shares_the_winners_bottom_subtree() {
         let n = 20_000; // 2^15 leaves: 15 levels, bottom subtrees of 2^4 leaves
         let mut t = EventTree::new(n);
-        assert_eq!(EventTree::new(4096).runner_up(0), None); // a cached tree needs no hint
+        assert_eq!(EventTree::new(1).runner_up(0), None);
+        // a small tree: the whole path, so the runner-up is exactly the second earliest
+        let mut small = EventTree::new(37);
+        for (i, time) in (0..37).map(|i| (i, ((i * 17) % 37) as f64)) {
+            small.set(i, time);
+        }
+        for _ in 0..100 {
+            let (i, time) = small.top();
+            let r = small.runner_up(i).unwrap();
+            small.set(i, time + 37.0);
+            assert_eq!(small.top().0, r);
+        }
         let mut x = 0.25f64;
         for i in 0..n {
             x = (x * 3.7 + 0.13).fract();
@@ -250,11 +262,18 @@ mod tests {
             if next == r {
                 exact += 1;
             } else {
-                assert_eq!(next >> 4, i >> 4, "the runner-up missed outside i's bottom subtree");
+                assert_eq!(
+                    next >> 4,
+                    i >> 4,
+                    "the runner-up missed outside i's bottom subtree"
+                );
                 same_subtree += 1;
             }
         }
-        assert!(exact > 4900, "runner-up right {exact} times of 5000 ({same_subtree} in the subtree)");
+        assert!(
+            exact > 4900,
+            "runner-up right {exact} times of 5000 ({same_subtree} in the subtree)"
+        );
     }
 
     #[test]

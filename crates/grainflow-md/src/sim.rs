@@ -166,6 +166,9 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     pub(crate) rule: R,
     /// set by `run` when it stopped on an inelastic collapse (not part of the state)
     pub(crate) collapsed: bool,
+    /// the particle expected to have the next event (`EventTree::runner_up`), NONE if
+    /// none: a prefetch target only (not part of the state)
+    pub(crate) ahead: u32,
     /// a fixed obstacle (the held intruder) and the impulses it has received
     pub(crate) obstacle: Option<HeldObstacle<D>>,
 }
@@ -248,6 +251,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             rng: Rng::new(0),
             rule: R::from_params(&params),
             collapsed: false,
+            ahead: NONE,
             obstacle: None,
             params,
             potential,
@@ -758,21 +762,55 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
 
     /// Particle i reaches `face` of its cell, as decided when the event was scheduled:
     /// cross the potential step or reflect.
+    /// The cell particle i enters through `face`: (its coordinate along the face's axis,
+    /// its flat index), from i's cell `here`.
+    #[inline(always)]
+    fn across(&self, i: usize, face: Face, here: usize) -> (usize, usize) {
+        let g = &self.geo;
+        let k = face.axis();
+        let (c, n) = (self.book[i].cidx[k] as usize, g.shape[k]);
+        // which face is a coin toss: select the neighbour, do not branch (the wraps at the
+        // box edges are rare, so their branches predict well)
+        let up = if c + 1 == n { 0 } else { c + 1 };
+        let down = if c == 0 { n - 1 } else { c - 1 };
+        let nc = std::hint::select_unpredictable(face.is_positive(), up, down);
+        (nc, here - c * g.strides[k] + nc * g.strides[k])
+    }
+
+    /// Prefetch for the expected next event (`ahead`), whose records were asked for at
+    /// this event's start and have arrived by its middle: what its crossing will touch,
+    /// or its collision partner's records.
+    #[inline(always)]
+    fn prefetch_ahead(&self) {
+        let r = self.ahead as usize;
+        if self.ahead == NONE || r >= self.n {
+            return;
+        }
+        let code = self.book[r].partner;
+        if code >= FACE_BASE {
+            if code != OBSTACLE {
+                let face = Face::from_code(code - FACE_BASE);
+                let here = self.particles[r].cell as usize;
+                let (nc, next) = self.across(r, face, here);
+                self.prefetch_crossing(r, here, next, face.axis(), nc);
+            }
+        } else {
+            crate::event_tree::prefetch_record(self.particles.as_ptr().wrapping_add(code as usize));
+            crate::event_tree::prefetch_record(self.book.as_ptr().wrapping_add(code as usize));
+        }
+    }
+
     pub(crate) fn crossing(&mut self, i: usize, face: Face) {
         let now = self.now;
         let g = self.geo;
         let k = face.axis();
-        let (c, n, l) = (self.book[i].cidx[k] as usize, g.shape[k], g.lengths[k]);
-        // which face is a coin toss: select the neighbour, do not branch (the wraps at the
-        // box edges are rare, so their branches predict well)
+        let (c, l) = (self.book[i].cidx[k] as usize, g.lengths[k]);
         let positive = face.is_positive();
-        let up = if c + 1 == n { 0 } else { c + 1 };
-        let down = if c == 0 { n - 1 } else { c - 1 };
-        let nc = std::hint::select_unpredictable(positive, up, down);
         let face_pos = (c + positive as usize) as f64 * g.h;
         let here = self.particles[i].cell as usize;
-        let next = here - c * g.strides[k] + nc * g.strides[k];
-        if self.head.len() >= PREFETCH_MIN_CELLS {
+        let (nc, next) = self.across(i, face, here);
+        let prefetching = self.head.len() >= PREFETCH_MIN_CELLS;
+        if prefetching {
             self.prefetch_crossing(i, here, next, k, nc);
         }
         self.advance(i, now);
@@ -811,6 +849,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                     self.potential_reaction(i, k, normal_velocity - vn);
                 }
             }
+        }
+        if prefetching {
+            self.prefetch_ahead();
         }
         self.schedule(i);
     }
@@ -988,6 +1029,8 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     pub fn run(&mut self, duration: f64, mut stop: impl FnMut(u64) -> bool) -> u64 {
         let mut end = self.now + duration;
         let mut events = 0u64;
+        // the prefetches pay where the per-cell arrays or the tree outgrow the caches
+        let prefetching = self.head.len() >= PREFETCH_MIN_CELLS || self.n > 4096;
         self.collapsed = false;
         let mut check_time = self.time();
         loop {
@@ -1011,10 +1054,14 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             }
             self.now = top_time.max(self.now);
             self.events.prefetch_path(i);
-            if let Some(r) = self.events.runner_up(i) {
-                // the next event's records, loading while this event is processed
-                crate::event_tree::prefetch_record(self.book.as_ptr().wrapping_add(r));
-                crate::event_tree::prefetch_record(self.particles.as_ptr().wrapping_add(r));
+            self.ahead = NONE;
+            if prefetching {
+                if let Some(r) = self.events.runner_up(i) {
+                    // the next event's records, loading while this event is processed
+                    crate::event_tree::prefetch_record(self.book.as_ptr().wrapping_add(r));
+                    crate::event_tree::prefetch_record(self.particles.as_ptr().wrapping_add(r));
+                    self.ahead = r as u32;
+                }
             }
             let j = self.book[i].partner;
             if j >= FACE_BASE {
