@@ -82,3 +82,18 @@ def test_fig2md_smoke(tmp_path):
     assert "Fig. 2 in MD" in (tmp_path / "summary.md").read_text()
     assert check_page(tmp_path).sections == ["fig2md"]
     json.dumps(summary, allow_nan=False)
+
+
+def test_a_preset_with_another_duration_gets_its_own_stores(tmp_path, monkeypatch):
+    """Rerunning into an old results folder after a preset's duration changed (as the
+    quick preset's did) runs new ensembles beside the old ones, not an error."""
+    import dataclasses
+
+    from grainflow.reproduce import PRESETS
+    out = tmp_path / "res"
+    first = reproduce("fig1", preset="smoke", out=out, progress=False)["fig1"]
+    monkeypatch.setitem(PRESETS, "smoke", dataclasses.replace(PRESETS["smoke"], duration=1000.0))
+    second = reproduce("fig1", preset="smoke", out=out, progress=False)["fig1"]
+    assert second["duration"] == 1000.0 and second["u_kin_md"] != first["u_kin_md"]
+    stores = sorted(p.name for p in (out / "md").iterdir())
+    assert "ensemble_Lx120_Ly30_T2000" in stores and "ensemble_Lx120_Ly30_T1000" in stores

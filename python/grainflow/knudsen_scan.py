@@ -65,7 +65,8 @@ class ScanPreset:
 # had several times the precision asked start with 4 (the rule adds more if the spread
 # of those says so), and the W0 = 0.5, Ly = 240 box, whose measured equilibration (6600)
 # was 40 % of its cost at 1e4 per realisation, runs half as many realisations twice as
-# long (the same measured time).
+# long, to 25 % (21 % with 6, 16.5 % with 8 measured): the demo's 20 minutes, not the
+# physics, set these; the paper preset asks 3 - 5 %.
 QUICK = ScanPreset(
     boxes=(
         Box(30, 2.0, realisations=8, duration=1.5e5, max_realisations=24),
@@ -73,9 +74,9 @@ QUICK = ScanPreset(
         Box(120, 2.0, realisations=4, duration=2e4, max_realisations=24),
         Box(240, 2.0, realisations=4, duration=4e3, max_realisations=24),
         Box(120, 0.5, realisations=4, duration=6e4, target_error=0.2, max_realisations=12),
-        Box(240, 0.5, realisations=6, duration=2e4, target_error=0.2, max_realisations=8),
+        Box(240, 0.5, realisations=6, duration=2e4, target_error=0.25, max_realisations=8),
     ),
-    description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20 %)",
+    description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20, 25 %)",
 )
 PAPER = ScanPreset(
     boxes=tuple(

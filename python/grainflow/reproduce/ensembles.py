@@ -77,7 +77,9 @@ def run_ensembles(out: Path, preset: Preset, *, seed: int, executor=None, worker
     for r in sorted(ASPECT_RATIOS, reverse=True):  # biggest first
         cfg = md_config(r, preset)
         lx, ly = cfg.lengths
-        store = out / "md" / f"ensemble_Lx{lx:g}_Ly{ly:g}"
+        # the duration is part of the ensemble's identity (as in Fig. K): a preset with
+        # another duration gets its own store, instead of a refusal to mix in an old one
+        store = out / "md" / f"ensemble_Lx{lx:g}_Ly{ly:g}_T{preset.duration:g}"
         res = run_ensemble(cfg, preset.realizations, seed=seed, equilibrate=preset.equilibrate,
                            duration=preset.duration, executor=executor, store=store, workers=workers,
                            progress=progress, description=f"MD Lx/Ly = {r:g} (N = {cfg.n_particles})")

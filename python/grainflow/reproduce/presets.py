@@ -21,10 +21,10 @@ class Preset:
 
 
 PRESETS = {
-    # ~3.5 min of MD on 2 cores (2.1e9 events); see docs/physics.md for the transient. The
-    # duration was 1e6 until 2026-12-18: halved so that `make demo` fits in 20 minutes
-    # (errors 1.4 times larger: u_kin to ~6 % at Lx/Ly = 4)
-    "quick": Preset(8, 1e4, 5e5, 1e4, "8 realisations x (1e4 transient + 5e5 measured) per aspect ratio"),
+    # ~2 min of MD on 2 cores (1.3e9 events); see docs/physics.md for the transient. The
+    # duration was 1e6 until 2026-12-18: cut so that `make demo` fits in 20 minutes
+    # (errors 1.8 times larger)
+    "quick": Preset(8, 1e4, 3e5, 1e4, "8 realisations x (1e4 transient + 3e5 measured) per aspect ratio"),
     "paper": Preset(100, 1e7, 1e7, 1e5, "the paper's protocol: 100 realisations x (1e7 transient + 1e7 measured)"),
     # a seconds-long run of the whole pipeline, for tests (numbers are noise)
     "smoke": Preset(3, 200.0, 2000.0, 200.0, "pipeline check only: 3 realisations x 2e3", hydro=False),
