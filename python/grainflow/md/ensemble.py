@@ -264,7 +264,11 @@ class BackgroundTask:
     def cancel(self) -> None:
         if self._pool is not None:
             if not self._future.done():
-                _terminate_workers(self._pool)
+                # SIGKILL: a SIGTERM handler inherited through fork would turn SIGTERM into an
+                # exception the worker reports and survives
+                for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+                    with contextlib.suppress(Exception):
+                        process.kill()
             self._pool.shutdown(wait=self._future.done(), cancel_futures=True)
             self._pool = None
 
