@@ -37,6 +37,7 @@ use crate::measure::{add_segment, dot, Accumulators, CacheAligned, Counts};
 use crate::memory;
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 use crate::rng::Rng;
+use std::mem::MaybeUninit;
 
 /// Move the time origin forward every this many time units.
 pub const REBASE_INTERVAL: f64 = 1024.0;
@@ -472,9 +473,10 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// Away from the box faces along the last (contiguous) axis, the three cells
     /// y - 1, y, y + 1 of each column of the block are adjacent in memory: one 16-byte
     /// load and one compare give their heads and occupancy (x86_64; elsewhere, and at
-    /// the faces, one cell at a time).
+    /// the faces, one cell at a time). Every slot below 3^D is written (the array need
+    /// not be initialised: 28 stores a call saved).
     #[inline(always)]
-    pub(crate) fn gather_heads(&self, i: usize, heads: &mut [u32; 28]) -> u32 {
+    pub(crate) fn gather_heads(&self, i: usize, heads: &mut [MaybeUninit<u32>; 28]) -> u32 {
         let index = self.book[i].cidx;
         let y = index[D - 1] as usize;
         let head = &self.head[..];
@@ -492,7 +494,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             // part of x86_64.
             unsafe {
                 let none = _mm_set1_epi32(-1);
-                let mut column = |base: usize, heads: &mut [u32; 28]| {
+                let mut column = |base: usize, heads: &mut [MaybeUninit<u32>; 28]| {
                     debug_assert!(base + y + 2 < head.len() && slot + 4 <= heads.len());
                     let v = _mm_loadu_si128(head.as_ptr().add(base + y - 1).cast());
                     _mm_storeu_si128(heads.as_mut_ptr().add(slot).cast(), v);
@@ -519,7 +521,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             // SAFETY: c is a sum of `neighbour_offsets` entries, one per axis, each below
             // shape[k] * strides[k]: a flat cell index, below n_cells = head.len()
             let first = unsafe { *head.get_unchecked(c) };
-            heads[len] = first;
+            heads[len].write(first);
             occupied |= ((first != NONE) as u32) << len;
             len += 1;
         });
@@ -577,9 +579,13 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     #[inline(always)]
     pub(crate) fn local(&self, i: usize, ri: &[f64; D]) -> [f64; D] {
         let g = &self.geo;
-        // the cell index is authoritative; positions may sit one box length away
+        // The cell index is authoritative; a position may sit one box length below it (a
+        // crossing of the face at 0 leaves r = 0 in the last cell), never above it: so the
+        // one-sided wrap, the same values as `Geometry::wrap` in fewer instructions.
         std::array::from_fn(|k| {
-            Geometry::<D>::wrap(ri[k] - self.book[i].cidx[k] as f64 * g.h, g.lengths[k])
+            let d = ri[k] - self.book[i].cidx[k] as f64 * g.h;
+            debug_assert!(d <= 0.5 * g.lengths[k], "a position above its cell");
+            std::hint::select_unpredictable(d < -0.5 * g.lengths[k], d + g.lengths[k], d)
         })
     }
 
@@ -613,15 +619,17 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         // gather the 3^D list heads and a bit mask of the occupied ones without branching,
         // then visit only those (in block order). The own cell counts only if it holds
         // another particle.
-        let mut heads = [NONE; 28];
+        let mut heads = [MaybeUninit::<u32>::uninit(); 28];
         let mut occupied = self.gather_heads(i, &mut heads);
         let centre = if D == 2 { 4 } else { 13 };
-        let alone = heads[centre] == i as u32 && particles[i].next == NONE;
+        // SAFETY: `gather_heads` wrote slots 0 .. 3^D, the centre and every occupied one
+        let head = |slot: usize| unsafe { heads[slot].assume_init() };
+        let alone = head(centre) == i as u32 && me.next == NONE;
         occupied &= !((alone as u32) << centre);
         while occupied != 0 {
             let slot = occupied.trailing_zeros() as usize;
             occupied &= occupied - 1;
-            let mut next = heads[slot];
+            let mut next = head(slot);
             while next != NONE {
                 let j = next as usize;
                 next = particles[j].next;
