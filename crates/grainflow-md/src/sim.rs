@@ -33,7 +33,7 @@ use crate::collision::{CollisionRule, DeltaRule};
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face};
-use crate::measure::{add_segment, dot, Accumulators, CacheAligned, Counts};
+use crate::measure::{add_segment, dot, segment_moments, Accumulators, CacheAligned, Counts};
 use crate::memory;
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 use crate::rng::Rng;
@@ -817,7 +817,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let face_pos = (c + positive as usize) as f64 * g.h;
         let here = self.particles[i].cell as usize;
         let (nc, next) = self.across(i, face, here);
-        let prefetching = self.head.len() >= PREFETCH_MIN_CELLS;
+        let prefetching = self.prefetching();
         if prefetching {
             self.prefetch_crossing(i, here, next, k, nc);
         }
@@ -1038,7 +1038,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let mut end = self.now + duration;
         let mut events = 0u64;
         // the prefetches pay where the per-cell arrays or the tree outgrow the caches
-        let prefetching = self.head.len() >= PREFETCH_MIN_CELLS || self.n > 4096;
+        let prefetching = self.prefetching();
         self.collapsed = false;
         let mut check_time = self.time();
         loop {
@@ -1112,6 +1112,25 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         events
     }
 
+    /// Whether the cache hints pay: the per-cell arrays or the event tree and the particle
+    /// records outgrow the caches (one condition for the run loop and the crossings).
+    #[inline(always)]
+    fn prefetching(&self) -> bool {
+        self.head.len() >= PREFETCH_MIN_CELLS || self.n > PREFETCH_MIN_PARTICLES
+    }
+
+    /// The particles whose current segment is not yet in the measurements (what the next
+    /// `accumulate` of each would add), with the segment's length up to `now`.
+    fn pending_segments(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.particles[..self.n]
+            .iter()
+            .enumerate()
+            .filter_map(|(i, p)| {
+                let dt = self.now - p.acc_t;
+                (dt > 0.0).then_some((i, dt))
+            })
+    }
+
     /// The measurements up to `now`: completed blocks plus the open block plus every
     /// particle's pending segment (read-only, so reading does not perturb the run).
     pub fn measured(&self) -> Accumulators<D> {
@@ -1126,15 +1145,12 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         // cell by particle, the order of the sums), and added cell by cell.
         let q_count = Accumulators::<D>::QUANTITIES;
         let mut pending: Vec<(u32, u32)> = Vec::new();
-        for i in 0..self.n {
+        for (i, dt) in self.pending_segments() {
             let p = &self.particles[i];
-            let dt = self.now - p.acc_t;
-            if dt > 0.0 {
-                let v2 = dot(&p.v, &p.v);
-                acc.v2 += dt * v2; // as add_segment returns them
-                acc.v4 += dt * v2 * v2;
-                pending.push((p.cell, i as u32));
-            }
+            let (a2, a4) = segment_moments(&p.v, dt);
+            acc.v2 += a2;
+            acc.v4 += a4;
+            pending.push((p.cell, i as u32));
         }
         pending.sort_unstable();
         let mut next = pending.iter().peekable();
@@ -1171,13 +1187,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 }
             }
             let mut open = [0.0; 8];
-            for p in &self.particles[..self.n] {
-                let dt = self.now - p.acc_t;
-                if dt > 0.0 {
-                    let (a2, a4) = add_segment(&mut open[..q_count], 0, &p.v, dt, self.params.mass);
-                    v2 += a2;
-                    v4 += a4;
-                }
+            for (i, dt) in self.pending_segments() {
+                let v = &self.particles[i].v;
+                let (a2, a4) = add_segment(&mut open[..q_count], 0, v, dt, self.params.mass);
+                v2 += a2;
+                v4 += a4;
             }
             for (s, v) in sums.iter_mut().zip(&open) {
                 *s += v;
@@ -1331,6 +1345,10 @@ pub(crate) fn face_time(u: f64, v: f64, h: f64) -> f64 {
 /// smaller grid the lines are there already and the hints only cost instructions
 /// (measured: 0.98 at 3600 cells, 1.12 at 230400, 1.30 at 3.6e6).
 pub(crate) const PREFETCH_MIN_CELLS: usize = 1 << 15;
+
+/// ... or more particles than this: their records (~100 bytes each) and the event tree's
+/// lower levels outgrow the first-level caches.
+pub(crate) const PREFETCH_MIN_PARTICLES: usize = 4096;
 
 /// Scheduled-event codes FACE_BASE + `Face::code()` (0..2D) mean a face crossing;
 /// smaller values are collision partners.
