@@ -98,9 +98,9 @@ class Reproduction:
             "wall_seconds": md.wall_seconds,
         }
         if self.hydro:
-            solved = dict(zip(ASPECT_RATIOS, zip(*hydro.result(), strict=True), strict=True)) if hydro else {}
-            if set(ratios) - set(solved):
-                solved.update(zip(ratios, zip(*hydro_column(ratios), strict=True), strict=True))
+            solved = hydro.result() if hydro else {}
+            if missing := [r for r in ratios if r not in solved]:  # the preset's own ratios
+                solved |= hydro_column(missing)
             values, status = [solved[r][0] for r in ratios], [solved[r][1] for r in ratios]
             for r, st in zip(ratios, status, strict=True):
                 self.say(f"hydro Lx/Ly = {r:g}: {st}")
@@ -294,25 +294,22 @@ class Reproduction:
         return {"paper_gas": DeltaModel(ALPHA, DELTA, 0.028).as_dict(), "figures": figs}
 
 
-def hydro_column(ratios) -> tuple[list[float | None], list[str]]:
-    """u_kin of the steady state of the full hydrodynamic equations for each Lx/Ly box
-    (64 x 16 per 120 x 30, scaled with Lx), or None where the solver fails, with the
-    statuses (a worker task: no files, no printing)."""
+def hydro_column(ratios) -> dict[float, tuple[float | None, str]]:
+    """Per Lx/Ly: u_kin of the steady state of the full hydrodynamic equations (64 x 16 per
+    120 x 30, scaled with Lx), or None where the solver fails, and the solver's status
+    (a worker task: no files, no printing)."""
     from ..compare import default_hydro_shape
     from ..hydro import SolverError, steady_state
     from ..theory.periodic import two_mode_potential
 
-    values: list[float | None] = []
-    status: list[str] = []
+    solved: dict[float, tuple[float | None, str]] = {}
     for r in ratios:
         lx = r * LY
         model = DeltaModel(ALPHA, DELTA, round(25 * r) / (lx * LY))
         shape = default_hydro_shape((lx, LY))
         try:
             ds = steady_state(two_mode_potential((lx, LY), W0), (lx, LY), model, n0=model.density, shape=shape)
-            values.append(float(ds.attrs["u_kin"]))
-            status.append("converged")
+            solved[r] = (float(ds.attrs["u_kin"]), "converged")
         except SolverError as exc:
-            values.append(None)
-            status.append(str(exc))
-    return values, status
+            solved[r] = (None, str(exc))
+    return solved
