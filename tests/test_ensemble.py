@@ -144,5 +144,9 @@ def test_background_task_runs_beside_the_caller_and_stops_on_cancel():
     process = next(iter(slow._pool._processes.values()))
     t0 = time.perf_counter()
     slow.cancel()  # a minute of work: stopped, not waited for
-    process.join(5.0)
+    # The pool's own thread reaps the killed worker too, and when it wins the race
+    # `is_alive()` of our handle says True until that thread has stored the exit code
+    # (multiprocessing's poll is not thread-safe): ask again until the deadline.
+    while process.is_alive() and time.perf_counter() - t0 < 5.0:
+        process.join(0.05)
     assert not process.is_alive() and time.perf_counter() - t0 < 5.0
