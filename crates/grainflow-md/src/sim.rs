@@ -548,7 +548,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         self.insert_at(i, c, index);
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn insert_at(&mut self, i: usize, c: usize, index: [u32; D]) {
         let h = self.head[c];
         self.particles[i].next = h;
@@ -562,7 +562,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         self.book[i].cidx = index;
     }
 
-    #[inline]
+    #[inline(always)]
     pub(crate) fn remove(&mut self, i: usize) {
         let (p, n) = (self.book[i].prev, self.particles[i].next);
         if p != NONE {
@@ -735,7 +735,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     }
 
     /// Add particle i's time integrals (constant velocity, one cell) up to `time`.
-    #[inline]
+    #[inline(always)]
     pub(crate) fn accumulate(&mut self, i: usize, time: f64) {
         if self.measuring {
             let dt = time - self.particles[i].acc_t;
@@ -755,7 +755,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     }
 
     /// Move particle i to `time` (after accumulating its integrals up to then).
-    #[inline]
+    #[inline(always)]
     pub(crate) fn advance(&mut self, i: usize, time: f64) {
         self.accumulate(i, time);
         let p = &mut self.particles[i];
