@@ -590,6 +590,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     }
 
     /// Earliest event of particle i from `now`, set in the event tree.
+    #[inline(always)]
     pub(crate) fn schedule(&mut self, i: usize) {
         let now = self.now;
         let me = self.particles[i];
