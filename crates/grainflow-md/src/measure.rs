@@ -196,14 +196,13 @@ pub(crate) fn add_segment<const D: usize>(
         b[1 + k] += dt * v[k];
     }
     b[D + 1] += dt * 0.5 * mass * v2;
-    segment_moments(v, dt)
+    segment_moments(v2, dt)
 }
 
 /// A constant-velocity segment's contributions (dt v^2, dt v^4) to the time integrals of
-/// the velocity moments (the kurtosis a2).
+/// the velocity moments (the kurtosis a2), from its v^2.
 #[inline(always)]
-pub(crate) fn segment_moments<const D: usize>(v: &[f64; D], dt: f64) -> (f64, f64) {
-    let v2 = dot(v, v);
+pub(crate) fn segment_moments(v2: f64, dt: f64) -> (f64, f64) {
     (dt * v2, dt * v2 * v2)
 }
 

@@ -1148,7 +1148,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         let mut pending: Vec<(u32, u32)> = Vec::new();
         for (i, dt) in self.pending_segments() {
             let p = &self.particles[i];
-            let (a2, a4) = segment_moments(&p.v, dt);
+            let (a2, a4) = segment_moments(dot(&p.v, &p.v), dt);
             acc.v2 += a2;
             acc.v4 += a4;
             pending.push((p.cell, i as u32));
