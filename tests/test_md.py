@@ -68,6 +68,33 @@ def test_checkpoint_continuation_is_bit_for_bit(tmp_path):
     np.testing.assert_array_equal(xa.n.values, xc.n.values)
 
 
+def test_the_baseline_loop_makes_the_same_run_bit_for_bit(tmp_path):
+    """The event loop exists for two instruction sets (`engine_isa`); a run forced onto
+    the baseline one in a fresh interpreter ends in the very same state."""
+    import subprocess
+    import sys
+
+    from grainflow.md import engine_isa
+
+    script = (
+        "import sys; from grainflow.md import MDConfig, Simulation, engine_isa\n"
+        "c = MDConfig(n_particles=60, lengths=(40.0, 20.0), potential='two-mode', w0=2.0, block=50.0,"
+        " alpha=0.85, delta=0.1643)\n"
+        "s = Simulation(c, seed=11); s.start_measuring(); s.run(600.0, progress=False)\n"
+        "open(sys.argv[1], 'wb').write(s.engine_bytes()); print(engine_isa())\n"
+    )
+    out = tmp_path / "baseline.bin"
+    env = os.environ | {"GRAINFLOW_MD_ISA": "baseline"}
+    child = subprocess.run([sys.executable, "-c", script, str(out)], env=env, capture_output=True, text=True,
+                           check=True, timeout=120)
+    assert child.stdout.strip() == "baseline"
+    here = Simulation(config(), seed=11)
+    here.start_measuring()
+    here.run(600.0, progress=False)
+    assert engine_isa() in ("baseline", "x86-64-v3")
+    assert here.engine_bytes() == out.read_bytes()
+
+
 def test_interrupted_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
     sim = Simulation(config(), seed=1)
     path = sim.save(tmp_path / "ck.bin")

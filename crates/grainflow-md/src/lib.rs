@@ -13,6 +13,7 @@ pub mod engine;
 pub mod error;
 pub(crate) mod event_tree;
 pub mod grid;
+pub mod isa;
 pub mod measure;
 pub(crate) mod memory;
 pub mod obstacle;
@@ -23,6 +24,7 @@ pub use checkpoint::{checkpoint_dimension, CHECKPOINT_FORMAT, READABLE_CHECKPOIN
 pub use collision::{CollisionRule, DeltaRule, Elastic};
 pub use error::SetupError;
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
+pub use isa::Isa;
 pub use measure::{Accumulators, Counts};
 pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use rng::Rng;

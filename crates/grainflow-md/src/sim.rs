@@ -685,6 +685,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
 
     /// Particle i reaches the obstacle's surface: bounce by its rule, and record the
     /// impulse m (v - v') and its torque about the centre.
+    #[inline(always)]
     pub(crate) fn obstacle_hit(&mut self, i: usize) {
         let now = self.now;
         self.advance(i, now);
@@ -809,6 +810,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
     }
 
+    #[inline(always)]
     pub(crate) fn crossing(&mut self, i: usize, face: Face) {
         let now = self.now;
         let g = self.geo;
@@ -899,6 +901,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         }
     }
 
+    #[inline(always)]
     pub(crate) fn collision(&mut self, i: usize, j: usize) {
         let now = self.now;
         self.advance(i, now);
@@ -1035,7 +1038,39 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// Returns the number of events processed. `stop` is polled every 2^16 events (a
     /// caller's interrupt); the run also stops, with `collapsed()` true, when those 2^16
     /// events took less time than COLLAPSE_RATE allows (an inelastic collapse).
-    pub fn run(&mut self, duration: f64, mut stop: impl FnMut(u64) -> bool) -> u64 {
+    /// The loop runs with the instruction set `isa::selected()` found (same results).
+    pub fn run(&mut self, duration: f64, stop: impl FnMut(u64) -> bool) -> u64 {
+        self.run_with(crate::isa::selected(), duration, stop)
+    }
+
+    /// `run` with the loop of a given instruction set: X86V3 only where the CPU has it
+    /// (`isa::selected()` says), otherwise the baseline loop.
+    pub(crate) fn run_with(
+        &mut self,
+        isa: crate::isa::Isa,
+        duration: f64,
+        stop: impl FnMut(u64) -> bool,
+    ) -> u64 {
+        #[cfg(target_arch = "x86_64")]
+        if isa == crate::isa::Isa::X86V3 && crate::isa::available(isa) {
+            // SAFETY: the CPU has every feature `run_v3` is compiled for
+            return unsafe { self.run_v3(duration, stop) };
+        }
+        let _ = isa;
+        self.run_events(duration, stop)
+    }
+
+    /// The event loop compiled for x86-64-v3 without FMA (`isa`): the same operations
+    /// in the same order, so the same trajectories bit for bit.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx,avx2,bmi1,bmi2,lzcnt,movbe,popcnt,sse3,ssse3,sse4.1,sse4.2")]
+    unsafe fn run_v3(&mut self, duration: f64, stop: impl FnMut(u64) -> bool) -> u64 {
+        self.run_events(duration, stop)
+    }
+
+    /// The event loop (`run`), inlined into each instruction-set variant.
+    #[inline(always)]
+    fn run_events(&mut self, duration: f64, mut stop: impl FnMut(u64) -> bool) -> u64 {
         let mut end = self.now + duration;
         let mut events = 0u64;
         // the prefetches pay where the per-cell arrays or the tree outgrow the caches
@@ -1797,6 +1832,38 @@ mod tests {
             }
         }
         assert!(worst < 1e-5, "spread off by {worst:e} of itself");
+    }
+
+    #[test]
+    fn both_instruction_sets_make_the_same_trajectories_bit_for_bit() {
+        use crate::isa::{available, Isa};
+        if !available(Isa::X86V3) {
+            eprintln!("no x86-64-v3 on this CPU: only the baseline loop exists here");
+            return;
+        }
+        // 2D in the two-mode well (crossings, reflections, collisions, measuring), and
+        // 3D around a held obstacle with its impulses
+        let mut a = setup(0.85, 0.1643, 2.0, 100, 7);
+        let mut b = a.clone();
+        for sim in [&mut a, &mut b] {
+            sim.start_measuring();
+        }
+        let ea = a.run_with(Isa::Baseline, 1000.0, |_| false);
+        let eb = b.run_with(Isa::X86V3, 1000.0, |_| false);
+        assert!(ea > 100_000, "{ea} events");
+        assert_eq!((ea, a.counts()), (eb, b.counts()));
+        assert_eq!(a.to_bytes(), b.to_bytes());
+        let mut a = setup_obstacle(crate::obstacle::SurfaceRule::BounceBack, 3.0, 5);
+        let mut b = a.clone();
+        for sim in [&mut a, &mut b] {
+            sim.start_measuring();
+        }
+        let ea = a.run_with(Isa::Baseline, 100.0, |_| false);
+        let eb = b.run_with(Isa::X86V3, 100.0, |_| false);
+        assert!(ea > 10_000, "{ea} events");
+        assert_eq!(ea, eb);
+        assert_eq!(a.to_bytes(), b.to_bytes());
+        assert_eq!(a.obstacle(), b.obstacle());
     }
 
     #[test]

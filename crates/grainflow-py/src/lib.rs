@@ -565,6 +565,8 @@ impl MdEngine {
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", grainflow_md::VERSION)?;
     m.add("EngineError", m.py().get_type::<EngineError>())?;
+    // the event loop's instruction set on this machine (same results either way)
+    m.add("ENGINE_ISA", grainflow_md::isa::selected().name())?;
     m.add_function(wrap_pyfunction!(cell_grid_shape, m)?)?;
     m.add_function(wrap_pyfunction!(cell_centres, m)?)?;
     m.add_function(wrap_pyfunction!(potential_steps, m)?)?;

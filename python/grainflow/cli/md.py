@@ -46,7 +46,7 @@ def md_run(
     as_json: JSON = False,
 ):
     """Run one realisation: equilibrate, measure exact per-cell time averages, report."""
-    from ..md import MDConfig, Simulation
+    from ..md import MDConfig, Simulation, engine_isa
 
     def given(name: str) -> bool:
         # by name: typer may carry its own copy of click's ParameterSource enum
@@ -89,7 +89,7 @@ def md_run(
                   "events": {k: counts[k] for k in ("collisions", "crossings", "reflections")},
                   "temperature": moments["temperature"], "a2": moments["a2"],
                   "energy_drift": sim.energy_drift(), "wall_seconds": wall, "time": sim.time, "seed": sim.seed,
-                  "memory_bytes": sim.memory()["total_bytes"]}
+                  "memory_bytes": sim.memory()["total_bytes"], "engine_isa": engine_isa()}
         write_dataset(result, sim.fields(), out)
         return result
 

@@ -8,7 +8,7 @@ Dask cluster, with a resumable store.
 
 from .cells import CellGrid, discretise_potential
 from .ensemble import EnsembleResult, EnsembleStore, realization_seed, run_ensemble
-from .simulation import MDConfig, RunStats, Simulation, dataset_config
+from .simulation import MDConfig, RunStats, Simulation, dataset_config, engine_isa
 
-__all__ = ["CellGrid", "dataset_config", "discretise_potential", "MDConfig", "RunStats", "Simulation", "EnsembleResult",
-           "EnsembleStore", "realization_seed", "run_ensemble"]
+__all__ = ["CellGrid", "dataset_config", "engine_isa", "discretise_potential", "MDConfig", "RunStats", "Simulation",
+           "EnsembleResult", "EnsembleStore", "realization_seed", "run_ensemble"]

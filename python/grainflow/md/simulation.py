@@ -37,6 +37,14 @@ from ..potentials import NAMED_POTENTIALS, named_potential
 from ..validation import finite, positive
 from .cells import CellGrid, discretise_potential
 
+
+def engine_isa() -> str:
+    """The instruction set the engine's event loop runs with on this machine:
+    "x86-64-v3" (AVX2, BMI; no FMA) where the CPU has it, else "baseline" (forced by
+    GRAINFLOW_MD_ISA=baseline before the import). Both make bit-identical trajectories."""
+    return str(_core.ENGINE_ISA)
+
+
 #: named potentials and the dimension each exists in (None: any)
 
 
