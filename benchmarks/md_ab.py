@@ -8,11 +8,13 @@ For each workload (2D N = 1e2 .. 1e6 at density 0.028 in boxes of aspect 4, W0 =
 3D N = 1e3 .. 1e5 at packing fraction 0.02) it runs A, B, A, B, ... and prints the
 median ns/event of each and the median of the per-pair speed-ups A_time / B_time with
 the pairs: on a shared machine whose speed drifts by +-30 %, only ratios of neighbouring
-runs mean anything. It also checks that both builds made the same events (the event
+runs mean anything. `--before-env GRAINFLOW_MD_ISA=baseline` with one binary twice times the
+baseline event loop against the x86-64-v3 one. It also checks that both builds made the same events (the event
 counts are printed by the example): a build that changes the trajectories says so.
 """
 
 import argparse
+import os
 import re
 import statistics
 import subprocess
@@ -29,8 +31,9 @@ WORKLOADS = [  # (label, example arguments after the event count, events per run
 ]
 
 
-def run(binary: str, events: int, args: list[str]) -> tuple[float, str]:
-    out = subprocess.run([binary, str(events), *args], capture_output=True, text=True, check=True).stdout
+def run(binary: str, events: int, args: list[str], env: dict[str, str] | None = None) -> tuple[float, str]:
+    out = subprocess.run([binary, str(events), *args], capture_output=True, text=True, check=True,
+                         env=None if env is None else os.environ | env).stdout
     ns = float(re.search(r"([\d.]+) ns/event", out).group(1))
     counts = re.search(r"\(collisions .*\)", out).group(0)
     return ns, counts
@@ -41,7 +44,10 @@ def main() -> None:
     ap.add_argument("before")
     ap.add_argument("after")
     ap.add_argument("--quick", action="store_true", help="a third of the pairs, no N = 1e6")
+    ap.add_argument("--before-env", action="append", default=[], metavar="NAME=VALUE",
+                    help="environment of the 'before' runs, e.g. GRAINFLOW_MD_ISA=baseline with the same binary twice")
     a = ap.parse_args()
+    before_env = dict(item.split("=", 1) for item in a.before_env) or None
     print("| workload | before ns/event | after ns/event | speed-up (median of pairs) | pairs | same events |")
     print("| --- | --- | --- | --- | --- | --- |")
     for label, args, events, pairs in WORKLOADS:
@@ -51,7 +57,7 @@ def main() -> None:
             pairs = max(2, pairs // 3)
         before, after, ratios, same = [], [], [], True
         for _ in range(pairs):
-            tb, cb = run(a.before, events, args)
+            tb, cb = run(a.before, events, args, before_env)
             ta, ca = run(a.after, events, args)
             before.append(tb)
             after.append(ta)

@@ -5,6 +5,7 @@
 //! 3D: N spheres at packing fraction 0.02 in a cube of unit cells, the three-mode
 //! potential with W0 = 2, same alpha and Delta:
 //!     cargo run --release -p grainflow-md --example events -- EVENTS 3d N
+//! GRAINFLOW_MD_ISA=baseline runs the baseline loop instead of the x86-64-v3 one.
 use grainflow_md::{CellGrid, CellPotential, CollisionRule, Params, Simulation};
 use std::f64::consts::{PI, TAU};
 use std::time::Instant;
@@ -38,6 +39,7 @@ fn time_it<const D: usize, R: CollisionRule>(mut sim: Simulation<D, R>, target: 
     let secs = start.elapsed().as_secs_f64();
     let c = sim.counts();
     let m = sim.memory();
+    println!("event loop: {}", grainflow_md::isa::selected().name());
     println!(
         "memory: {:.1} B per cell ({} cells), {:.1} B per particle, {:.3} GB in all",
         m.cell_bytes as f64 / m.cells as f64,
