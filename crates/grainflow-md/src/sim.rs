@@ -1841,28 +1841,27 @@ mod tests {
             eprintln!("no x86-64-v3 on this CPU: only the baseline loop exists here");
             return;
         }
-        // 2D in the two-mode well (crossings, reflections, collisions, measuring), and
-        // 3D around a held obstacle with its impulses
-        let mut a = setup(0.85, 0.1643, 2.0, 100, 7);
-        let mut b = a.clone();
-        for sim in [&mut a, &mut b] {
-            sim.start_measuring();
+        // the same measuring run with each loop: (events, the two end states)
+        fn both<const D: usize, R: CollisionRule>(
+            start: Simulation<D, R>,
+            duration: f64,
+        ) -> (u64, Simulation<D, R>, Simulation<D, R>) {
+            let (mut a, mut b) = (start.clone(), start);
+            a.start_measuring();
+            b.start_measuring();
+            let ea = a.run_with(Isa::Baseline, duration, |_| false);
+            let eb = b.run_with(Isa::X86V3, duration, |_| false);
+            assert_eq!((ea, a.counts()), (eb, b.counts()));
+            assert_eq!(a.to_bytes(), b.to_bytes());
+            (ea, a, b)
         }
-        let ea = a.run_with(Isa::Baseline, 1000.0, |_| false);
-        let eb = b.run_with(Isa::X86V3, 1000.0, |_| false);
-        assert!(ea > 100_000, "{ea} events");
-        assert_eq!((ea, a.counts()), (eb, b.counts()));
-        assert_eq!(a.to_bytes(), b.to_bytes());
-        let mut a = setup_obstacle(crate::obstacle::SurfaceRule::BounceBack, 3.0, 5);
-        let mut b = a.clone();
-        for sim in [&mut a, &mut b] {
-            sim.start_measuring();
-        }
-        let ea = a.run_with(Isa::Baseline, 100.0, |_| false);
-        let eb = b.run_with(Isa::X86V3, 100.0, |_| false);
-        assert!(ea > 10_000, "{ea} events");
-        assert_eq!(ea, eb);
-        assert_eq!(a.to_bytes(), b.to_bytes());
+        // 2D in the two-mode well (crossings, reflections, collisions), and 3D around a
+        // held obstacle with its impulses
+        let (events, _, _) = both(setup(0.85, 0.1643, 2.0, 100, 7), 1000.0);
+        assert!(events > 100_000, "{events} events");
+        let obstacle = setup_obstacle(crate::obstacle::SurfaceRule::BounceBack, 3.0, 5);
+        let (events, a, b) = both(obstacle, 100.0);
+        assert!(events > 10_000, "{events} events");
         assert_eq!(a.obstacle(), b.obstacle());
     }
 
