@@ -95,6 +95,18 @@ def test_the_baseline_loop_makes_the_same_run_bit_for_bit(tmp_path):
     assert here.engine_bytes() == out.read_bytes()
 
 
+def test_an_unknown_instruction_set_request_is_refused_by_name(monkeypatch):
+    from grainflow.md import engine_isa
+
+    monkeypatch.setenv("GRAINFLOW_MD_ISA", "avx9000")
+    with pytest.raises(GrainflowInputError, match="GRAINFLOW_MD_ISA='avx9000'"):
+        Simulation(config(), seed=1)
+    with pytest.raises(GrainflowInputError, match="baseline"):
+        engine_isa()
+    monkeypatch.setenv("GRAINFLOW_MD_ISA", " Auto ")
+    assert engine_isa() in ("baseline", "x86-64-v3")
+
+
 def test_interrupted_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):
     sim = Simulation(config(), seed=1)
     path = sim.save(tmp_path / "ck.bin")

@@ -7,7 +7,9 @@
 //! FMA is left out on purpose: without it no multiply-add can be fused, so both variants
 //! round every operation alike and make bit-identical trajectories (tested).
 //!
-//! `GRAINFLOW_MD_ISA=baseline` in the environment forces the baseline loop (read once).
+//! `GRAINFLOW_MD_ISA=baseline` in the environment forces the baseline loop (read once;
+//! any other value means the automatic choice here, and the Python layer refuses values
+//! other than `auto`, `baseline` and `x86-64-v3`).
 
 use std::sync::OnceLock;
 
@@ -37,7 +39,8 @@ pub const ISA_VARIABLE: &str = "GRAINFLOW_MD_ISA";
 pub fn selected() -> Isa {
     static SELECTED: OnceLock<Isa> = OnceLock::new();
     *SELECTED.get_or_init(|| {
-        let forced = std::env::var(ISA_VARIABLE).is_ok_and(|v| v.eq_ignore_ascii_case("baseline"));
+        let forced =
+            std::env::var(ISA_VARIABLE).is_ok_and(|v| v.trim().eq_ignore_ascii_case("baseline"));
         if !forced && available(Isa::X86V3) {
             Isa::X86V3
         } else {

@@ -13,6 +13,7 @@ import math
 import os
 import time
 import tomllib
+import warnings
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from dataclasses import fields as dc_fields
@@ -29,6 +30,7 @@ from ..errors import (
     CorruptCheckpointError,
     ForeignCheckpointError,
     GrainflowInputError,
+    GrainflowWarning,
     TruncatedCheckpointError,
     engine_error,
 )
@@ -37,12 +39,29 @@ from ..potentials import NAMED_POTENTIALS, named_potential
 from ..validation import finite, positive
 from .cells import CellGrid, discretise_potential
 
+#: the environment variable that chooses the event loop, and what it may say
+ISA_VARIABLE = "GRAINFLOW_MD_ISA"
+ISA_CHOICES = ("auto", "baseline", "x86-64-v3")
+
 
 def engine_isa() -> str:
     """The instruction set the engine's event loop runs with on this machine:
     "x86-64-v3" (AVX2, BMI; no FMA) where the CPU has it, else "baseline" (forced by
     GRAINFLOW_MD_ISA=baseline before the import). Both make bit-identical trajectories."""
+    _check_isa_variable()
     return str(_core.ENGINE_ISA)
+
+
+def _check_isa_variable() -> None:
+    """A GRAINFLOW_MD_ISA the engine would not understand is refused, not ignored; one that
+    asks for x86-64-v3 on a CPU without it is warned about (the baseline loop runs)."""
+    value = os.environ.get(ISA_VARIABLE, "").strip().lower()
+    if value and value not in ISA_CHOICES:
+        raise GrainflowInputError(f"{ISA_VARIABLE}={value!r} is not one of {', '.join(ISA_CHOICES)} "
+                                  "(baseline forces the baseline event loop; unset means auto)")
+    if value == "x86-64-v3" and _core.ENGINE_ISA != "x86-64-v3":
+        warnings.warn(f"{ISA_VARIABLE}=x86-64-v3, but the engine runs its {_core.ENGINE_ISA} loop: this CPU "
+                      "lacks x86-64-v3 or the variable was set after the import", GrainflowWarning, stacklevel=3)
 
 
 #: named potentials and the dimension each exists in (None: any)
@@ -273,6 +292,7 @@ class Simulation:
     CHECKPOINT_MAGIC = "grainflow-md-checkpoint"
 
     def __init__(self, config: MDConfig, seed: int, *, _engine=None):
+        _check_isa_variable()
         if not isinstance(config, MDConfig):
             raise GrainflowInputError("config must be an MDConfig")
         if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
