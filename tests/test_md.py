@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from grainflow.errors import GrainflowInputError
+from grainflow.errors import GrainflowInputError, GrainflowWarning
 from grainflow.md import MDConfig, Simulation
 
 PAPER = dict(alpha=0.85, delta=0.1643)
@@ -105,6 +105,10 @@ def test_an_unknown_instruction_set_request_is_refused_by_name(monkeypatch):
         engine_isa()
     monkeypatch.setenv("GRAINFLOW_MD_ISA", " Auto ")
     assert engine_isa() in ("baseline", "x86-64-v3")
+    other = "baseline" if engine_isa() == "x86-64-v3" else "x86-64-v3"
+    monkeypatch.setenv("GRAINFLOW_MD_ISA", other)  # too late: the engine chose at its import
+    with pytest.warns(GrainflowWarning, match=f"GRAINFLOW_MD_ISA={other}, but the engine runs"):
+        engine_isa()
 
 
 def test_interrupted_checkpoint_write_keeps_the_previous_one(tmp_path, monkeypatch):

@@ -54,14 +54,17 @@ def engine_isa() -> str:
 
 def _check_isa_variable() -> None:
     """A GRAINFLOW_MD_ISA the engine would not understand is refused, not ignored; one that
-    asks for x86-64-v3 on a CPU without it is warned about (the baseline loop runs)."""
+    asks for a loop the engine is not running (x86-64-v3 on a CPU without it, or either one
+    set after the import, when the engine had chosen) is warned about."""
     value = os.environ.get(ISA_VARIABLE, "").strip().lower()
     if value and value not in ISA_CHOICES:
         raise GrainflowInputError(f"{ISA_VARIABLE}={value!r} is not one of {', '.join(ISA_CHOICES)} "
                                   "(baseline forces the baseline event loop; unset means auto)")
-    if value == "x86-64-v3" and _core.ENGINE_ISA != "x86-64-v3":
-        warnings.warn(f"{ISA_VARIABLE}=x86-64-v3, but the engine runs its {_core.ENGINE_ISA} loop: this CPU "
-                      "lacks x86-64-v3 or the variable was set after the import", GrainflowWarning, stacklevel=3)
+    if value in ("baseline", "x86-64-v3") and value != _core.ENGINE_ISA:
+        why = "the variable was set after the import" if value == "baseline" else \
+            "this CPU lacks x86-64-v3 or the variable was set after the import"
+        warnings.warn(f"{ISA_VARIABLE}={value}, but the engine runs its {_core.ENGINE_ISA} loop: {why}",
+                      GrainflowWarning, stacklevel=3)
 
 
 #: named potentials and the dimension each exists in (None: any)
