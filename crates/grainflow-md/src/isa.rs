@@ -23,6 +23,9 @@ pub enum Isa {
 }
 
 impl Isa {
+    /// Every variant, in order of preference from the last.
+    pub const ALL: [Isa; 2] = [Isa::Baseline, Isa::X86V3];
+
     /// The name reported to users and recorded with benchmarks.
     pub fn name(self) -> &'static str {
         match self {

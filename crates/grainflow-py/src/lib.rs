@@ -567,6 +567,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EngineError", m.py().get_type::<EngineError>())?;
     // the event loop's instruction set on this machine (same results either way)
     m.add("ENGINE_ISA", grainflow_md::isa::selected().name())?;
+    m.add("ISA_VARIABLE", grainflow_md::isa::ISA_VARIABLE)?;
+    let names: Vec<&str> = grainflow_md::Isa::ALL.iter().map(|i| i.name()).collect();
+    m.add("ISA_NAMES", names)?;
     m.add_function(wrap_pyfunction!(cell_grid_shape, m)?)?;
     m.add_function(wrap_pyfunction!(cell_centres, m)?)?;
     m.add_function(wrap_pyfunction!(potential_steps, m)?)?;

@@ -39,9 +39,10 @@ from ..potentials import NAMED_POTENTIALS, named_potential
 from ..validation import finite, positive
 from .cells import CellGrid, discretise_potential
 
-#: the environment variable that chooses the event loop, and what it may say
-ISA_VARIABLE = "GRAINFLOW_MD_ISA"
-ISA_CHOICES = ("auto", "baseline", "x86-64-v3")
+#: the environment variable that chooses the event loop, and what it may say (the
+#: engine's own names, plus "auto")
+ISA_VARIABLE: str = _core.ISA_VARIABLE
+ISA_CHOICES: tuple[str, ...] = ("auto", *_core.ISA_NAMES)
 
 
 def engine_isa() -> str:
@@ -60,7 +61,7 @@ def _check_isa_variable() -> None:
     if value and value not in ISA_CHOICES:
         raise GrainflowInputError(f"{ISA_VARIABLE}={value!r} is not one of {', '.join(ISA_CHOICES)} "
                                   "(baseline forces the baseline event loop; unset means auto)")
-    if value in ("baseline", "x86-64-v3") and value != _core.ENGINE_ISA:
+    if value not in ("", "auto", _core.ENGINE_ISA):
         why = "the variable was set after the import" if value == "baseline" else \
             "this CPU lacks x86-64-v3 or the variable was set after the import"
         warnings.warn(f"{ISA_VARIABLE}={value}, but the engine runs its {_core.ENGINE_ISA} loop: {why}",
