@@ -67,7 +67,10 @@ def test_the_record_has_the_documented_keys():
     for key in ("force", "force_err", "torque", "torque_err", "velocity", "velocity_err", "velocity_theory"):
         assert isinstance(d[key], list) and len(d[key]) == 3, key
     assert d["xi"] > 0 and d["knudsen"] == pytest.approx(d["mean_free_path"] / 3.0)
-    assert d["velocity_theory"][2] > 0 and abs(d["velocity_theory"][0]) < 1e-12  # Janus: along +z
+    assert d["velocity_theory"][2] > 0 and abs(d["velocity_theory"][0]) < 1e-4 * d["velocity_theory"][2]  # along +z
+    for key in ("velocity_theory_unbounded", "velocity_fields", "velocity_fields_err", "gas"):
+        assert key in d, key
+    assert d["gas"] == "enskog" and d["velocity_theory_unbounded"][2] > d["velocity_theory"][2] > 0
     json.dumps(d, allow_nan=False)
     assert isinstance(m, PhoresisMeasurement)
 

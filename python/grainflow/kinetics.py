@@ -247,10 +247,11 @@ class DeltaModel:
     approximation: str = "sonine"
     a2_override: float | None = None
     pressure: str = "ideal"
+    transport: str = "dilute"
     _steady: SteadyState = field(init=False, repr=False, compare=False)
 
     def __init__(self, alpha, delta, density, *, dim=2, mass=1.0, diameter=1.0, approximation="sonine",
-                 a2=None, pressure="ideal"):
+                 a2=None, pressure="ideal", transport="dilute"):
         alpha = finite("alpha", alpha)
         if not 0.0 < alpha <= 1.0:
             raise GrainflowInputError(f"alpha must lie in (0, 1], got {alpha}")
@@ -275,9 +276,11 @@ class DeltaModel:
             a2 = finite("a2", a2)
         if pressure not in ("ideal", "enskog"):
             raise GrainflowInputError(f"pressure must be 'ideal' or 'enskog', got {pressure!r}")
+        if transport not in ("dilute", "enskog"):
+            raise GrainflowInputError(f"transport must be 'dilute' or 'enskog', got {transport!r}")
         for name, value in (("alpha", alpha), ("delta", delta), ("density", density), ("dim", dim),
                             ("mass", mass), ("diameter", diameter), ("approximation", approximation),
-                            ("a2_override", a2), ("pressure", pressure)):
+                            ("a2_override", a2), ("pressure", pressure), ("transport", transport)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_steady", _solve_steady(alpha, approximation, a2, dim))
 
@@ -338,10 +341,45 @@ class DeltaModel:
         """dG/dT at the steady state: G = n sigma^(D-1) v0 T zeta*(Delta*(T), a2(T)) with
         zeta* = 0 there, so G_T = n sigma^(D-1) v0 [-(Delta*/2) d zeta*/d Delta* + X d zeta*/d a2]
         (analytic partials; the tests compare a numerical derivative of G)."""
+        return self.enskog_factors["collision_rate"] * self._G_T_dilute
+
+    @property
+    def _G_T_dilute(self) -> float:
         ds, a2, a = self.delta_star, self.a2, self.alpha
         ci = self._integrals
         return self._rate(self.density, self.steady_temperature) * (
             -0.5 * ds * ci.zeta_d_ds(a, ds, a2) + ci.zeta_d_a2(a, ds, a2) * self.X)
+
+    @property
+    def enskog_factors(self) -> dict[str, float]:
+        """Factors by which transport="enskog" multiplies the dilute (Boltzmann) values.
+
+        chi is the contact value (`contact_value`), phi the packing fraction. Every collision
+        rate (so the cooling and injection in G, hence G_T, and the collision frequency) is
+        chi times the dilute one (Enskog); T_st is unchanged (both sides of zeta = 0 scale).
+        The viscosity and heat conductivity take the elastic Enskog factors, in 3D
+        (Chapman & Cowling, The Mathematical Theory of Non-Uniform Gases, 3rd ed., Sect. 16.5,
+        with b n = 4 phi): eta: 1/chi + 0.8 (4 phi) + 0.7614 (4 phi)^2 chi, kappa: 1/chi +
+        1.2 (4 phi) + 0.7574 (4 phi)^2 chi; in 2D (Gass, J. Chem. Phys. 54, 1898 (1971)):
+        eta: 1/chi + 2 phi + (1 + 8/pi) phi^2 chi, kappa: 1/chi + 3 phi + (9/4 + 4/pi) phi^2 chi.
+        mu (no elastic counterpart) takes the kinetic factor of the inelastic Enskog theory
+        (Garzo & Dufty, Phys. Rev. E 59, 5895 (1999)): [1 + 3 2^(D-2)/(D+2) phi chi (1 + alpha)]/chi.
+        Inelasticity and the Delta kicks in the collisional transfer are not included: an
+        approximation good to O(1 - alpha) (documented, not tuned). With transport="dilute" all
+        factors are 1."""
+        if self.transport == "dilute":
+            return {"collision_rate": 1.0, "eta": 1.0, "kappa": 1.0, "mu": 1.0}
+        phi = packing_fraction(self.density, self.diameter, self.dim)
+        chi = float(contact_value(phi, self.dim))
+        if self.dim == 3:
+            b = 4.0 * phi
+            eta = 1 / chi + 0.8 * b + 0.7614 * b**2 * chi
+            kappa = 1 / chi + 1.2 * b + 0.7574 * b**2 * chi
+        else:
+            eta = 1 / chi + 2 * phi + (1 + 8 / math.pi) * phi**2 * chi
+            kappa = 1 / chi + 3 * phi + (9 / 4 + 4 / math.pi) * phi**2 * chi
+        mu = (1 + 3 * 2.0 ** (self.dim - 2) / (self.dim + 2) * phi * chi * (1 + self.alpha)) / chi
+        return {"collision_rate": chi, "eta": eta, "kappa": kappa, "mu": mu}
 
     def p(self, n, T):
         """Pressure (n, T numbers or arrays): ideal gas n T (dilute, default) or, with pressure="enskog", the
@@ -380,19 +418,19 @@ class DeltaModel:
     @property
     def eta0(self) -> float:
         T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
-        return T / (self._sigma_v0 * self._integrals.nu_eta(self.alpha, ds, a2))
+        return self.enskog_factors["eta"] * T / (self._sigma_v0 * self._integrals.nu_eta(self.alpha, ds, a2))
 
     @property
     def kappa0(self) -> float:
         T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
-        G_T_star = self.G_T / self._rate(self.density, T)
-        return ((self.dim + 2) / 2 * T / self.mass) * (1 + 2 * a2 + self.X) / (
+        G_T_star = self._G_T_dilute / self._rate(self.density, T)
+        return self.enskog_factors["kappa"] * ((self.dim + 2) / 2 * T / self.mass) * (1 + 2 * a2 + self.X) / (
             self._sigma_v0 * (self._integrals.nu_kappa(self.alpha, ds, a2) - G_T_star))
 
     @property
     def mu0(self) -> float:
         T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
-        return ((self.dim + 2) / 2 * T**2 / self.mass) * a2 / (
+        return self.enskog_factors["mu"] * ((self.dim + 2) / 2 * T**2 / self.mass) * a2 / (
             self.density * self._sigma_v0 * self._integrals.nu_kappa(self.alpha, ds, a2))
 
     @property
@@ -401,7 +439,8 @@ class DeltaModel:
         solid angle, sqrt(2 pi) n sigma v0 (1 - a2/16) in 2D, 2 sqrt(2 pi) n sigma^2 v0
         (1 - a2/16) in 3D."""
         prefactor = SQ2PI if self.dim == 2 else 2 * SQ2PI
-        return prefactor * self._rate(self.density, self.steady_temperature) * (1 - self.a2 / 16)
+        rate = self._rate(self.density, self.steady_temperature)
+        return self.enskog_factors["collision_rate"] * prefactor * rate * (1 - self.a2 / 16)
 
     @property
     def mean_free_path(self) -> float:
@@ -449,7 +488,7 @@ class DeltaModel:
     def as_dict(self) -> dict:
         s = self.reference_state()
         return {"dim": self.dim, "alpha": self.alpha, "delta": self.delta, "density": self.density,
-                "pressure": self.pressure,
+                "pressure": self.pressure, "transport": self.transport,
                 "approximation": self.approximation if self.a2_override is None else "a2 given",
                 "T_st": self.steady_temperature, "a2": self.a2, "X": self.X, "delta_star": self.delta_star,
                 "eta0": self.eta0, "kappa0": self.kappa0, "mu0": self.mu0, "G_T": self.G_T, "G_n": self.G_n,

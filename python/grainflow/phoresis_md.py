@@ -50,6 +50,7 @@ import time
 import warnings
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
+from dataclasses import fields as fields_of
 from functools import partial
 from typing import Any
 
@@ -62,6 +63,15 @@ from .io import json_safe
 from .kinetics import DeltaModel
 from .md import MDConfig, dataset_config, run_ensemble
 from .md.relaxation import rounded_up
+from .phoresis_fields import (
+    LAYERS,
+    WALL_LAYER,
+    cell_geometry,
+    field_velocity,
+    legendre_profiles,
+    md_cell_fields,
+    theory_cell_fields,
+)
 from .theory.phoresis import janus_potential as theory_janus_potential
 from .theory.phoresis import velocities
 from .validation import finite, positive
@@ -80,6 +90,17 @@ def isotropic_potential(w0: float = 1.0, radius: float = 1.0) -> Callable:
     """W = W0 e^{-r/R}, the Janus profile without its dipole: no preferred direction, so
     no phoretic velocity (a null test)."""
     return janus_potential(w0, 0.0, radius)
+
+
+def _dipole(r, theta, phi, *, w1, radius):
+    return w1 * np.exp(-np.asarray(r, dtype=float) / radius) * np.cos(theta)
+
+
+def dipole_potential(w1: float = 1.0, radius: float = 1.0) -> Callable:
+    """W = W1 e^{-r/R} cos theta: a pure dipole, no monopole. The O(W^2) theory gives it no
+    velocity at all (Eq. selectionPar pairs l with l +- 1, and it has only l = 1), and
+    z -> -z maps W1 to -W1, so any V_z it has is odd in W1 (a decisive test of the theory)."""
+    return partial(_dipole, w1=w1, radius=radius)
 
 
 def no_potential() -> Callable:
@@ -127,6 +148,21 @@ class PhoresisMeasurement:
     velocity_err: list
     velocity_err_realisations: list
     velocity_theory: list
+    #: the unbounded theory for the same W and gas (velocity_theory is the periodic cell's)
+    velocity_theory_unbounded: list
+    #: the gas of the theory: "enskog", "enskog-pressure" or "ideal" (`GASES`)
+    gas: str
+    #: `predict(...)` in full (xi, gamma, eta, quadrature and periodic checks)
+    prediction: dict
+    #: V from the measured density through the theory's Stokes step (`phoresis_fields`),
+    #: errors from the realisations' spread, and each realisation's value
+    velocity_fields: list
+    velocity_fields_err: list
+    velocity_fields_realisations: list
+    #: the same estimate with other excluded wall layers: [{exclude_layer, velocity, velocity_err}]
+    velocity_fields_layers: list
+    #: the wall layer (sigma) left out of velocity_fields (`phoresis_fields.WALL_LAYER`)
+    velocity_fields_exclude_layer: float
     #: zeta V_md: the force that would hold the intruder in a gas at rest (unbounded zeta)
     force_equivalent: list
     #: V_md / V_theory along the theory's velocity, and its error
@@ -140,10 +176,11 @@ class PhoresisMeasurement:
     events: int
     wall_seconds: float
     fields: xr.Dataset = field(repr=False)
+    #: Legendre l = 0, 1 profiles of n, T, u_r, u_theta versus r, MD (with errors) and theory
+    profiles: xr.Dataset = field(repr=False, default_factory=xr.Dataset)
 
     def to_dict(self) -> dict[str, Any]:
-        d = asdict(self)
-        d.pop("fields")
+        d = {f.name: getattr(self, f.name) for f in fields_of(self) if f.name not in ("fields", "profiles")}
         return json_safe(d)
 
 
@@ -157,6 +194,8 @@ def taper_to_zero(W: Callable, *, inner: float, outer: float) -> Callable:
         s = np.clip((r - inner) / (outer - inner), 0.0, 1.0)
         cut = np.where(s >= 1.0, 0.0, np.cos(0.5 * np.pi * s) ** 2)  # exactly 0 from `outer` on
         return np.asarray(W(r, theta, phi), dtype=float) * cut
+    # the cut-off's second derivative jumps at both ends: radial quadratures break there
+    tapered.breakpoints = (float(inner), float(outer)) + tuple(getattr(W, "breakpoints", ()) or ())  # type: ignore[attr-defined]
     return tapered
 
 
@@ -237,65 +276,202 @@ def _polar_fields(datasets: list[xr.Dataset], centre, radius: float, half_box: f
                                             "averaged": "over phi (cells binned by centre) and realisations"})
 
 
+#: the kinetic theory's gas for predict(gas=...): DeltaModel options
+GASES: dict[str, dict[str, str]] = {
+    "enskog": {"pressure": "enskog", "transport": "enskog"},
+    "enskog-pressure": {"pressure": "enskog", "transport": "dilute"},
+    "ideal": {"pressure": "ideal", "transport": "dilute"},
+}
+
+
+def _system(W, radius, box, density, cell_size, taper):
+    """The checked geometry shared by `predict` and `measure`: (R, lengths, N, free volume,
+    taper inner, outer, the tapered W)."""
+    R = positive("radius", radius)
+    if np.ndim(box) == 0:
+        lengths = (positive("box", box),) * 3
+    else:
+        values = list(np.asarray(box, dtype=object).ravel())
+        if len(values) != 3:
+            raise GrainflowInputError(f"box must be L (a cube) or (Lx, Ly, Lz), got {box!r}")
+        lengths = tuple(positive(f"box[{k}]", v) for k, v in enumerate(values))
+    cell_size = positive("cell_size", cell_size)
+    density = positive("density", density)
+    if not callable(W):
+        raise GrainflowInputError(f"W must be a callable W(r, theta, phi), got {type(W).__name__}")
+    if 2 * R + 1.0 >= min(lengths):
+        raise GrainflowInputError(f"radius: an intruder of radius {R:g} does not fit the box {lengths} "
+                                  "(need 2 R + diameter < the smallest side)")
+    free = math.prod(lengths) - 4.0 / 3.0 * math.pi * R**3
+    n_particles = int(round(density * free))
+    if n_particles < 2:
+        raise GrainflowInputError(f"density {density:g} leaves {n_particles} particles in the free volume {free:.4g}")
+    outer = 0.5 * min(lengths) - cell_size
+    if taper is None:
+        inner = 0.5 * (R + outer)
+    else:
+        if np.ndim(taper) != 1 or len(taper) != 2:
+            raise GrainflowInputError(f"taper must be (inner, outer), got {taper!r}")
+        inner, outer = (finite(f"taper[{k}]", v) for k, v in enumerate(taper))
+    if not R < inner < outer <= 0.5 * min(lengths):
+        raise GrainflowInputError(f"taper: ({inner:g}, {outer:g}) must lie between the intruder (R = {R:g}) "
+                                  f"and the box faces ({0.5 * min(lengths):g})")
+    return R, lengths, n_particles, free, inner, outer, taper_to_zero(W, inner=inner, outer=outer)
+
+
+@dataclass
+class PhoresisPrediction:
+    """The theory's phoretic velocity for exactly the system `measure` simulates."""
+
+    #: V in the periodic cell (periodic=True) or unbounded (periodic=False)
+    velocity: list
+    velocity_unbounded: list
+    #: relative change of the unbounded V on a radial grid refined by 2
+    quadrature_error: float
+    xi: float
+    gamma: float
+    eta: float
+    gas: str
+    periodic: bool
+    boundary: str
+    radius: float
+    box: list
+    density: float
+    n_particles: int
+    taper: list
+    #: mean free path (Enskog's with gas="enskog") and Knudsen number at the intruder scale
+    mean_free_path: float
+    knudsen: float
+    #: periodic checks: V of the same 3D quadrature with the unbounded kernel (= velocity_unbounded),
+    #: the cell's array drag ratio (Sangani-Acrivos comparable), the flow's boundary residual,
+    #: and the weight of the periodic images' rho (None when periodic=False)
+    velocity_unbounded_quadrature: list | None = None
+    drag_ratio: float | None = None
+    flow_residual: float | None = None
+    image_rho_weight: float | None = None
+    omega_unbounded: list | None = None
+    wall_seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return json_safe(asdict(self))
+
+
+def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
+            boundary: str = "no-slip", gas: str = "enskog", periodic: bool = True, cell_size: float = 1.0,
+            taper: tuple[float, float] | None = None, n_sources: int = 120) -> PhoresisPrediction:
+    """The O(W^2) theory (Eqs. rhobvp, Vgeneral) for the system `measure` simulates: the same
+    tapered W (taper as in `measure`), N = round(density x free volume) grains, the gas of
+    `gas` (`GASES`: "enskog" = Enskog pressure and transport at the packing, see
+    `DeltaModel.enskog_factors`; "enskog-pressure" = Enskog pressure, dilute transport;
+    "ideal" = ideal-gas pressure, dilute transport) and, with `periodic`, the periodic box
+    (`theory.phoresis_cell`: the Stokes problem of the sphere in the cell and the images' rho).
+
+    The radial quadrature breaks at the taper's ends and must be resolved to 1e-3
+    (`theory.phoresis.QuadratureError` otherwise)."""
+    from .theory.phoresis import heat_potential
+    from .theory.phoresis_cell import cell_prediction
+
+    t0 = time.perf_counter()
+    if boundary not in BOUNDARIES:
+        raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
+    if gas not in GASES:
+        raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
+    if not isinstance(periodic, bool | np.bool_):
+        raise GrainflowInputError(f"periodic must be True or False, got {periodic!r}")
+    R, lengths, n_particles, free, inner, outer, Wt = _system(W, radius, box, density, cell_size, taper)
+    model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
+    state = model.reference_state()
+    values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
+    common = {"xi": state.xi, "gamma": state.gamma, "gas": gas, "periodic": bool(periodic), "boundary": boundary,
+              "radius": R, "box": list(lengths), "density": n_particles / free, "n_particles": n_particles,
+              "taper": [inner, outer], "eta": model.eta0, "mean_free_path": model.mean_free_path,
+              "knudsen": model.mean_free_path / R}
+    if not np.any(values != 0):  # no potential: no phoresis
+        return PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, **common)
+    res = velocities(Wt, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0, boundary=boundary, r_max=outer)
+    V_unb = np.asarray(res.V, dtype=float)
+    out = PhoresisPrediction(velocity=V_unb.tolist(), velocity_unbounded=V_unb.tolist(),
+                             quadrature_error=float(res.quadrature_error or 0.0), omega_unbounded=res.Omega.tolist(),
+                             **common)
+    if periodic:
+        heat = heat_potential(Wt, radius=R, xi=state.xi, gamma=state.gamma, r_max=outer)
+        cell = cell_prediction(Wt, heat, lengths=lengths, boundary=boundary, eta=model.eta0, n_sources=n_sources)
+        out.velocity = cell.velocity.tolist()
+        out.velocity_unbounded_quadrature = cell.velocity_unbounded_quadrature.tolist()
+        out.drag_ratio, out.flow_residual, out.image_rho_weight = cell.drag_ratio, cell.flow_residual, \
+            cell.image_rho_weight
+        # kept (not serialised) for the field estimators of `measure`
+        out.heat, out.flow = heat, cell.flow  # type: ignore[attr-defined]
+    out.state, out.potential = state, Wt  # type: ignore[attr-defined]
+    out.wall_seconds = time.perf_counter() - t0
+    return out
+
+
+def _profiles(dsets, geom, prediction, W, lengths, R) -> xr.Dataset:
+    """l = 0, 1 profiles (`phoresis_fields.legendre_profiles`): MD mean and standard error over
+    the realisations, and the theory's n1, T1 at the same cells (zero W: no theory fields)."""
+    rows = [legendre_profiles(md_cell_fields(ds, geom), geom) for ds in dsets]
+    r = rows[0]["r"]
+    data: dict[str, Any] = {}
+    for name in ("n", "T", "u_r", "u_theta"):
+        stack = np.array([row[name] for row in rows])
+        data[name] = (("l", "r"), stack.mean(0))
+        err = stack.std(0, ddof=1) / math.sqrt(len(rows)) if len(rows) > 1 else np.full(stack.shape[1:], np.nan)
+        data[f"{name}_err"] = (("l", "r"), err)
+    if hasattr(prediction, "heat"):
+        th = legendre_profiles(theory_cell_fields(prediction.heat, W, prediction.state, geom, lengths=lengths), geom)
+        data["n1_theory"] = (("l", "r"), th["n"])
+        data["T1_theory"] = (("l", "r"), th["T"])
+    return xr.Dataset(data, coords={"l": [0, 1], "r": ("r", r, {"long_name": "shell centre (distance from the "
+                                                                   "intruder's centre)"})})
+
+
 def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
             boundary: str = "no-slip", realisations: int = 4, duration: float = 1e4,
             equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
             cell_size: float = 1.0, blocks: int = 10, store=None, progress: bool = False,
-            description: str = "user W", taper: tuple[float, float] | None = None) -> PhoresisMeasurement:
+            description: str = "user W", taper: tuple[float, float] | None = None,
+            gas: str = "enskog") -> PhoresisMeasurement:
     """MD of a held intruder of radius R sourcing W(r, theta, phi) at the centre of a cubic
     (`box` = L) or rectangular (`box` = (Lx, Ly, Lz)) periodic box of the Delta-model gas
     at number density `density` (over the free volume), against
-    `theory.phoresis.velocities(W, ..., boundary=boundary)` with the 3D kinetic theory's
-    xi, gamma and eta. See the module docstring for what is measured.
+    `predict(W, ..., gas=gas, periodic=True)`: the theory for the same tapered W, the same
+    gas (Enskog by default: the gas is at packing ~0.1) and the same periodic box; the
+    unbounded value is kept beside it. See the module docstring for what is measured.
 
     executor: any concurrent.futures Executor (Dask: `Client.get_executor()`); default the
     local process pool (`workers`). `store`: a folder keeping finished realisations (resumable).
     `taper` = (inner, outer): where W is cut off (module docstring); default outer = L/2 -
     cell_size and inner halfway between R and it. The theory is given the same tapered W."""
-    R = positive("radius", radius)
-    lengths = (float(box),) * 3 if np.ndim(box) == 0 else tuple(float(v) for v in box)
-    if len(lengths) != 3:
-        raise GrainflowInputError(f"box must be L (a cube) or (Lx, Ly, Lz), got {box!r}")
-    lengths = tuple(positive(f"box[{k}]", v) for k, v in enumerate(lengths))
+    if gas not in GASES:
+        raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
+    W_given = W
+    R, lengths, n_particles, free, inner, outer, W = _system(W, radius, box, density, cell_size, taper)
     if boundary not in BOUNDARIES:
         raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
-    if not isinstance(realisations, int | np.integer) or realisations < 1:
+    if not isinstance(realisations, int | np.integer) or isinstance(realisations, bool) or realisations < 1:
         raise GrainflowInputError(f"realisations must be a positive integer, got {realisations!r}")
     duration = positive("duration", duration)
-    density = positive("density", density)
     finite("alpha", alpha)
-    if not isinstance(blocks, int | np.integer) or blocks < 2:
+    if not isinstance(blocks, int | np.integer) or isinstance(blocks, bool) or blocks < 2:
         raise GrainflowInputError(f"blocks must be an integer >= 2, got {blocks!r}")
-    if 2 * R + 1.0 >= min(lengths):
-        raise GrainflowInputError(f"an intruder of radius {R:g} does not fit the box {lengths} "
-                                  "(need 2 R + diameter < the smallest side)")
     rule, drag = BOUNDARIES[boundary]
     centre = [0.5 * v for v in lengths]
-    free = math.prod(lengths) - 4.0 / 3.0 * math.pi * R**3
-    n_particles = int(round(density * free))
-    if n_particles < 2:
-        raise GrainflowInputError(f"density {density:g} leaves {n_particles} particles in the free volume {free:.4g}")
-    model = DeltaModel(alpha, delta, n_particles / free, dim=3)
+    model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
     state = model.reference_state()
-    outer = 0.5 * min(lengths) - cell_size
-    inner, outer = taper if taper is not None else (0.5 * (R + outer), outer)
-    if not R < inner < outer <= 0.5 * min(lengths):
-        raise GrainflowInputError(f"the taper ({inner:g}, {outer:g}) must lie between the intruder (R = {R:g}) "
-                                  f"and the box faces ({0.5 * min(lengths):g})")
-    W = taper_to_zero(W, inner=inner, outer=outer)
     values = cell_potential(W, lengths=lengths, centre=centre, radius=R, cell_size=cell_size)
     config = MDConfig(n_particles=n_particles, lengths=lengths, alpha=alpha, delta=delta, potential=values,
                       cell_size=cell_size, block=duration / blocks,
                       obstacle={"centre": centre, "radius": R, "rule": rule})
     # theory first: a W it cannot handle fails before any MD is spent
-    if np.any(values != 0):
-        v_th = np.asarray(velocities(W, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0,
-                                     boundary=boundary, r_max=outer).V, dtype=float)
-    else:  # no potential: no phoresis
-        v_th = np.zeros(3)
+    prediction = predict(W_given, radius=R, box=lengths, alpha=alpha, delta=delta, density=density, boundary=boundary,
+                         gas=gas, periodic=True, cell_size=cell_size, taper=(inner, outer))
+    v_th = np.asarray(prediction.velocity, dtype=float)
     zeta = drag * model.eta0 * R
     T = model.steady_temperature
-    relax = n_particles * model.mass / zeta  # an upper bound of N m / zeta_box
+    # an upper bound of N m / zeta_box: the dilute viscosity is below Enskog's, zeta below zeta_box
+    dilute = DeltaModel(alpha, delta, n_particles / free, dim=3)
+    relax = n_particles * model.mass / (drag * dilute.eta0 * R)
     if equilibrate is None:
         equilibrate = rounded_up(5.0 * relax + 20.0 * max(lengths) / math.sqrt(T / model.mass))
     if not (math.isfinite(equilibrate) and equilibrate >= 0):
@@ -334,8 +510,19 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         warnings.warn(GrainflowWarning(
             f"a block lasts {block_length:.3g}, less than 5 gas-momentum relaxation times ({relax:.3g}): the "
             "block errors may be too small; give fewer blocks or a longer duration"), stacklevel=2)
-    fields = _polar_fields(dsets, centre, R, 0.5 * min(lengths))
-    fields.attrs.update(boundary=boundary, radius=R, potential=description)
+    polar = _polar_fields(dsets, centre, R, 0.5 * min(lengths))
+    polar.attrs.update(boundary=boundary, radius=R, potential=description)
+    geom = cell_geometry(dsets[0], centre, R)
+    layers = []
+    if hasattr(prediction, "flow"):
+        V_f, V_f_err, V_f_rows = field_velocity(dsets, W, prediction.flow, geom)
+        for layer in LAYERS:  # how the estimate depends on the excluded wall layer
+            v, e, _ = field_velocity(dsets, W, prediction.flow, geom, exclude_layer=layer)
+            layers.append({"exclude_layer": layer, "velocity": v.tolist(), "velocity_err": e.tolist()})
+    else:  # no potential: nothing to drive a flow
+        V_f, V_f_err, V_f_rows = np.zeros(3), np.zeros(3), np.zeros((len(dsets), 3))
+    profiles = _profiles(dsets, geom, prediction, W, lengths, R)
+    profiles.attrs.update(boundary=boundary, radius=R, potential=description, grainflow_version=__version__)
     return PhoresisMeasurement(
         potential=description, radius=R, box=list(lengths), alpha=float(alpha), delta=float(delta),
         density=n_particles / free, boundary=boundary, n_particles=n_particles, realisations=len(dsets),
@@ -345,6 +532,10 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         force=F.tolist(), force_err=F_err.tolist(), force_contact=per_real_Fc.mean(0).tolist(),
         torque=tq.tolist(), torque_err=tq_err.tolist(), velocity=V.tolist(), velocity_err=V_err.tolist(),
         velocity_err_realisations=V_err_real.tolist(), velocity_theory=v_th.tolist(),
+        velocity_theory_unbounded=list(prediction.velocity_unbounded), gas=gas, prediction=prediction.to_dict(),
         force_equivalent=(zeta * V).tolist(), ratio=ratio, ratio_err=ratio_err,
         taper=[inner, outer], gas_relaxation_bound=relax, block_length=block_length,
-        events=int(sum(int(ds.attrs["events"]) for ds in dsets)), wall_seconds=wall, fields=fields)
+        events=int(sum(int(ds.attrs["events"]) for ds in dsets)), wall_seconds=wall, fields=polar,
+        velocity_fields=V_f.tolist(), velocity_fields_err=V_f_err.tolist(),
+        velocity_fields_realisations=V_f_rows.tolist(), velocity_fields_layers=layers,
+        velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles)

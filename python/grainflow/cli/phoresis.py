@@ -144,11 +144,41 @@ def phoresis_scan(
 
 
 
-@phoresis_app.command("md")
-def phoresis_md(
-    potential: Annotated[str, typer.Option(help="janus (W0 e^{-r/R}(1 + p cos theta)), isotropic (W0 e^{-r/R}), "
-                                                "none, or FILE.py:FUNCTION defining W(r, theta, phi)")] = "janus",
-    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic (units of T_init)",
+class Gas(str, Enum):
+    enskog = "enskog"
+    enskog_pressure = "enskog-pressure"
+    ideal = "ideal"
+
+
+GAS = Annotated[Gas, typer.Option(help="the theory's gas: enskog (Enskog pressure and transport at the packing), "
+                                       "enskog-pressure (dilute transport) or ideal (the paper's dilute gas)")]
+POTENTIAL = Annotated[str, typer.Option(help="janus (W0 e^{-r/R}(1 + p cos theta)), isotropic (W0 e^{-r/R}), "
+                                             "dipole (W0 e^{-r/R} cos theta), none, or FILE.py:FUNCTION defining "
+                                             "W(r, theta, phi)")]
+
+
+def _intruder_potential(potential: str, w0: float, p: float, radius: float):
+    """(W, description) of a --potential choice."""
+    from .. import phoresis_md as pmd
+
+    if potential == "janus":
+        return pmd.janus_potential(w0, p, radius), f"janus W0 = {w0:g}, p = {p:g}"
+    if potential == "isotropic":
+        return pmd.isotropic_potential(w0, radius), f"isotropic W0 = {w0:g}"
+    if potential == "dipole":
+        return pmd.dipole_potential(w0, radius), f"dipole W1 = {w0:g}"
+    if potential == "none":
+        return pmd.no_potential(), "none"
+    if ":" in potential:
+        return load_user_function(potential), potential
+    raise GrainflowInputError(f"--potential must be janus, isotropic, dipole, none or FILE.py:FUNCTION, got "
+                              f"{potential!r}")
+
+
+@phoresis_app.command("predict")
+def phoresis_predict(
+    potential: POTENTIAL = "janus",
+    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic / dipole (units of T_init)",
                                       callback=FINITE)] = 4.0,
     p: Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)] = 1.0,
     radius: Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
@@ -158,6 +188,37 @@ def phoresis_md(
     delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
     density: Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)] = 0.2,
     boundary: BOUNDARY = Boundary.no_slip,
+    gas: GAS = Gas.enskog,
+    periodic: Annotated[bool, typer.Option("--periodic/--unbounded",
+                                           help="the periodic box's prediction or the unbounded one")] = True,
+    as_json: JSON = False,
+):
+    """The theory for exactly the system `phoresis md` simulates: the same tapered W, N grains,
+    the gas at its packing (Enskog) and the periodic box (phoresis_md.predict)."""
+    from .. import phoresis_md as pmd
+
+    def work():
+        W, _name = _intruder_potential(potential, w0, p, radius)
+        return pmd.predict(W, radius=radius, box=box, alpha=alpha, delta=delta, density=density,
+                           boundary=boundary.value, gas=gas.value, periodic=periodic).to_dict()
+
+    emit(guarded(work), as_json, "self-phoresis: the prediction for the MD box")
+
+
+@phoresis_app.command("md")
+def phoresis_md(
+    potential: POTENTIAL = "janus",
+    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic / dipole (units of T_init)",
+                                      callback=FINITE)] = 4.0,
+    p: Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)] = 1.0,
+    radius: Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
+                                          callback=POSITIVE)] = 6.0,
+    box: Annotated[float, typer.Option(help="side L of the cubic periodic box (sigma)", callback=POSITIVE)] = 24.0,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    density: Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)] = 0.2,
+    boundary: BOUNDARY = Boundary.no_slip,
+    gas: GAS = Gas.enskog,
     realisations: Annotated[int, typer.Option(help="independent realisations", min=1)] = 4,
     duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 1e4,
     equilibrate: Annotated[Optional[float], typer.Option(
@@ -174,20 +235,10 @@ def phoresis_md(
     from .. import phoresis_md as pmd
 
     def work():
-        if potential == "janus":
-            W, name = pmd.janus_potential(w0, p, radius), f"janus W0 = {w0:g}, p = {p:g}"
-        elif potential == "isotropic":
-            W, name = pmd.isotropic_potential(w0, radius), f"isotropic W0 = {w0:g}"
-        elif potential == "none":
-            W, name = pmd.no_potential(), "none"
-        elif ":" in potential:
-            W, name = load_user_function(potential), potential
-        else:
-            raise GrainflowInputError(f"--potential must be janus, isotropic, none or FILE.py:FUNCTION, got "
-                                      f"{potential!r}")
+        W, name = _intruder_potential(potential, w0, p, radius)
         with dask_executor(scheduler) as executor:
             m = pmd.measure(W, radius=radius, box=box, alpha=alpha, delta=delta, density=density,
-                            boundary=boundary.value, realisations=realisations, duration=duration,
+                            boundary=boundary.value, gas=gas.value, realisations=realisations, duration=duration,
                             equilibrate=equilibrate, seed=seed, executor=executor, workers=workers,
                             store=None if out is None else out / "md", progress=not as_json, description=name)
         result = m.to_dict()
@@ -195,6 +246,7 @@ def phoresis_md(
             from ..io import write_json, write_netcdf
             write_json(out / "measurement.json", result)
             write_netcdf(m.fields, out / "fields.nc")
+            write_netcdf(m.profiles, out / "profiles.nc")
             result["out"] = str(out)
         return result
 

@@ -47,8 +47,16 @@ import numpy as np
 from scipy.sparse import csr_matrix
 from scipy.special import ive, kve, sph_harm_y
 
-from ..errors import GrainflowInputError, GrainflowWarning
+from ..errors import GrainflowError, GrainflowInputError, GrainflowWarning
 from ..validation import finite, positive
+
+
+class QuadratureError(GrainflowError):
+    """The radial quadrature does not resolve W to the requested tolerance (`.error`)."""
+
+    def __init__(self, message: str, error: float):
+        super().__init__(message)
+        self.error = error
 
 
 class TruncationWarning(GrainflowWarning):
@@ -273,7 +281,10 @@ class Multipoles:
         if lmax is not None and truncation > tol:
             warnings.warn(f"lmax = {L} leaves a relative truncation {truncation:.1e} > tol = {tol:g}",
                           TruncationWarning, stacklevel=3)
-        keep_idx = [i for i, (l, m) in enumerate(lm_all) if l <= L]
+        # components at the rounding level of the quadrature (1e-13 of the largest on the probe
+        # shells) are dropped: a pure dipole must stay one, with no spurious l = 0, 2 pairs
+        amp = np.abs(coef).max(1)
+        keep_idx = [i for i, (l, m) in enumerate(lm_all) if l <= L and amp[i] > 1e-13 * amp.max()]
         lm = [lm_all[i] for i in keep_idx]
         Yc = Yc[keep_idx]  # analyse only the kept degrees from now on
 
@@ -310,7 +321,13 @@ class RadialGrid:
     (first width min(xi, R)/16, resolving the Neumann boundary layer) growing to the
     bulk width R/2, on which a degree-9 interpolant of an O(R)-scale profile is
     accurate to ~1e-13. `relative_width` > 0 lets panels grow as that fraction of
-    r - R (at most xi/2), for profiles that decay as powers of r."""
+    r - R (at most xi/2), for profiles that decay as powers of r.
+
+    `breakpoints`: radii where W or one of its derivatives is not smooth (a taper's ends,
+    a piecewise profile's joints). Every one of them inside (R, r_max) is a panel edge, so
+    no interpolant (nor its derivatives, which the rho_hat form takes twice) spans a kink;
+    a kink inside a panel costs the interpolant its accuracy (measured: the 50 % error of
+    the tapered Janus W with its kink at 8.5 inside the panel [8.38, 11])."""
 
     R: float
     r_max: float
@@ -318,6 +335,7 @@ class RadialGrid:
     order: int = 10
     refine: float = 1.0
     relative_width: float = 0.0
+    breakpoints: tuple = ()
     nodes: np.ndarray = field(init=False)
     weights: np.ndarray = field(init=False)
     edges: np.ndarray = field(init=False)
@@ -325,10 +343,13 @@ class RadialGrid:
     def __post_init__(self):
         h0 = min(self.xi, self.R) / 16 * self.refine
         bulk = self.R / 2 * self.refine
+        kinks = sorted(float(b) for b in self.breakpoints if self.R < b < self.r_max)
         edges = [self.R]
         width = h0
         while edges[-1] < self.r_max:
-            edges.append(min(edges[-1] + width, self.r_max))
+            nxt = min(edges[-1] + width, self.r_max)
+            inside = [b for b in kinks if edges[-1] < b < nxt]
+            edges.append(inside[0] if inside else nxt)
             # power-law profiles (relative_width > 0) allow panels growing with r
             cap = max(bulk, self.relative_width * (edges[-1] - self.R))
             if self.relative_width:
@@ -336,6 +357,11 @@ class RadialGrid:
             width = min(2 * width, max(cap, bulk))
         self.edges = np.array(edges)
         self.nodes, self.weights = _gl_panels(self.edges, self.order)
+
+    @property
+    def kinks(self) -> np.ndarray:
+        """The breakpoints that are interior panel edges."""
+        return np.array([b for b in self.breakpoints if self.R < b < self.r_max], dtype=float)
 
     def interpolation_matrix(self, r: np.ndarray, derivative: int = 0) -> csr_matrix:
         """Sparse matrix mapping values at `nodes` to the d-th derivative, at r, of the
@@ -362,6 +388,11 @@ def _legendre_vinv(n: int) -> np.ndarray:
     return np.linalg.inv(np.polynomial.legendre.legvander(x, n - 1))
 
 
+#: solve_rho returns rho_hat (Eq. rhohatbvp) for xi < _HAT_BELOW R (a test moves it to
+#: compare the two forms at the same xi)
+_HAT_BELOW = 1.0
+
+
 def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: RadialGrid,
               sub_order: int = 8) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Heat potential on the grid nodes by the Green function of Eq. (rhobvp2) (Eq. rholm).
@@ -379,12 +410,14 @@ def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: R
     rho_hat uses the source r'^2 lap_l w and the surface term R^2 G(r, R) w'(R) instead
     (Green's identity with the Neumann Green function)."""
     R, nodes = radius, grid.nodes
-    use_hat = xi < R
+    use_hat = xi < _HAT_BELOW * R
     w_nodes = mp.evaluate(nodes)                           # (n_lm, n_r)
     # sub-intervals between consecutive nodes (and R, r_max); on each, the forward weight
     # e^-(x_end - x') and the backward weight e^-(x' - x_start) vary on the scale xi, so each
     # gets its own pieces graded geometrically (first width xi/4) from the end it favours.
-    breaks = np.concatenate([[R], nodes, [grid.r_max]])
+    # the sub-intervals run between consecutive nodes and panel edges: none spans a kink
+    breaks = np.unique(np.concatenate([[R], nodes, grid.edges, [grid.r_max]]))
+    node_pos = np.searchsorted(breaks, nodes)
     n_int = breaks.size - 1
     quad = {}
     a, b = breaks[:-1], breaks[1:]
@@ -408,8 +441,13 @@ def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: R
         quad[direction] = (q, qw, np.repeat(interval, sub_order))
     degrees = np.array([l for l, _ in mp.lm])
     x_b, xR = breaks / xi, R / xi
+    kinks = grid.kinks
     if use_hat:
         dw_R = (grid.interpolation_matrix(np.array([R]), 1) @ w_nodes.T).T[:, 0]
+        # w'(r_b+) - w'(r_b-) at each kink, from the panels on either side
+        right = (grid.interpolation_matrix(kinks, 1) @ w_nodes.T).T
+        left = (grid.interpolation_matrix(kinks * (1 - 1e-13), 1) @ w_nodes.T).T
+        dw_jump = right - left                                 # (n_lm, n_kinks)
     # per direction: interpolation to the quadrature points and the source r'^2 w or r'^2 lap_l w
     prepared = {}
     for direction, (q, qw, owner) in quad.items():
@@ -455,7 +493,7 @@ def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: R
             P[:, k + 1] = decay[k] * P[:, k] + F[:, k]
         for k in range(n_int - 1, -1, -1):
             Q[:, k] = decay[k] * Q[:, k + 1] + B[:, k]
-        Pn, Qn = P[:, 1:-1], Q[:, 1:-1]                        # at the nodes (breaks 1..N)
+        Pn, Qn = P[:, node_pos], Q[:, node_pos]                # at the nodes
         rho[sel] = pref * (k_n * Pn + u_n * Qn)
         drho[sel] = pref / xi * (dk_n * Pn + du_n * Qn)
         if use_hat:
@@ -464,7 +502,80 @@ def solve_rho(mp: Multipoles, *, radius: float, xi: float, gamma: float, grid: R
             u_R = iR[0] - c_hat * kR[0]
             rho[sel] += pref * R**2 * u_R * (surf * k_n)[None, :] * dw_R[sel, None]
             drho[sel] += pref * R**2 * u_R * (surf * dk_n / xi)[None, :] * dw_R[sel, None]
+            # a kink of w at r_b (w' jumps by [w']) puts r_b^2 [w'] delta(r - r_b) into the
+            # source r^2 lap_l w: its Green function term, split at r_b like the integrals
+            for r_b, jump in zip(kinks, dw_jump[sel].T, strict=True):
+                if not np.any(jump):
+                    continue
+                x_bk = r_b / xi
+                ib, dib, kb, dkb = _scaled_bessel(l, np.array([x_bk]))
+                u_b = ib[0] - c_hat * np.exp(-2 * (x_bk - xR)) * kb[0]
+                above = nodes > r_b
+                near = np.exp(-np.abs(nodes / xi - x_bk))
+                g = np.where(above, u_b * k_n, kb[0] * u_n) * near
+                dg = np.where(above, u_b * dk_n, kb[0] * du_n) * near / xi
+                rho[sel] += pref * r_b**2 * jump[:, None] * g[None, :]
+                drho[sel] += pref * r_b**2 * jump[:, None] * dg[None, :]
     return rho, drho, w_nodes
+
+
+@dataclass
+class HeatPotential:
+    """rho_lm(r) of Eq. (rhobvp) on a radial grid, evaluated anywhere outside the sphere.
+
+    `values` is rho_hat = rho + gamma w when `hat` (xi < R, see `solve_rho`), else rho;
+    both drive the same flow. Beyond r_max (where W vanishes) rho_lm is continued as the
+    decaying solution rho_lm(r_max) k_l(r/xi)/k_l(r_max/xi), rho and rho_hat alike."""
+
+    lm: list
+    grid: RadialGrid
+    values: np.ndarray
+    xi: float
+    gamma: float
+    hat: bool
+
+    def radial(self, r) -> np.ndarray:
+        """rho_lm at radii r: array (n_lm, len(r))."""
+        r = np.atleast_1d(np.asarray(r, dtype=float))
+        rmax = self.grid.r_max
+        inside = r <= rmax
+        out = np.zeros((len(self.lm), r.size), dtype=complex)
+        if inside.any():
+            out[:, inside] = (self.grid.interpolation_matrix(r[inside]) @ self.values.T).T
+        if (~inside).any():
+            at_end = (self.grid.interpolation_matrix(np.array([rmax])) @ self.values.T).T[:, 0]
+            ro = r[~inside]
+            for i, (l, _m) in enumerate(self.lm):
+                k_end = _scaled_bessel(l, np.array([rmax / self.xi]))[2][0]
+                k_out = _scaled_bessel(l, ro / self.xi)[2]
+                out[i, ~inside] = at_end[i] * k_out / k_end * np.exp(-(ro - rmax) / self.xi)
+        return out
+
+    def at(self, points: np.ndarray, centre) -> np.ndarray:
+        """The real field at 3D points (n, 3) about `centre` (theta from +z)."""
+        d = np.asarray(points, dtype=float) - np.asarray(centre, dtype=float)
+        r = np.sqrt((d**2).sum(1))
+        theta = np.arccos(np.clip(d[:, 2] / r, -1, 1))
+        phi = np.arctan2(d[:, 1], d[:, 0])
+        radial = self.radial(r)
+        total = np.zeros(r.size, dtype=complex)
+        for i, (l, m) in enumerate(self.lm):
+            total += radial[i] * sph_harm_y(l, m, theta, phi)
+        return total.real
+
+
+def heat_potential(W, *, radius: float, xi: float, gamma: float, r_max: float | None = None,
+                   lmax: int | None = None, tol: float = 1e-8, breakpoints=None) -> HeatPotential:
+    """The heat potential of Eq. (rhobvp) around the intruder as a `HeatPotential` (the same
+    grid and Green function as `velocities`)."""
+    R, xi = positive("radius", radius), positive("xi", xi)
+    gamma = finite("gamma", gamma)
+    kinks = _kinks_of(W, breakpoints)
+    mp = _as_multipoles(W, R, lmax, tol)
+    rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
+    grid = RadialGrid(R, rmax, xi, breakpoints=kinks)
+    rho, _drho, _w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
+    return HeatPotential(list(mp.lm), grid, rho, xi, gamma, xi < _HAT_BELOW * R)
 
 
 # --- the phoretic velocities ----------------------------------------------------------
@@ -529,9 +640,25 @@ def _as_multipoles(W, radius, lmax, tol) -> Multipoles:
 XI_OVER_R_MIN = 1e-5
 
 
+#: default relative tolerance of the radial quadrature (`velocities(quadrature_tol=...)`)
+QUADRATURE_TOL = 1e-3
+
+
+def _kinks_of(W, breakpoints) -> tuple[float, ...]:
+    """The radii where W is not smooth: those given, and a `breakpoints` attribute of W
+    (set by `phoresis_md.taper_to_zero`)."""
+    given = () if breakpoints is None else tuple(breakpoints)
+    own = tuple(getattr(W, "breakpoints", ()) or ())
+    out = []
+    for k, b in enumerate(given + own):
+        out.append(positive(f"breakpoints[{k}]", b))
+    return tuple(sorted(set(out)))
+
+
 def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: int | None = None,
-               tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = False,
-               boundary: str = "no-slip") -> PhoreticResult:
+               tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = True,
+               boundary: str = "no-slip", breakpoints=None,
+               quadrature_tol: float | None = QUADRATURE_TOL) -> PhoreticResult:
     """Phoretic translation V and rotation Omega of a spherical intruder.
 
     Eqs. (rholm), (Vspher3), (hV), (Gpar), (Omspher3), (hOm), (Gtau); rotation with
@@ -545,33 +672,58 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
 
     W: callable W(r, theta, phi) (analysed on radial shells, lmax from the decay of the
     coefficients unless given), a mapping {(l, m): w_lm(r)} or `Multipoles`.
-    `estimate_error` repeats the radial quadrature on a grid refined by 2 and reports
-    the relative change as `quadrature_error`."""
+    `breakpoints`: radii where W (or a derivative) has a kink; they become panel edges
+    of the radial grid (`RadialGrid`), as does a `breakpoints` attribute of W itself.
+
+    `estimate_error` (default on) repeats the radial quadrature on a grid refined by 2 and
+    reports the relative change as `quadrature_error`; above `quadrature_tol` (default
+    1e-3; None to only report it) a `QuadratureError` is raised, naming the error and what
+    to do about it. The change is relative to the largest of |V|, |Omega| and 1e-8 of the
+    largest single pair's contribution (a velocity that vanishes by symmetry is not
+    "unresolved" because its rounding noise differs between the grids)."""
     R = positive("radius", radius)
     if boundary not in _TRANSLATION_KERNELS:
         raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
     xi, eta = positive("xi", xi), positive("eta", eta)
     gamma = finite("gamma", gamma)
     tol = positive("tol", tol)
+    if quadrature_tol is not None:
+        quadrature_tol = positive("quadrature_tol", quadrature_tol)
     if xi / R < XI_OVER_R_MIN:
         raise GrainflowInputError(
             f"xi/R = {xi / R:.3g} is below {XI_OVER_R_MIN:g}: the radial quadrature does not resolve the "
             f"boundary layer of width xi there (relative error 2e-3 at xi/R = 1e-5, 0.2 at 1e-6). For xi << R "
             f"the velocity follows V ~ xi^3 (Janus: |V| R^2 eta / (gamma W0^2) -> 0.0902 (xi/R)^3): compute "
             f"at xi/R = 1e-4 and scale")
+    kinks = _kinks_of(W, breakpoints)
     mp = _as_multipoles(W, R, lmax, tol)
     rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
-    grid = RadialGrid(R, rmax, xi)
+    grid = RadialGrid(R, rmax, xi, breakpoints=kinks)
     rho, drho, w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
     result = _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax, boundary)
     if estimate_error:
-        fine = RadialGrid(R, rmax, xi, refine=0.5)
+        fine = RadialGrid(R, rmax, xi, refine=0.5, breakpoints=kinks)
         rho2, drho2, w2 = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=fine, sub_order=12)
         other = _assemble(mp.lm, w2, rho2, drho2, fine, R, eta, mp.truncation, rmax, boundary)
-        both = np.concatenate([result.V - other.V, np.nan_to_num(result.Omega - other.Omega)])
-        scale = max(np.abs(other.V).max(), np.abs(np.nan_to_num(other.Omega)).max(), 1e-300)
-        result.quadrature_error = float(np.abs(both).max() / scale)
+        result.quadrature_error = _relative_change(result, other)
+        if quadrature_tol is not None and result.quadrature_error > quadrature_tol:
+            raise QuadratureError(
+                f"the radial quadrature changes V, Omega by {result.quadrature_error:.2g} (relative) when its "
+                f"grid is refined by 2, above quadrature_tol = {quadrature_tol:g}: W has a kink or a scale the "
+                f"grid misses; pass its radii as breakpoints=[...] (kinks found so far: {list(kinks)})",
+                result.quadrature_error)
     return result
+
+
+def _relative_change(a: PhoreticResult, b: PhoreticResult) -> float:
+    """max |a - b| over V and Omega, relative to b's size (see `velocities`)."""
+    both = np.concatenate([a.V - b.V, np.nan_to_num(a.Omega - b.Omega)])
+    pair_sizes = [abs(h) * float(np.abs(G).max()) for h, G in list(b.pairs_V.values()) + list(b.pairs_Omega.values())]
+    scale = max(float(np.abs(b.V).max()), float(np.abs(np.nan_to_num(b.Omega)).max()),
+                1e-8 * max(pair_sizes, default=0.0), 1e-300)
+    if not pair_sizes:  # no pair is allowed: V = Omega = 0 exactly on both grids
+        return 0.0
+    return float(np.abs(both).max() / scale)
 
 
 def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax, boundary="no-slip") -> PhoreticResult:
