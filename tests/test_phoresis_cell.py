@@ -62,7 +62,7 @@ def small_heat(W, R=3.0, outer=6.0, gas=None):
 def test_the_cell_quadrature_reproduces_the_unbounded_solver(boundary):
     W = taper_to_zero(janus_potential(1.0, 1.0, 3.0), inner=4.5, outer=6.0)
     m, s, heat = small_heat(W)
-    cell = pc.cell_prediction(W, heat, lengths=(14.0,) * 3, boundary=boundary, eta=m.eta0, n_sources=60)
+    cell = pc.cell_prediction(W, heat, lengths=(14.0,) * 3, boundary=boundary, eta=m.eta0, n_sources=60, angular=6)
     unb = ph.velocities(W, radius=3.0, xi=s.xi, gamma=s.gamma, eta=m.eta0, boundary=boundary, r_max=6.0).V
     np.testing.assert_allclose(cell.velocity_unbounded_quadrature, unb, rtol=1e-4, atol=1e-6 * abs(unb[2]))
     # the images slow the intruder down, and leave it on its axis
@@ -76,7 +76,7 @@ def test_the_periodic_velocity_tends_to_the_unbounded_one_as_the_box_grows():
     unb = ph.velocities(W, radius=3.0, xi=s.xi, gamma=s.gamma, eta=m.eta0, r_max=6.0).V[2]
     gaps = []
     for L in (14.0, 21.0, 32.0):
-        cell = pc.cell_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, n_sources=60)
+        cell = pc.cell_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, n_sources=50, angular=6, radial_order=4)
         gaps.append(1 - cell.velocity[2] / unb)
     assert gaps[0] > gaps[1] > gaps[2] > 0
     # the leading image correction of a force-free cluster falls off at least as 1/L
@@ -176,3 +176,38 @@ def test_bad_input_to_predict_is_refused_by_name(kwargs, match):
     args.update(kwargs)
     with pytest.raises(GrainflowInputError, match=match):
         predict(**args)
+
+
+def test_the_equilibrium_control_predicts_no_motion():
+    """alpha = 1, delta = 0: elastic grains in equilibrium; detailed balance, V = 0 for any W."""
+    p = predict(janus_potential(4.0, 1.0, 6.0), radius=6.0, box=24.0, alpha=1.0, delta=0.0, density=0.2,
+                periodic=False)
+    assert p.velocity == [0.0, 0.0, 0.0] and p.xi is None and p.gamma == 0.0
+    # elastic Chapman-Enskog viscosity at T = 1 with the Enskog factor at packing 0.105
+    assert p.eta == pytest.approx(5 / 16 / math.sqrt(math.pi) * DeltaModel(0.85, 0.1643, p.density, dim=3,
+                                  transport="enskog").enskog_factors["eta"], rel=1e-12)
+    with pytest.raises(GrainflowInputError, match="alpha|delta"):
+        predict(janus_potential(), radius=6.0, box=24.0, alpha=1.0, delta=0.1, density=0.2, periodic=False)
+
+
+def test_the_field_estimator_gives_the_theory_its_own_velocity():
+    """The Stokes step applied to the theory's density on the MD cells returns the theory's
+    periodic V (the estimator and the cell quadrature share nothing but M); a density that is
+    a function of W alone drives nothing."""
+    from grainflow.phoresis_fields import CellGeometry, FieldVelocity, theory_cell_fields
+
+    R, L = 4.0, 16.0
+    m = DeltaModel(0.85, 0.1643, 0.2, dim=3, pressure="enskog", transport="enskog")
+    s = m.reference_state()
+    W = taper_to_zero(janus_potential(4.0, 1.0, R), inner=5.5, outer=7.0)
+    heat = ph.heat_potential(W, radius=R, xi=s.xi, gamma=s.gamma, r_max=7.0)
+    flow = pc.array_flow((L,) * 3, R, n_sources=50, eta=m.eta0)
+    cell = pc.cell_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, flow=flow, angular=6)
+    geom = CellGeometry([np.arange(16) + 0.5] * 3, 1.0, [8.0] * 3, R)
+    est = FieldVelocity(W, flow, geom, exclude_layer=0.0)
+    n = s.n0 + theory_cell_fields(heat, W, s, geom, lengths=(L,) * 3)["n"]
+    assert est(n)[2] == pytest.approx(cell.velocity[2], rel=0.03)
+    Wc = pc.W_at(W, geom.position, geom.centre)
+    # the hydrostatic-like response (a smooth function of W, not a cubic) is absorbed by the fit
+    # (measured 4.6 % of the theory's V at R = 4: the cells are 1 sigma, the analytic value is 0)
+    assert abs(est(0.2 * np.exp(-0.4 * Wc))[2]) < 0.1 * abs(cell.velocity[2])

@@ -128,7 +128,7 @@ class PhoresisMeasurement:
     equilibrate: float
     seed: int
     #: the kinetic theory of the gas (DeltaModel(dim=3)) and the intruder's scale
-    xi: float
+    xi: float | None
     gamma: float
     eta: float
     zeta: float
@@ -159,7 +159,11 @@ class PhoresisMeasurement:
     velocity_fields: list
     velocity_fields_err: list
     velocity_fields_realisations: list
-    #: the same estimate with other excluded wall layers: [{exclude_layer, velocity, velocity_err}]
+    #: the theory's density (n0 + n1) through the same estimator: what velocity_fields is to be
+    #: compared with (the excluded layer removes part of the theory's V too)
+    velocity_fields_theory: list
+    #: the same estimates with other excluded wall layers:
+    #: [{exclude_layer, velocity, velocity_err, velocity_theory}]
     velocity_fields_layers: list
     #: the wall layer (sigma) left out of velocity_fields (`phoresis_fields.WALL_LAYER`)
     velocity_fields_exclude_layer: float
@@ -319,6 +323,24 @@ def _system(W, radius, box, density, cell_size, taper):
     return R, lengths, n_particles, free, inner, outer, taper_to_zero(W, inner=inner, outer=outer)
 
 
+def is_equilibrium(alpha, delta) -> bool:
+    """alpha = 1 and delta = 0: elastic grains without injection, a gas in equilibrium."""
+    return float(alpha) == 1.0 and float(delta) == 0.0
+
+
+def elastic_gas(density: float, gas: str, temperature: float = 1.0) -> tuple[float, float]:
+    """(shear viscosity, mean free path) of elastic hard spheres (m = sigma = 1) at `temperature`:
+    Chapman-Enskog eta = (5/16) sqrt(T/pi), mean free path 1/(sqrt 2 pi n chi); with gas
+    "enskog" the Enskog factor of eta (`DeltaModel.enskog_factors`) and chi, else chi = 1."""
+    from .kinetics import contact_value, packing_fraction
+
+    phi = packing_fraction(density, 1.0, 3)
+    chi = float(contact_value(phi, 3)) if gas == "enskog" else 1.0
+    b = 4.0 * phi
+    factor = (1 / chi + 0.8 * b + 0.7614 * b**2 * chi) if gas == "enskog" else 1.0
+    return factor * 5.0 / 16.0 * math.sqrt(temperature / math.pi), 1.0 / (math.sqrt(2) * math.pi * density * chi)
+
+
 @dataclass
 class PhoresisPrediction:
     """The theory's phoretic velocity for exactly the system `measure` simulates."""
@@ -328,7 +350,8 @@ class PhoresisPrediction:
     velocity_unbounded: list
     #: relative change of the unbounded V on a radial grid refined by 2
     quadrature_error: float
-    xi: float
+    #: None in equilibrium (alpha = 1, delta = 0: no screening length)
+    xi: float | None
     gamma: float
     eta: float
     gas: str
@@ -367,7 +390,10 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     (`theory.phoresis_cell`: the Stokes problem of the sphere in the cell and the images' rho).
 
     The radial quadrature breaks at the taper's ends and must be resolved to 1e-3
-    (`theory.phoresis.QuadratureError` otherwise)."""
+    (`theory.phoresis.QuadratureError` otherwise).
+
+    alpha = 1, delta = 0 is the equilibrium control: elastic grains at T_init, where detailed
+    balance forbids any flow, so V = 0 exactly for every W (`is_equilibrium`)."""
     from .theory.phoresis import heat_potential
     from .theory.phoresis_cell import cell_prediction
 
@@ -379,13 +405,24 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     if not isinstance(periodic, bool | np.bool_):
         raise GrainflowInputError(f"periodic must be True or False, got {periodic!r}")
     R, lengths, n_particles, free, inner, outer, Wt = _system(W, radius, box, density, cell_size, taper)
+    values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
+    geometry = {"gas": gas, "periodic": bool(periodic), "boundary": boundary, "radius": R, "box": list(lengths),
+                "density": n_particles / free, "n_particles": n_particles, "taper": [inner, outer]}
+    if is_equilibrium(alpha, delta):
+        # elastic grains, no injection: thermal equilibrium, detailed balance, no flow for any W
+        eta, mfp = elastic_gas(n_particles / free, gas)
+        out = PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, xi=None,
+                                 gamma=0.0, eta=eta, mean_free_path=mfp, knudsen=mfp / R, **geometry)
+        if periodic and np.any(values != 0):  # the Stokes step, for the field-based estimate of `measure`
+            from .theory.phoresis_cell import array_flow
+            out.flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)  # type: ignore[attr-defined]
+        out.potential = Wt  # type: ignore[attr-defined]
+        out.wall_seconds = time.perf_counter() - t0
+        return out
     model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
     state = model.reference_state()
-    values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
-    common = {"xi": state.xi, "gamma": state.gamma, "gas": gas, "periodic": bool(periodic), "boundary": boundary,
-              "radius": R, "box": list(lengths), "density": n_particles / free, "n_particles": n_particles,
-              "taper": [inner, outer], "eta": model.eta0, "mean_free_path": model.mean_free_path,
-              "knudsen": model.mean_free_path / R}
+    common = {"xi": state.xi, "gamma": state.gamma, "eta": model.eta0, "mean_free_path": model.mean_free_path,
+              "knudsen": model.mean_free_path / R, **geometry}
     if not np.any(values != 0):  # no potential: no phoresis
         return PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, **common)
     res = velocities(Wt, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0, boundary=boundary, r_max=outer)
@@ -457,8 +494,6 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         raise GrainflowInputError(f"blocks must be an integer >= 2, got {blocks!r}")
     rule, drag = BOUNDARIES[boundary]
     centre = [0.5 * v for v in lengths]
-    model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
-    state = model.reference_state()
     values = cell_potential(W, lengths=lengths, centre=centre, radius=R, cell_size=cell_size)
     config = MDConfig(n_particles=n_particles, lengths=lengths, alpha=alpha, delta=delta, potential=values,
                       cell_size=cell_size, block=duration / blocks,
@@ -467,13 +502,17 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     prediction = predict(W_given, radius=R, box=lengths, alpha=alpha, delta=delta, density=density, boundary=boundary,
                          gas=gas, periodic=True, cell_size=cell_size, taper=(inner, outer))
     v_th = np.asarray(prediction.velocity, dtype=float)
-    zeta = drag * model.eta0 * R
-    T = model.steady_temperature
+    zeta = drag * prediction.eta * R
     # an upper bound of N m / zeta_box: the dilute viscosity is below Enskog's, zeta below zeta_box
-    dilute = DeltaModel(alpha, delta, n_particles / free, dim=3)
-    relax = n_particles * model.mass / (drag * dilute.eta0 * R)
+    if is_equilibrium(alpha, delta):
+        T, eta_dilute = config.t_init, elastic_gas(n_particles / free, "ideal", config.t_init)[0]
+    else:
+        dilute = DeltaModel(alpha, delta, n_particles / free, dim=3)
+        T, eta_dilute = dilute.steady_temperature, dilute.eta0
+    mass = config.mass
+    relax = n_particles * mass / (drag * eta_dilute * R)
     if equilibrate is None:
-        equilibrate = rounded_up(5.0 * relax + 20.0 * max(lengths) / math.sqrt(T / model.mass))
+        equilibrate = rounded_up(5.0 * relax + 20.0 * max(lengths) / math.sqrt(T / mass))
     if not (math.isfinite(equilibrate) and equilibrate >= 0):
         raise GrainflowInputError(f"equilibrate must be >= 0, got {equilibrate}")
     t0 = time.perf_counter()
@@ -514,11 +553,21 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     polar.attrs.update(boundary=boundary, radius=R, potential=description)
     geom = cell_geometry(dsets[0], centre, R)
     layers = []
+    V_f_theory = np.zeros(3)
     if hasattr(prediction, "flow"):
         V_f, V_f_err, V_f_rows = field_velocity(dsets, W, prediction.flow, geom)
+        # the theory's own density through the same estimator (same cells, same excluded layer)
+        theory_n = (prediction.state.n0 + theory_cell_fields(prediction.heat, W, prediction.state, geom,
+                                                              lengths=lengths)["n"]) if hasattr(prediction, "heat") \
+            else None
         for layer in LAYERS:  # how the estimate depends on the excluded wall layer
             v, e, _ = field_velocity(dsets, W, prediction.flow, geom, exclude_layer=layer)
-            layers.append({"exclude_layer": layer, "velocity": v.tolist(), "velocity_err": e.tolist()})
+            row = {"exclude_layer": layer, "velocity": v.tolist(), "velocity_err": e.tolist(), "velocity_theory": None}
+            if theory_n is not None:
+                row["velocity_theory"] = FieldVelocity(W, prediction.flow, geom, exclude_layer=layer)(theory_n).tolist()
+                if layer == WALL_LAYER:
+                    V_f_theory = np.asarray(row["velocity_theory"])
+            layers.append(row)
     else:  # no potential: nothing to drive a flow
         V_f, V_f_err, V_f_rows = np.zeros(3), np.zeros(3), np.zeros((len(dsets), 3))
     profiles = _profiles(dsets, geom, prediction, W, lengths, R)
@@ -526,8 +575,8 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     return PhoresisMeasurement(
         potential=description, radius=R, box=list(lengths), alpha=float(alpha), delta=float(delta),
         density=n_particles / free, boundary=boundary, n_particles=n_particles, realisations=len(dsets),
-        duration=duration, equilibrate=float(equilibrate), seed=int(seed), xi=state.xi, gamma=state.gamma,
-        eta=model.eta0, zeta=zeta, mean_free_path=model.mean_free_path, knudsen=model.mean_free_path / R,
+        duration=duration, equilibrate=float(equilibrate), seed=int(seed), xi=prediction.xi, gamma=prediction.gamma,
+        eta=prediction.eta, zeta=zeta, mean_free_path=prediction.mean_free_path, knudsen=prediction.knudsen,
         temperature=T_md, temperature_err=T_err, temperature_theory=T,
         force=F.tolist(), force_err=F_err.tolist(), force_contact=per_real_Fc.mean(0).tolist(),
         torque=tq.tolist(), torque_err=tq_err.tolist(), velocity=V.tolist(), velocity_err=V_err.tolist(),
@@ -538,4 +587,5 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         events=int(sum(int(ds.attrs["events"]) for ds in dsets)), wall_seconds=wall, fields=polar,
         velocity_fields=V_f.tolist(), velocity_fields_err=V_f_err.tolist(),
         velocity_fields_realisations=V_f_rows.tolist(), velocity_fields_layers=layers,
+        velocity_fields_theory=V_f_theory.tolist(),
         velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles)

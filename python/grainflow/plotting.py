@@ -400,3 +400,34 @@ def plot_fig2md(records: list[dict], curves: dict, path, *, title: str) -> Path:
     fig.suptitle(textwrap.fill(title, 120), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, title: str) -> Path:
+    """The fields around the held intruder, MD (points with errors) beside the theory (lines):
+    the Legendre l = 0 (minus its outermost shell) and l = 1 projections of the density and
+    temperature versus r, and the MD flow's l = 1 (u_r) and l = 0 (u_theta) projections."""
+    fig, axes = plt.subplots(1, 4, figsize=(15, 3.8))
+    for k, (label, p) in enumerate(profiles):
+        colour = f"C{k}"
+        r = p["r"].values
+        for ax, (name, theory) in zip(axes[:2], (("n", "n1_theory"), ("T", "T1_theory")), strict=True):
+            for l, marker in ((0, "o"), (1, "s")):
+                y = p[name].values[l] - (p[name].values[l][-1] if l == 0 else 0.0)
+                ax.errorbar(r, y, yerr=p[f"{name}_err"].values[l], fmt=marker, ms=4, color=colour, mfc="white"
+                            if l == 0 else colour, capsize=2, label=f"MD l = {l} ({label})")
+                if theory in p:
+                    t = p[theory].values[l] - (p[theory].values[l][-1] if l == 0 else 0.0)
+                    ax.plot(r, t, "-" if l == 1 else "--", color=colour, lw=1.2, label=f"theory l = {l}")
+        for ax, (name, l) in zip(axes[2:], (("u_r", 1), ("u_theta", 0)), strict=True):
+            ax.errorbar(r, p[name].values[l], yerr=p[f"{name}_err"].values[l], fmt="o", ms=4, color=colour,
+                        capsize=2, label=f"MD ({label})")
+    labels = [r"$n_l(r)$ ($l = 0$ minus its outermost shell)", r"$T_l(r)$ (same)",
+              r"$u_{r}$, $l = 1$ (intruder frame)", r"$u_\theta$, $l = 0$"]
+    for ax, lab in zip(axes, labels, strict=True):
+        ax.axhline(0.0, color="0.6", lw=0.8)
+        ax.set_xlabel(r"$r$ ($\sigma$)")
+        ax.set_title(lab, fontsize=9)
+    axes[0].legend(fontsize=7, loc="best")
+    fig.suptitle(textwrap.fill(title, 140), fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)

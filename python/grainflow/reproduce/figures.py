@@ -243,12 +243,12 @@ class Reproduction:
         """Fig. 2 measured: the held Janus intruder in MD (`phoresis_md.measure`) at the
         preset's points, on the theory's curves in absolute units."""
         from ..phoresis_md import janus_potential, measure
-        from ..plotting import plot_fig2md
+        from ..plotting import plot_fig2md, plot_phoresis_profiles
         from ..theory.phoresis import janus_velocity
         from .presets import PHORESIS_PRESETS
 
         pp = PHORESIS_PRESETS[self.preset_name]
-        records, models = [], []
+        records, models, profiles = [], [], []
         for k, (density, boundary) in enumerate(pp.points):
             tag = f"n{density:g}_{boundary}"
             m = measure(janus_potential(pp.w0, pp.p, pp.radius), radius=pp.radius, box=pp.box, alpha=ALPHA,
@@ -258,11 +258,15 @@ class Reproduction:
                         store=self.out / "fig2md" / tag, progress=self.progress,
                         description=f"janus W0 = {pp.w0:g}, p = {pp.p:g}")
             write_netcdf(m.fields, self.out / "fig2md" / f"fields_{tag}.nc")
+            write_netcdf(m.profiles, self.out / "fig2md" / f"profiles_{tag}.nc")
+            profiles.append((tag, m.profiles))
             rec = m.to_dict()
             records.append(rec)
             models.append((density, boundary))
             self.say(f"fig2md n = {density:g} ({boundary}): xi/R = {rec['xi'] / rec['radius']:.3g}, V_z = "
-                     f"{rec['velocity'][2]:.3e} +- {rec['velocity_err'][2]:.1e} (theory {rec['velocity_theory'][2]:.3e}),"
+                     f"{rec['velocity'][2]:.3e} +- {rec['velocity_err'][2]:.1e}, from the fields "
+                     f"{rec['velocity_fields'][2]:.3e} +- {rec['velocity_fields_err'][2]:.1e} (theory, periodic "
+                     f"{rec['gas']} {rec['velocity_theory'][2]:.3e}, unbounded {rec['velocity_theory_unbounded'][2]:.3e}),"
                      f" Kn(R) = {rec['knudsen']:.2f}")
         # the theory's curves for the first point's gas (gamma, eta fixed, xi varied as in Fig. 2)
         first = records[0]
@@ -277,6 +281,10 @@ class Reproduction:
                  f"Delta-model gas; {pp.realisations} x {pp.duration:.0e} per point; V_md = -(mean gas velocity). "
                  f"Curves: the theory for the gas of the first point (n = {pp.points[0][0]:g})")
         figs = _save_both(plot_fig2md, records, curves, stem=self.out / "fig2md_phoresis_janus_md", title=title)
+        figs += _save_both(plot_phoresis_profiles, profiles, stem=self.out / "fig2md_profiles",
+                           title=f"The fields around the held Janus intruder ({self.preset_name} preset): MD (points, "
+                           "errors from the realisations) and the O(W) theory (lines: n1, T1 of the periodic cell, "
+                           "Enskog gas); the theory has no O(W) flow")
         for rec in records:
             rec["figures"] = figs
         return records

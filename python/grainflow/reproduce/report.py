@@ -253,7 +253,11 @@ def _fig2md(s: dict) -> Entry:
     for i, r in enumerate(records):
         tag = f"n = {r['density']:.3g}, {r['boundary']}, xi/R = {r['xi'] / r['radius']:.3g}, Kn = {r['knudsen']:.2f}"
         numbers += [Number(f"V_z MD ({tag})", f"fig2md/{i}/velocity/2", f"fig2md/{i}/velocity_err/2"),
-                    Number(f"V_z theory ({tag})", f"fig2md/{i}/velocity_theory/2"),
+                    Number(f"V_z from the measured density through the theory's Stokes step ({tag})",
+                           f"fig2md/{i}/velocity_fields/2", f"fig2md/{i}/velocity_fields_err/2"),
+                    Number(f"V_z theory, periodic box, {r.get('gas', 'ideal')} gas ({tag})",
+                           f"fig2md/{i}/velocity_theory/2"),
+                    Number(f"V_z theory, unbounded ({tag})", f"fig2md/{i}/velocity_theory_unbounded/2"),
                     Number(f"MD / theory ({tag})", f"fig2md/{i}/ratio", f"fig2md/{i}/ratio_err"),
                     Number(f"force on the held intruder, z (0 expected) ({tag})", f"fig2md/{i}/force/2",
                            f"fig2md/{i}/force_err/2")]
