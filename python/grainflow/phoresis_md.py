@@ -66,6 +66,7 @@ from .md.relaxation import rounded_up
 from .phoresis_fields import (
     LAYERS,
     WALL_LAYER,
+    FieldVelocity,
     cell_geometry,
     field_velocity,
     legendre_profiles,
