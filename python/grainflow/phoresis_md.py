@@ -49,7 +49,7 @@ import math
 import time
 import warnings
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from dataclasses import fields as fields_of
 from functools import partial
 from typing import Any
@@ -375,9 +375,16 @@ class PhoresisPrediction:
     image_rho_weight: float | None = None
     omega_unbounded: list | None = None
     wall_seconds: float = 0.0
+    #: what `measure` reuses (not serialised): the heat potential, the cell's array flow, the
+    #: gas's reference state and the tapered W
+    heat: Any = field(default=None, repr=False, compare=False)
+    flow: Any = field(default=None, repr=False, compare=False)
+    state: Any = field(default=None, repr=False, compare=False)
+    potential: Any = field(default=None, repr=False, compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return json_safe(asdict(self))
+        return json_safe({f.name: getattr(self, f.name) for f in fields_of(self)
+                          if f.name not in ("heat", "flow", "state", "potential")})
 
 
 def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
@@ -416,8 +423,8 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
                                  gamma=0.0, eta=eta, mean_free_path=mfp, knudsen=mfp / R, **geometry)
         if periodic and np.any(values != 0):  # the Stokes step, for the field-based estimate of `measure`
             from .theory.phoresis_cell import array_flow
-            out.flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)  # type: ignore[attr-defined]
-        out.potential = Wt  # type: ignore[attr-defined]
+            out.flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)
+        out.potential = Wt
         out.wall_seconds = time.perf_counter() - t0
         return out
     model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
@@ -439,8 +446,8 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         out.drag_ratio, out.flow_residual, out.image_rho_weight = cell.drag_ratio, cell.flow_residual, \
             cell.image_rho_weight
         # kept (not serialised) for the field estimators of `measure`
-        out.heat, out.flow = heat, cell.flow  # type: ignore[attr-defined]
-    out.state, out.potential = state, Wt  # type: ignore[attr-defined]
+        out.heat, out.flow = heat, cell.flow
+    out.state, out.potential = state, Wt
     out.wall_seconds = time.perf_counter() - t0
     return out
 
@@ -456,7 +463,7 @@ def _profiles(dsets, geom, prediction, W, lengths, R) -> xr.Dataset:
         data[name] = (("l", "r"), stack.mean(0))
         err = stack.std(0, ddof=1) / math.sqrt(len(rows)) if len(rows) > 1 else np.full(stack.shape[1:], np.nan)
         data[f"{name}_err"] = (("l", "r"), err)
-    if hasattr(prediction, "heat"):
+    if prediction.heat is not None:
         th = legendre_profiles(theory_cell_fields(prediction.heat, W, prediction.state, geom, lengths=lengths), geom)
         data["n1_theory"] = (("l", "r"), th["n"])
         data["T1_theory"] = (("l", "r"), th["T"])
@@ -555,11 +562,11 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     geom = cell_geometry(dsets[0], centre, R)
     layers = []
     V_f_theory = np.zeros(3)
-    if hasattr(prediction, "flow"):
+    if prediction.flow is not None:
         V_f, V_f_err, V_f_rows = field_velocity(dsets, W, prediction.flow, geom)
         # the theory's own density through the same estimator (same cells, same excluded layer)
         theory_n = (prediction.state.n0 + theory_cell_fields(prediction.heat, W, prediction.state, geom,
-                                                              lengths=lengths)["n"]) if hasattr(prediction, "heat") \
+                                                              lengths=lengths)["n"]) if prediction.heat is not None \
             else None
         for layer in LAYERS:  # how the estimate depends on the excluded wall layer
             v, e, _ = field_velocity(dsets, W, prediction.flow, geom, exclude_layer=layer)
