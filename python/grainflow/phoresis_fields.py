@@ -159,18 +159,26 @@ class FieldVelocity:
 
     def __init__(self, W: Callable, flow, geom: CellGeometry, *, degree: int = 3,
                  exclude_layer: float = WALL_LAYER):
-        if not (math.isfinite(exclude_layer) and exclude_layer >= 0):
-            raise GrainflowInputError(f"exclude_layer must be >= 0, got {exclude_layer!r}")
         self.geom = geom
         self.degree = int(degree)
         gradW = grad_W(W, geom.position, geom.centre, 1e-5 * geom.radius)
-        self.active = geom.fluid & (np.abs(gradW).max(1) > 0) & (geom.r >= geom.radius + exclude_layer)
-        x = geom.position[self.active]
-        self.W = W_at(W, x, geom.centre)
-        self.gradW = gradW[self.active]
-        self.weights = geom.volume[self.active]
-        self.M = flow.M(x)                              # (n, 3, 3)
+        cells = np.nonzero(geom.fluid & (np.abs(gradW).max(1) > 0))[0]
+        x = geom.position[cells]
+        self._all = {"W": W_at(W, x, geom.centre), "gradW": gradW[cells], "weights": geom.volume[cells],
+                     "M": flow.M(x), "r": geom.r[cells], "cells": cells}     # M: (n, 3, 3), computed once
         self.fluid_volume = flow.fluid_volume
+        self.exclude(exclude_layer)
+
+    def exclude(self, layer: float) -> "FieldVelocity":
+        """Leave out the cells within `layer` of the surface (M is not recomputed)."""
+        if not (math.isfinite(layer) and layer >= 0):
+            raise GrainflowInputError(f"exclude_layer must be >= 0, got {layer!r}")
+        keep = self._all["r"] >= self.geom.radius + layer
+        self.exclude_layer = float(layer)
+        self.W, self.gradW, self.weights, self.M = (self._all[k][keep] for k in ("W", "gradW", "weights", "M"))
+        self.active = np.zeros(self.geom.r.size, dtype=bool)
+        self.active[self._all["cells"][keep]] = True
+        return self
 
     def __call__(self, n_cells: np.ndarray) -> np.ndarray:
         """V from one realisation's cell densities (flattened, as `md_cell_fields`)."""
@@ -184,12 +192,16 @@ class FieldVelocity:
         b = -residual[:, None] * self.gradW
         return -np.einsum("n,nia,ni->a", self.weights, self.M, b) / self.fluid_volume
 
+    def over(self, densities: Sequence[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(mean V, its standard error, per-realisation V) over realisations' densities."""
+        rows = np.array([self(n) for n in densities])
+        err = rows.std(0, ddof=1) / math.sqrt(len(rows)) if len(rows) > 1 else np.full(3, np.nan)
+        return rows.mean(0), err, rows
+
 
 def field_velocity(datasets: Sequence[xr.Dataset], W: Callable, flow, geom: CellGeometry,
                    degree: int = 3, exclude_layer: float = WALL_LAYER) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(mean V, its standard error, per-realisation V) of the field-based estimator
     (module docstring) over the realisations."""
     est = FieldVelocity(W, flow, geom, degree=degree, exclude_layer=exclude_layer)
-    rows = np.array([est(md_cell_fields(ds, geom)["n"]) for ds in datasets])
-    err = rows.std(0, ddof=1) / math.sqrt(len(rows)) if len(rows) > 1 else np.full(3, np.nan)
-    return rows.mean(0), err, rows
+    return est.over([md_cell_fields(ds, geom)["n"] for ds in datasets])

@@ -68,7 +68,6 @@ from .phoresis_fields import (
     WALL_LAYER,
     FieldVelocity,
     cell_geometry,
-    field_velocity,
     legendre_profiles,
     md_cell_fields,
     theory_cell_fields,
@@ -563,16 +562,17 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     layers = []
     V_f_theory = np.zeros(3)
     if prediction.flow is not None:
-        V_f, V_f_err, V_f_rows = field_velocity(dsets, W, prediction.flow, geom)
+        est = FieldVelocity(W, prediction.flow, geom)
+        densities = [md_cell_fields(ds, geom)["n"] for ds in dsets]
+        V_f, V_f_err, V_f_rows = est.over(densities)
         # the theory's own density through the same estimator (same cells, same excluded layer)
-        theory_n = (prediction.state.n0 + theory_cell_fields(prediction.heat, W, prediction.state, geom,
-                                                              lengths=lengths)["n"]) if prediction.heat is not None \
-            else None
+        theory_n = None if prediction.heat is None else prediction.state.n0 + theory_cell_fields(
+            prediction.heat, W, prediction.state, geom, lengths=lengths)["n"]
         for layer in LAYERS:  # how the estimate depends on the excluded wall layer
-            v, e, _ = field_velocity(dsets, W, prediction.flow, geom, exclude_layer=layer)
+            v, e, _ = est.exclude(layer).over(densities)
             row = {"exclude_layer": layer, "velocity": v.tolist(), "velocity_err": e.tolist(), "velocity_theory": None}
             if theory_n is not None:
-                row["velocity_theory"] = FieldVelocity(W, prediction.flow, geom, exclude_layer=layer)(theory_n).tolist()
+                row["velocity_theory"] = est(theory_n).tolist()
                 if layer == WALL_LAYER:
                     V_f_theory = np.asarray(row["velocity_theory"])
             layers.append(row)
