@@ -157,6 +157,19 @@ POTENTIAL = Annotated[str, typer.Option(help="janus (W0 e^{-r/R}(1 + p cos theta
                                              "W(r, theta, phi)")]
 
 
+# the options `phoresis predict` and `phoresis md` share (alpha = 1, delta = 0: the equilibrium control)
+INTRUDER_W0 = Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic / dipole (units of T_init)",
+                                            callback=FINITE)]
+INTRUDER_P = Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)]
+INTRUDER_RADIUS = Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
+                                                callback=POSITIVE)]
+INTRUDER_BOX = Annotated[float, typer.Option(help="side L of the cubic periodic box (sigma)", callback=POSITIVE)]
+GAS_ALPHA = Annotated[float, typer.Option(help="coefficient of restitution (1 with --delta 0: elastic, the "
+                                               "equilibrium control)", callback=FINITE)]
+GAS_DELTA = Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)]
+GAS_DENSITY = Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)]
+
+
 def _intruder_potential(potential: str, w0: float, p: float, radius: float):
     """(W, description) of a --potential choice."""
     from .. import phoresis_md as pmd
@@ -178,15 +191,13 @@ def _intruder_potential(potential: str, w0: float, p: float, radius: float):
 @phoresis_app.command("predict")
 def phoresis_predict(
     potential: POTENTIAL = "janus",
-    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic / dipole (units of T_init)",
-                                      callback=FINITE)] = 4.0,
-    p: Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)] = 1.0,
-    radius: Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
-                                          callback=POSITIVE)] = 6.0,
-    box: Annotated[float, typer.Option(help="side L of the cubic periodic box (sigma)", callback=POSITIVE)] = 24.0,
-    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
-    density: Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)] = 0.2,
+    w0: INTRUDER_W0 = 4.0,
+    p: INTRUDER_P = 1.0,
+    radius: INTRUDER_RADIUS = 6.0,
+    box: INTRUDER_BOX = 24.0,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.2,
     boundary: BOUNDARY = Boundary.no_slip,
     gas: GAS = Gas.enskog,
     periodic: Annotated[bool, typer.Option("--periodic/--unbounded",
@@ -208,15 +219,13 @@ def phoresis_predict(
 @phoresis_app.command("md")
 def phoresis_md(
     potential: POTENTIAL = "janus",
-    w0: Annotated[float, typer.Option("--w0", help="amplitude W0 of janus / isotropic / dipole (units of T_init)",
-                                      callback=FINITE)] = 4.0,
-    p: Annotated[float, typer.Option(help="dipole strength p of the Janus potential", callback=FINITE)] = 1.0,
-    radius: Annotated[float, typer.Option(help="intruder radius R: closest approach of a grain centre (sigma)",
-                                          callback=POSITIVE)] = 6.0,
-    box: Annotated[float, typer.Option(help="side L of the cubic periodic box (sigma)", callback=POSITIVE)] = 24.0,
-    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
-    density: Annotated[float, typer.Option(help="number density over the free volume", callback=POSITIVE)] = 0.2,
+    w0: INTRUDER_W0 = 4.0,
+    p: INTRUDER_P = 1.0,
+    radius: INTRUDER_RADIUS = 6.0,
+    box: INTRUDER_BOX = 24.0,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.2,
     boundary: BOUNDARY = Boundary.no_slip,
     gas: GAS = Gas.enskog,
     realisations: Annotated[int, typer.Option(help="independent realisations", min=1)] = 4,
