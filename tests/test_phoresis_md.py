@@ -130,3 +130,17 @@ def test_the_taper_makes_w_periodic_and_the_theory_sees_it_too():
         assert np.all(np.take(cells, 0, axis=axis) == 0.0) and np.all(np.take(cells, -1, axis=axis) == 0.0)
     with pytest.raises(GrainflowInputError, match="taper"):
         measure(janus_potential(), **SMALL, realisations=1, duration=10.0, taper=(2.0, 6.0))
+
+
+@pytest.mark.slow
+def test_in_equilibrium_no_potential_moves_the_intruder():
+    """The equilibrium control: elastic grains without injection (alpha = 1, delta = 0) obey
+    detailed balance, so no W moves the held intruder's gas; predict says 0 exactly."""
+    from grainflow.phoresis_md import dipole_potential
+
+    m = measure(dipole_potential(2.0, 3.0), **dict(SMALL, alpha=1.0, delta=0.0), realisations=4, duration=2e4,
+                equilibrate=300.0, seed=21, workers=2)
+    assert m.velocity_theory == [0.0, 0.0, 0.0] and m.xi is None
+    for k in range(3):
+        assert within(m.velocity[k], m.velocity_err[k]), (m.velocity, m.velocity_err)
+    assert abs(m.temperature - 1.0) < 0.05

@@ -548,7 +548,9 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
                                          else float("nan"))
     norm = float(np.linalg.norm(v_th))
     ratio = ratio_err = None
-    if norm > 0:
+    # no ratio where the theory's V is zero (a pure dipole: exactly, in the unbounded solver;
+    # the periodic one then returns its ~1e-9 numerical noise)
+    if norm > 0 and np.linalg.norm(prediction.velocity_unbounded) > 0:
         e = v_th / norm
         ratio = float(V @ e) / norm
         ratio_err = float(np.sqrt(np.sum((V_err * e) ** 2))) / norm
