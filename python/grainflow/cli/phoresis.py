@@ -83,15 +83,27 @@ def phoresis_velocities(
                                                 min=0)] = None,
     tol: Annotated[float, typer.Option(help="relative truncation tolerance", callback=POSITIVE)] = 1e-8,
     boundary: BOUNDARY = Boundary.no_slip,
+    breakpoints: Annotated[Optional[str], typer.Option(
+        help="radii where W has a kink, comma-separated (panel edges of the radial quadrature), e.g. 2.5,4")] = None,
+    quadrature_tol: Annotated[float, typer.Option(help="largest relative change of V, Omega on a refined radial "
+                                                       "grid before the command refuses", callback=POSITIVE)] = 1e-3,
     as_json: JSON = False,
 ):
     """V and Omega of an intruder with any potential W(r, theta, phi) given in a Python file."""
     from ..theory.phoresis import velocities
 
+    kinks = []
+    for item in (breakpoints or "").split(","):
+        if item.strip():
+            try:
+                kinks.append(float(item))
+            except ValueError:
+                raise typer.BadParameter(f"not a number: {item!r}", param_hint="--breakpoints") from None
+
     def work():
         W = load_user_function(potential_file)  # its errors are reported as 'your potential raised: ...'
         res = velocities(W, radius=radius, xi=xi, gamma=gamma, eta=eta, lmax=lmax, tol=tol, estimate_error=True,
-                         boundary=boundary.value)
+                         boundary=boundary.value, breakpoints=kinks, quadrature_tol=quadrature_tol)
         out = res.as_dict()
         out["pairs_V"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_V.items() if abs(h) > 0]
         out["pairs_Omega"] = [[list(k), [h.real, h.imag]] for k, (h, _) in res.pairs_Omega.items() if abs(h) > 0]
