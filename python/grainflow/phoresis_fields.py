@@ -13,6 +13,15 @@ f(W) grad W = grad F(W), which M (divergence-free, zero on the sphere) does not 
 n is replaced by its residual from a cubic fit of n against W over the cells where
 grad W != 0: the same V analytically, with the hydrostatic response (the bulk of n - n0)
 and its noise removed. Errors from the spread of the realisations' values.
+
+Its limit, measured. On the theory's own density it returns the theory's V (to 0.14 % at
+the quick point). On MD it is 8 times less noisy than -<U>, but biased: in the elastic
+control (alpha = 1, delta = 0, where V = 0 exactly) the pure dipole W = 3 e^{-r/6} cos theta
+gives +3.4e-4 +- 0.7e-4 with the 2-sigma wall layer left out. The shells' contributions are
+~1e-3 each, the same in equilibrium and in the driven gas (the wall shell and the taper's
+shells alike), and cancel only to that level: on 1-sigma cells, with W a 1-sigma staircase,
+the MD density is not the continuum function of W whose gradient part the Stokes step
+drops. Use it beside the direct estimate, with an elastic control of the same W.
 """
 
 from __future__ import annotations
