@@ -79,6 +79,10 @@ def test_fig2md_smoke(tmp_path):
     assert rec["boundary"] == "no-slip" and len(rec["velocity"]) == 3 and rec["velocity_theory"][2] > 0
     assert (tmp_path / "fig2md_phoresis_janus_md.png").stat().st_size > 1000
     assert (tmp_path / "fig2md" / "fields_n0.1_no-slip.nc").exists()
+    assert (tmp_path / "fig2md" / "profiles_n0.1_no-slip.nc").exists()
+    assert (tmp_path / "fig2md_profiles.png").stat().st_size > 1000
+    for key in ("velocity_theory_unbounded", "velocity_fields", "velocity_fields_err", "gas"):
+        assert key in rec, key
     assert "Fig. 2 in MD" in (tmp_path / "summary.md").read_text()
     assert check_page(tmp_path).sections == ["fig2md"]
     json.dumps(summary, allow_nan=False)

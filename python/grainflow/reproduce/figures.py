@@ -263,10 +263,12 @@ class Reproduction:
             rec = m.to_dict()
             records.append(rec)
             models.append((density, boundary))
+            def g(v, spec=".3e"):  # None where an error needs more realisations
+                return "n/a" if v is None else format(v, spec)
             self.say(f"fig2md n = {density:g} ({boundary}): xi/R = {rec['xi'] / rec['radius']:.3g}, V_z = "
-                     f"{rec['velocity'][2]:.3e} +- {rec['velocity_err'][2]:.1e}, from the fields "
-                     f"{rec['velocity_fields'][2]:.3e} +- {rec['velocity_fields_err'][2]:.1e} (theory, periodic "
-                     f"{rec['gas']} {rec['velocity_theory'][2]:.3e}, unbounded {rec['velocity_theory_unbounded'][2]:.3e}),"
+                     f"{g(rec['velocity'][2])} +- {g(rec['velocity_err'][2], '.1e')}, from the fields "
+                     f"{g(rec['velocity_fields'][2])} +- {g(rec['velocity_fields_err'][2], '.1e')} (theory, periodic "
+                     f"{rec['gas']} {g(rec['velocity_theory'][2])}, unbounded {g(rec['velocity_theory_unbounded'][2])}),"
                      f" Kn(R) = {rec['knudsen']:.2f}")
         # the theory's curves for the first point's gas (gamma, eta fixed, xi varied as in Fig. 2)
         first = records[0]
