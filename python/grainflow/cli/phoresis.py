@@ -281,3 +281,43 @@ def phoresis_md(
         flat[key] = "(" + ", ".join(f"{v:.3g}" + (f" +- {e:.2g}" if e is not None else "")
                                     for v, e in zip(result[key], err or [None] * 3, strict=True)) + ")"
     emit(flat, False, "self-phoresis in MD")
+
+
+@phoresis_app.command("gas-response")
+def phoresis_gas_response(
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.2,
+    box: INTRUDER_BOX = 24.0,
+    modes: Annotated[str, typer.Option(help="Fourier modes m of W(z) = w0 sum cos(2 pi m z/L), comma-separated")]
+    = "1,2,3",
+    w0: Annotated[float, typer.Option("--w0", help="amplitude of each mode (units of T_init)", callback=POSITIVE)] = 0.15,
+    realisations: Annotated[int, typer.Option(help="independent realisations", min=1)] = 4,
+    duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 2e4,
+    equilibrate: Annotated[float, typer.Option(help="transient per realisation", callback=NONNEGATIVE)] = 1000.0,
+    seed: Annotated[int, typer.Option(help="master seed", min=0)] = 0,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    out: Annotated[Optional[Path], typer.Option("--out", help="folder: response.json and the realisations "
+                                                "(resumable)", callback=folder_option())] = None,
+    as_json: JSON = False,
+):
+    """The gas's own xi, gamma and density shift, measured in MD from a weak W(z) of several
+    modes (grainflow.gas_response), beside the kinetic theory's (Enskog, Enskog pressure, ideal)."""
+    from ..gas_response import measure_gas_response
+
+    try:
+        mode_list = [int(m) for m in modes.split(",") if m.strip()]
+    except ValueError:
+        raise typer.BadParameter(f"not integers: {modes!r}", param_hint="--modes") from None
+
+    def work():
+        r = measure_gas_response(alpha=alpha, delta=delta, density=density, box=box, modes=mode_list, w0=w0,
+                                 realisations=realisations, duration=duration, equilibrate=equilibrate, seed=seed,
+                                 workers=workers, store=None if out is None else out / "md", progress=not as_json)
+        result = r.to_dict()
+        if out is not None:
+            from ..io import write_json
+            write_json(out / "response.json", result)
+        return result
+
+    emit(guarded(work), as_json, "the gas's linear response")
