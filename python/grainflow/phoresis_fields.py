@@ -17,7 +17,7 @@ and its noise removed. Errors from the spread of the realisations' values.
 Its limit, measured. On the theory's own density it returns the theory's V (to 0.14 % at
 the quick point). On MD it is 8 times less noisy than -<U>, but biased: in the elastic
 control (alpha = 1, delta = 0, where V = 0 exactly) the pure dipole W = 3 e^{-r/6} cos theta
-gives +3.4e-4 +- 0.7e-4 with the 2-sigma wall layer left out. The shells' contributions are
+gives +3.4e-4 +- 0.7e-4 and +4.2e-4 +- 0.4e-4 (two seeds) with the 2-sigma wall layer left out. The shells' contributions are
 ~1e-3 each, the same in equilibrium and in the driven gas (the wall shell and the taper's
 shells alike), and cancel only to that level: on 1-sigma cells, with W a 1-sigma staircase,
 the MD density is not the continuum function of W whose gradient part the Stokes step
