@@ -90,14 +90,12 @@ def response_theory(alpha: float, delta: float, density: float, k, gas: str = "e
 
 
 def _enskog_elastic_p_n(n0: float, T: float) -> float:
-    """d p/d n of elastic hard spheres, p = n T (1 + 4 phi chi) (Carnahan-Starling chi)."""
-    from .kinetics import contact_value, packing_fraction
+    """d p/d n of elastic hard spheres (`kinetics.enskog_pressure` with alpha = 1, delta = 0)."""
+    from .kinetics import enskog_pressure
 
-    def p(n):
-        phi = packing_fraction(n, 1.0, 3)
-        return n * T * (1 + 4 * phi * float(contact_value(phi, 3)))
     h = 1e-6 * n0
-    return (p(n0 + h) - p(n0 - h)) / (2 * h)
+    return float(enskog_pressure(n0 + h, T, alpha=1.0, delta=0.0, dim=3)
+                 - enskog_pressure(n0 - h, T, alpha=1.0, delta=0.0, dim=3)) / (2 * h)
 
 
 def _fit(k: np.ndarray, y: np.ndarray, err: np.ndarray) -> tuple[float | None, float | None, float | None, str]:

@@ -227,6 +227,31 @@ def _solve_steady(alpha: float, approximation: str, a2_fixed: float | None, dim:
     return SteadyState(ds, a2, -0.5 * ds * y)
 
 
+def enskog_factors(density: float, dim: int, alpha: float = 1.0, diameter: float = 1.0) -> dict[str, float]:
+    """The Enskog factors of the collision rates, eta, kappa and mu at `density` (the
+    formulas and their sources: `DeltaModel.enskog_factors`)."""
+    phi = packing_fraction(density, diameter, dim)
+    chi = float(contact_value(phi, dim))
+    if dim == 3:
+        b = 4.0 * phi
+        eta = 1 / chi + 0.8 * b + 0.7614 * b**2 * chi
+        kappa = 1 / chi + 1.2 * b + 0.7574 * b**2 * chi
+    else:
+        eta = 1 / chi + 2 * phi + (1 + 8 / math.pi) * phi**2 * chi
+        kappa = 1 / chi + 3 * phi + (9 / 4 + 4 / math.pi) * phi**2 * chi
+    mu = (1 + 3 * 2.0 ** (dim - 2) / (dim + 2) * phi * chi * (1 + alpha)) / chi
+    return {"collision_rate": chi, "eta": eta, "kappa": kappa, "mu": mu}
+
+
+def enskog_pressure(n, T, *, alpha: float, delta: float, dim: int, mass: float = 1.0, diameter: float = 1.0):
+    """Enskog pressure n T [1 + 2^(D-2) (1+alpha) phi chi] + 2^(D-1) n phi chi Delta sqrt(m T/pi)
+    (`DeltaModel.p`); with alpha = 1, delta = 0 the elastic hard-sphere (disk) pressure."""
+    phi = packing_fraction(n, diameter, dim)
+    chi = contact_value(phi, dim)
+    k = 2.0 ** (dim - 2)
+    return n * T * (1 + k * (1 + alpha) * phi * chi) + 2 * k * n * phi * chi * delta * np.sqrt(mass * T / math.pi)
+
+
 @dataclass(frozen=True)
 class DeltaModel:
     """Dilute gas of driven inelastic hard disks (dim=2) or spheres (dim=3)
@@ -369,17 +394,7 @@ class DeltaModel:
         factors are 1."""
         if self.transport == "dilute":
             return {"collision_rate": 1.0, "eta": 1.0, "kappa": 1.0, "mu": 1.0}
-        phi = packing_fraction(self.density, self.diameter, self.dim)
-        chi = float(contact_value(phi, self.dim))
-        if self.dim == 3:
-            b = 4.0 * phi
-            eta = 1 / chi + 0.8 * b + 0.7614 * b**2 * chi
-            kappa = 1 / chi + 1.2 * b + 0.7574 * b**2 * chi
-        else:
-            eta = 1 / chi + 2 * phi + (1 + 8 / math.pi) * phi**2 * chi
-            kappa = 1 / chi + 3 * phi + (9 / 4 + 4 / math.pi) * phi**2 * chi
-        mu = (1 + 3 * 2.0 ** (self.dim - 2) / (self.dim + 2) * phi * chi * (1 + self.alpha)) / chi
-        return {"collision_rate": chi, "eta": eta, "kappa": kappa, "mu": mu}
+        return enskog_factors(self.density, self.dim, self.alpha, self.diameter)
 
     def p(self, n, T):
         """Pressure (n, T numbers or arrays): ideal gas n T (dilute, default) or, with pressure="enskog", the
@@ -390,11 +405,8 @@ class DeltaModel:
         p_T only; the transport coefficients stay dilute (Boltzmann)."""
         if self.pressure == "ideal":
             return n * T
-        phi = packing_fraction(n, self.diameter, self.dim)
-        chi = contact_value(phi, self.dim)
-        k = 2.0 ** (self.dim - 2)
-        return (n * T * (1 + k * (1 + self.alpha) * phi * chi)
-                + 2 * k * n * phi * chi * self.delta * np.sqrt(self.mass * T / math.pi))
+        return enskog_pressure(n, T, alpha=self.alpha, delta=self.delta, dim=self.dim, mass=self.mass,
+                               diameter=self.diameter)
 
     @property
     def p_n(self) -> float:

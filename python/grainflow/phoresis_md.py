@@ -332,13 +332,11 @@ def elastic_gas(density: float, gas: str, temperature: float = 1.0) -> tuple[flo
     """(shear viscosity, mean free path) of elastic hard spheres (m = sigma = 1) at `temperature`:
     Chapman-Enskog eta = (5/16) sqrt(T/pi), mean free path 1/(sqrt 2 pi n chi); with gas
     "enskog" the Enskog factor of eta (`DeltaModel.enskog_factors`) and chi, else chi = 1."""
-    from .kinetics import contact_value, packing_fraction
+    from .kinetics import enskog_factors
 
-    phi = packing_fraction(density, 1.0, 3)
-    chi = float(contact_value(phi, 3)) if gas == "enskog" else 1.0
-    b = 4.0 * phi
-    factor = (1 / chi + 0.8 * b + 0.7614 * b**2 * chi) if gas == "enskog" else 1.0
-    return factor * 5.0 / 16.0 * math.sqrt(temperature / math.pi), 1.0 / (math.sqrt(2) * math.pi * density * chi)
+    f = enskog_factors(density, 3) if gas == "enskog" else {"eta": 1.0, "collision_rate": 1.0}
+    return (f["eta"] * 5.0 / 16.0 * math.sqrt(temperature / math.pi),
+            1.0 / (math.sqrt(2) * math.pi * density * f["collision_rate"]))
 
 
 @dataclass
