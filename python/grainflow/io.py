@@ -141,6 +141,24 @@ def write_json(path, obj) -> Path:
     return atomic_write_bytes(path, (text + "\n").encode())
 
 
+def read_json(path: str | os.PathLike, *, keys: tuple[str, ...] = ()) -> dict:
+    """A JSON object from `path`, refusing (by file name) a missing, unreadable or damaged
+    file, one that is not an object, or one that lacks any of `keys`."""
+    path = Path(path)
+    try:
+        obj = json.loads(path.read_text())
+    except FileNotFoundError:
+        raise GrainflowInputError(f"{str(path)!r} does not exist") from None
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise GrainflowInputError(f"{str(path)!r} is not readable JSON: {exc}") from None
+    if not isinstance(obj, dict):
+        raise GrainflowInputError(f"{str(path)!r} holds a JSON {type(obj).__name__}, not an object")
+    missing = [k for k in keys if k not in obj]
+    if missing:
+        raise GrainflowInputError(f"{str(path)!r} lacks the keys {', '.join(missing)}")
+    return obj
+
+
 def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write `ds` as NetCDF-4 atomically (temp file + rename)."""
     path = Path(path)

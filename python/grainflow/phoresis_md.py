@@ -72,8 +72,8 @@ from .phoresis_fields import (
     md_cell_fields,
     theory_cell_fields,
 )
+from .theory.phoresis import creep_velocity, velocities
 from .theory.phoresis import janus_potential as theory_janus_potential
-from .theory.phoresis import velocities
 from .validation import finite, positive
 
 #: the intruder's boundary condition -> (the engine's surface rule, zeta / (eta R))
@@ -182,6 +182,9 @@ class PhoresisMeasurement:
     fields: xr.Dataset = field(repr=False)
     #: Legendre l = 0, 1 profiles of n, T, u_r, u_theta versus r, MD (with errors) and theory
     profiles: xr.Dataset = field(repr=False, default_factory=xr.Dataset)
+    #: the first-order candidate: thermal creep driven by the measured surface temperature
+    #: (`creep_from_profiles`), V_z with its error, beside the theory's T1 through the same formula
+    velocity_creep: dict | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in fields_of(self) if f.name not in ("fields", "profiles")}
@@ -449,6 +452,45 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     return out
 
 
+#: the thermal-creep wall rule of each intruder boundary (`theory.phoresis.THERMAL_CREEP_COEFFICIENT`)
+CREEP_WALL = {"no-slip": "bounce-back", "slip": "specular"}
+
+
+def creep_from_profiles(profiles: xr.Dataset, *, eta: float, density: float, temperature: float,
+                        shell: int = 0, boundary: str | None = None, radius: float | None = None) -> dict[str, Any]:
+    """The thermal-creep velocity (`theory.phoresis.creep_velocity`) of the measured surface
+    temperature: a_z = the l = 1 Legendre coefficient of T in the profile shell `shell` (0: the
+    one touching the wall), with its error from the realisations; beside it the same formula with
+    the theory's T1 in the same shell (`velocity_z_theory`, None without a theory). The profiles
+    are axisymmetric about z, so only V_z is estimated. `boundary` and `radius` default to the
+    profiles' attributes; grain mass 1, so the mass density is `density`."""
+    boundary = str(profiles.attrs.get("boundary", "")) if boundary is None else boundary
+    if boundary not in CREEP_WALL:
+        raise GrainflowInputError(f"boundary must be one of {', '.join(CREEP_WALL)}, got {boundary!r}")
+    R = positive("radius", profiles.attrs.get("radius") if radius is None else radius)
+    if "T" not in profiles or "r" not in profiles.coords:
+        raise GrainflowInputError("profiles lack the temperature profile 'T' (l, r): not written by phoresis md?")
+    n_shells = profiles.sizes["r"]
+    if not (isinstance(shell, int) and not isinstance(shell, bool) and 0 <= shell < n_shells):
+        raise GrainflowInputError(f"shell must be an integer in [0, {n_shells}), got {shell!r}")
+
+    def vz(a_z: float):
+        return creep_velocity(np.array([0.0, 0.0, a_z]), radius=R, eta=eta, mass_density=density,
+                              temperature=temperature, wall=CREEP_WALL[boundary])
+
+    a = float(profiles["T"].sel(l=1).values[shell])
+    a_err = float(profiles["T_err"].sel(l=1).values[shell]) if "T_err" in profiles else float("nan")
+    md = vz(a)
+    per_a = md.velocity[2] / a if a != 0 else vz(1.0).velocity[2]
+    theory = None
+    if "T1_theory" in profiles:
+        theory = float(vz(float(profiles["T1_theory"].sel(l=1).values[shell])).velocity[2])
+    return json_safe({"velocity_z": float(md.velocity[2]), "velocity_z_err": abs(per_a) * a_err,
+                      "velocity_z_theory": theory, "r": float(profiles["r"].values[shell]),
+                      "temperature_dipole_z": a, "temperature_dipole_z_err": a_err,
+                      "coefficient": md.coefficient, "wall": md.wall, "kinematic_viscosity": md.kinematic_viscosity})
+
+
 def _profiles(dsets, geom, prediction, W, lengths, R) -> xr.Dataset:
     """l = 0, 1 profiles (`phoresis_fields.legendre_profiles`): MD mean and standard error over
     the realisations, and the theory's n1, T1 at the same cells (zero W: no theory fields)."""
@@ -596,4 +638,6 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         velocity_fields=V_f.tolist(), velocity_fields_err=V_f_err.tolist(),
         velocity_fields_realisations=V_f_rows.tolist(), velocity_fields_layers=layers,
         velocity_fields_theory=V_f_theory.tolist(),
-        velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles)
+        velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles,
+        velocity_creep=creep_from_profiles(profiles, eta=prediction.eta, density=n_particles / free,
+                                           temperature=T_md))

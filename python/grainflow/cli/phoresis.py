@@ -28,6 +28,7 @@ from ._common import (
     emit,
     folder_option,
     guarded,
+    input_file,
     load_user_function,
     write_dataset,
 )
@@ -247,6 +248,8 @@ def phoresis_md(
     seed: Annotated[int, typer.Option(help="master seed", min=0)] = 0,
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
     scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
+    cell_size: Annotated[float, typer.Option(help="side of the cells W is sampled on (sigma; >= 1: the neighbour "
+                                             "grid): the MD's W is a staircase of this step", callback=POSITIVE)] = 1.0,
     out: Annotated[Optional[Path], typer.Option("--out", help="folder: measurement.json, fields.nc and the "
                                                 "realisations (resumable)", callback=folder_option())] = None,
     as_json: JSON = False,
@@ -261,7 +264,8 @@ def phoresis_md(
             m = pmd.measure(W, radius=radius, box=box, alpha=alpha, delta=delta, density=density,
                             boundary=boundary.value, gas=gas.value, realisations=realisations, duration=duration,
                             equilibrate=equilibrate, seed=seed, executor=executor, workers=workers,
-                            store=None if out is None else out / "md", progress=not as_json, description=name)
+                            cell_size=cell_size, store=None if out is None else out / "md", progress=not as_json,
+                            description=name)
         result = m.to_dict()
         if out is not None:
             from ..io import write_json, write_netcdf
@@ -281,6 +285,35 @@ def phoresis_md(
         flat[key] = "(" + ", ".join(f"{v:.3g}" + (f" +- {e:.2g}" if e is not None else "")
                                     for v, e in zip(result[key], err or [None] * 3, strict=True)) + ")"
     emit(flat, False, "self-phoresis in MD")
+
+
+@phoresis_app.command("creep")
+def phoresis_creep(
+    folder: Annotated[Path, typer.Argument(help="a `phoresis md --out` folder (measurement.json, profiles.nc)")],
+    shell: Annotated[int, typer.Option(help="the profile shell whose temperature drives the creep (0: the one at "
+                                       "the wall)", min=0)] = 0,
+    as_json: JSON = False,
+):
+    """The first-order candidate: the thermal-creep velocity (theory.phoresis.creep_velocity) of
+    the measured surface temperature of a finished MD measurement, beside the measured V_z."""
+    from .. import phoresis_md as pmd
+    from ..io import read_json
+
+    def work():
+        if not folder.is_dir():
+            raise GrainflowInputError(f"FOLDER {str(folder)!r} is not a folder")
+        for name in ("measurement.json", "profiles.nc"):
+            input_file(folder / name)
+        m = read_json(folder / "measurement.json", keys=("eta", "density", "temperature", "velocity",
+                                                          "velocity_err", "velocity_theory", "potential", "boundary"))
+        import xarray as xr
+        with xr.open_dataset(folder / "profiles.nc") as profiles:
+            creep = pmd.creep_from_profiles(profiles.load(), eta=m["eta"], density=m["density"],
+                                            temperature=m["temperature"], shell=shell)
+        return {**creep, "velocity_md_z": m["velocity"][2], "velocity_md_z_err": m["velocity_err"][2],
+                "velocity_theory_z": m["velocity_theory"][2], "potential": m["potential"], "boundary": m["boundary"]}
+
+    emit(guarded(work), as_json, "self-phoresis: thermal creep of the measured surface temperature")
 
 
 @phoresis_app.command("gas-response")
