@@ -18,3 +18,14 @@ def band_limited_field(shape, max_mode, seed):
 @pytest.fixture
 def random_field():
     return band_limited_field
+
+
+def pytest_terminal_summary(terminalreporter):
+    """The count table of the API robustness cases (issue 28), when they ran."""
+    import sys
+    module = sys.modules.get("test_api_robustness")
+    if module is None or not module.OUTCOMES:
+        return
+    from api_cases import table
+    terminalreporter.write_sep("-", "API robustness: outcome of each bad or edge input")
+    terminalreporter.write_line(table(module.OUTCOMES))

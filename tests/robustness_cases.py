@@ -149,6 +149,22 @@ CASES: list[tuple[str, list[str], str]] = [
      "error"),
     ("compare --equilibrate -1", ["compare", "--lx", "20", "--ly", "10", "--n-particles", "20", "--equilibrate",
                                   "-1"], "error"),
+    # issue 28's CLI cases
+    ("md run: TOML w0 = true", ["md", "run", "{d}/w0_bool.toml", "--duration", "5", "--equilibrate", "1"], "error"),
+    ("md run: TOML n_particles = 20.5", ["md", "run", "{d}/n_float.toml", "--duration", "5", "--equilibrate",
+                                         "1"], "error"),
+    ("md run --seed 2^64", [*MD, "--seed", str(2**64)], "error"),
+    ("md run --seed 2^64 - 1", [*MD, "--seed", str(2**64 - 1)], "ok"),
+    ("md run --out /proc/r.nc", [*MD, "--out", "/proc/r.nc"], "error"),
+    ("phoresis velocities: a potential that calls sys.exit(0)", ["phoresis", "velocities", "--potential-file",
+                                                                 "{d}/pot_exit.py:W", "--xi", "1"], "error"),
+    ("phoresis velocities --lmax 100000", ["phoresis", "velocities", "--potential-file", "{d}/pot_ok.py:W",
+                                                                "--lmax", "100000", "--xi", "1"], "error"),
+    ("phoresis velocities --lmax 300", ["phoresis", "velocities", "--potential-file", "{d}/pot_ok.py:W",
+                                                             "--lmax", "300", "--xi", "1"], "error"),
+    ("hydro --checkpoint of a damaged file", ["hydro", "--nx", "16", "--ny", "8", "--w0", "0.2", "--checkpoint",
+                                              "{d}/damaged.npz"], "error"),
+    ("hydro --w0 50 on 8 x 8", ["hydro", "--nx", "8", "--ny", "8", "--w0", "50"], "error"),
     # reproduce
     ("reproduce --out is a file", ["reproduce", "fig1", "--preset", "quick", "--out", "{d}/afile"], "error"),
 ]
@@ -175,6 +191,11 @@ def make_fixtures(d: Path) -> Path:
     (d / "bad_key.toml").write_text("n_particles = 20\nlengths = [20.0, 10.0]\nfoo = 1\n")
     (d / "bad_syntax.toml").write_text("n_particles = \n")
     (d / "pot_raise.py").write_text("def W(r, t, p):\n    raise RuntimeError('boom')\n")
+    (d / "w0_bool.toml").write_text("n_particles = 20\nlengths = [20.0, 10.0]\nw0 = true\n")
+    (d / "n_float.toml").write_text("n_particles = 20.5\nlengths = [20.0, 10.0]\nw0 = 1.0\n")
+    (d / "pot_ok.py").write_text("import numpy as np\n\ndef W(r, t, p):\n    return np.exp(-r) * (1 + np.cos(t))\n")
+    (d / "pot_exit.py").write_text("import sys\n\ndef W(r, t, p):\n    sys.exit(0)\n")
+    (d / "damaged.npz").write_bytes(b"PK\x03\x04 not really a zip")
     (d / "pot_nan.py").write_text("import numpy as np\n\ndef W(r, t, p):\n    return np.nan * r\n")
     return d
 

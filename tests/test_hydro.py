@@ -151,6 +151,8 @@ def test_failures_keep_the_last_state_and_the_history(tmp_path):
     assert again.value.result.attrs["time"] == pytest.approx(8.0)
     assert again.value.result["residual"].size > res["residual"].size
     with pytest.raises(SolverError, match="left the physical domain|NaN"):
+        steady_state(two_mode_potential(BOX, 2.0), BOX, MODEL, n0=0.028, shape=(16, 8), cfl=1.0, method="march")
+    with pytest.raises(GrainflowInputError, match="cfl"):  # beyond any explicit advection's reach: refused
         steady_state(two_mode_potential(BOX, 2.0), BOX, MODEL, n0=0.028, shape=(16, 8), cfl=20.0, method="march")
     with pytest.raises(GrainflowInputError, match="shape"):
         steady_state(W, BOX, MODEL, n0=0.028, shape=(15, 8))

@@ -43,7 +43,7 @@ import xarray as xr
 from . import __version__
 from .errors import GrainflowInputError
 from .estimators import default_block, flow_estimators, response_coefficients, theory_energy_density, two_mode_shape
-from .io import json_safe, prepare_output_folder, write_json, write_netcdf
+from .io import check_output_folder, json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
 from .md.ensemble import realization_seed
@@ -52,6 +52,9 @@ from .validation import ensemble_run, finite, positive
 
 #: the largest W0 the nonlinear solver reaches at the paper's gas (by continuation)
 HYDRO_W0_MAX = 2.6
+#: the largest W0/T at which the MD gas's measured response is taken as its linear response
+#: (Fig. K: the O(W0^2) theory holds within ~20 % at W0 = 0.5)
+LINEAR_RESPONSE_W0_MAX = 0.5
 PILOT_REALISATIONS = 4
 PILOT_FIRST_DURATION = 2000.0  # the first pilot is max(this, PILOT_LENGTH_PER_LY x Ly): only a start
 PILOT_LENGTH_PER_LY = 32.0
@@ -93,6 +96,8 @@ class Comparison:
     #: MD mode amplitude over the O(W0^2) flow predicted with the MD gas's own response
     ratio_md_perturbative_fitted: float | None = None
     ratio_md_perturbative_fitted_err: float | None = None
+    #: why ratio_md_perturbative_fitted is None (e.g. W0 beyond linear response), else None
+    ratio_md_perturbative_fitted_reason: str | None = None
     #: the hydrodynamics with the Enskog pressure (enskog_check=True)
     hydro_enskog: dict | None = None
     ratio_md_hydro_enskog: float | None = None
@@ -361,7 +366,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     if not isinstance(max_realisations, int | np.integer) or max_realisations < realisations:
         raise GrainflowInputError(f"max_realisations must be an integer >= realisations ({realisations}), "
                                   f"got {max_realisations!r}")
-    store = prepare_output_folder(out)  # refuse an unusable folder before any compute
+    if out is not None:  # refuse an unusable folder now; it is made once every argument has passed
+        check_output_folder(out, name="out")
     block = positive("block", block) if block is not None else duration / 20
     density_used = N / (L[0] * L[1])
     config = MDConfig(n_particles=N, lengths=L, alpha=alpha, delta=delta, potential="two-mode", w0=w0, block=block)
@@ -381,6 +387,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     models = [model]
     if enskog_check:  # the equation of state of the well: the Enskog hard-disk pressure
         models.append(DeltaModel(alpha, delta, density_used, pressure="enskog"))
+    store = prepare_output_folder(out)
     hydro_job = _HydroJob(models, L, w0, hydro_shape, x, y, store)
     try:
         relaxation, equilibrate_used, res, md_arrays, md = _measure_md(
@@ -415,6 +422,13 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     r_f, r_f_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"],
                           pe["mode_amplitude"] * response_ratio if response_ratio is not None else None,
                           pe["mode_amplitude"] * response_ratio_err if response_ratio_err is not None else None)
+    r_f_reason = None
+    if w0 / model.steady_temperature > LINEAR_RESPONSE_W0_MAX:
+        # the measured response coefficients are the linear ones only while W0 << T: beyond
+        # that the rescaling mixes in the nonlinear response and means nothing
+        r_f_reason = (f"W0/T = {w0 / model.steady_temperature:.3g} > {LINEAR_RESPONSE_W0_MAX:g}: the gas's response "
+                      "is not linear there, so the theory cannot be rescaled by it")
+        r_f, r_f_err = None, None
 
     # 6. the equation of state of the well (optional): the hydrodynamics with the Enskog pressure
     he_enskog, r_he, r_he_err = None, None, None
@@ -444,7 +458,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
         ratio_md_perturbative_err=r_p_err, response_ratio_md_kinetic=response_ratio,
         response_ratio_md_kinetic_err=response_ratio_err, ratio_md_perturbative_fitted=r_f,
-        ratio_md_perturbative_fitted_err=r_f_err, hydro_enskog=he_enskog, ratio_md_hydro_enskog=r_he,
+        ratio_md_perturbative_fitted_err=r_f_err, ratio_md_perturbative_fitted_reason=r_f_reason,
+        hydro_enskog=he_enskog, ratio_md_hydro_enskog=r_he,
         ratio_md_hydro_enskog_err=r_he_err, relaxation=relaxation.to_dict() if relaxation else None,
         mean_free_path=mfp, fields=fields)
     if store is not None:

@@ -9,13 +9,14 @@ is hat f = sqrt(V) F_k / N.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 
 import numpy as np
 import scipy.fft as sfft
 
 from .errors import GrainflowInputError
-from .validation import field_array, lengths_for
+from .validation import check_memory, field_array, lengths_for, shape_of
 
 
 def coordinates(lengths: Sequence[float], shape: Sequence[int]) -> list[np.ndarray]:
@@ -47,19 +48,22 @@ def mode_indices(shape: Sequence[int]) -> list[np.ndarray]:
 
 
 def sample_potential(W, lengths, shape=None, *, name: str = "W") -> np.ndarray:
-    """Potential values on the grid: `W` is an array, or a callable W(x, y[, z]) with `shape`."""
+    """Potential values on the grid: `W` is an array, or a callable W(x, y[, z]) with `shape`
+    that returns an array of exactly that shape (a broadcast (nx,) or scalar is refused: it
+    would silently make W constant along an axis)."""
     if callable(W):
         if shape is None:
             raise GrainflowInputError(f"{name} is a callable: pass shape=(nx, ny[, nz]) as well")
-        shape = tuple(int(n) for n in shape)
-        if len(shape) not in (2, 3) or min(shape) < 2:
-            raise GrainflowInputError(f"shape must be 2 or 3 integers >= 2, got {shape}")
+        shape = shape_of("shape", shape)
         L = lengths_for("lengths", lengths, len(shape))
+        check_memory("shape", 8.0 * 24 * math.prod(shape), f"a grid of shape {shape}")
         values = W(*mesh(L, shape))
-        values = np.broadcast_to(np.asarray(values, dtype=float), shape)
+        if np.shape(values) != shape:
+            raise GrainflowInputError(f"{name}(x, ...) returned shape {np.shape(values)}, not the grid's {shape}: "
+                                      "return an array over the mesh (np.full_like(x, c) for a constant)")
         return field_array(f"{name}(x, ...)", values)
     arr = field_array(name, W)
-    if shape is not None and tuple(shape) != arr.shape:
+    if shape is not None and shape_of("shape", shape) != arr.shape:
         raise GrainflowInputError(f"shape={tuple(shape)} does not match {name}.shape={arr.shape}")
     lengths_for("lengths", lengths, arr.ndim)
     return arr

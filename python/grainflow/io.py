@@ -96,6 +96,12 @@ def _check_parent(path: Path, name: str) -> None:
         raise GrainflowInputError(f"{_label(name, path)}: {str(ancestor)!r} is a file, not a folder")
     if not os.access(ancestor, os.W_OK | os.X_OK):
         raise GrainflowInputError(f"{_label(name, path)}: folder {str(ancestor)!r} is not writable")
+    try:  # permissions can say yes where the file system says no (root, /proc, a read-only mount)
+        with tempfile.TemporaryFile(dir=ancestor):
+            pass
+    except OSError as exc:
+        raise GrainflowInputError(f"{_label(name, path)}: cannot create a file in {str(ancestor)!r}: "
+                                  f"{exc.strerror}") from None
 
 
 def _make_parent(path: Path) -> None:
@@ -215,6 +221,14 @@ def load_potential(path: str | os.PathLike, variable: str = "W") -> tuple[np.nda
         dims = [d for d in ("x", "y", "z") if d in da.dims]
         if len(dims) == da.ndim and all(da[d].size > 1 for d in dims):
             da = da.transpose(*dims)
+            for d in dims:  # the grid x_i = x_0 + i L/n: increasing, evenly spaced
+                step = np.diff(np.asarray(da[d].values, dtype=float))
+                if not (np.all(np.isfinite(step)) and np.all(step > 0)):
+                    raise GrainflowInputError(f"potential file {str(path)!r}: coordinate {d} is not increasing "
+                                              "(the grid is x_i = i L/n)")
+                if np.ptp(step) > 1e-6 * step.mean():
+                    raise GrainflowInputError(f"potential file {str(path)!r}: coordinate {d} is not evenly "
+                                              "spaced (the grid is x_i = i L/n)")
             lengths = tuple(float(da[d][1] - da[d][0]) * da[d].size for d in dims)
         return _checked_potential(np.asarray(da.values), path), lengths
     raise GrainflowInputError(f"potential file must be .npy or .nc, got {str(path)!r}")

@@ -54,7 +54,7 @@ from scipy.optimize import brentq
 
 from .errors import GrainflowInputError
 from .theory.state import HomogeneousState
-from .validation import finite, positive
+from .validation import choice, in_range, nonnegative, positive
 
 SQ2PI = math.sqrt(2.0 * math.pi)
 SQPI2 = math.sqrt(math.pi / 2.0)
@@ -158,8 +158,18 @@ def sonine_moment_factor(dim: int) -> float:
 
 
 def packing_fraction(density: float, diameter: float, dim: int) -> float:
-    """Area (2D: pi n sigma^2/4) or volume (3D: pi n sigma^3/6) fraction."""
+    """Area (2D: pi n sigma^2/4) or volume (3D: pi n sigma^3/6) fraction (density a number
+    or, inside the solvers, an array of local densities)."""
+    if np.ndim(density) == 0:
+        density = nonnegative("density", density)
+    diameter, dim = positive("diameter", diameter), _dimension(dim)
     return density * (math.pi * diameter**2 / 4 if dim == 2 else math.pi * diameter**3 / 6)
+
+
+def _dimension(dim) -> int:
+    if isinstance(dim, bool | np.bool_) or dim not in (2, 3) or not isinstance(dim, int | np.integer):
+        raise GrainflowInputError(f"dim must be 2 or 3, got {dim!r}")
+    return int(dim)
 
 
 def contact_value(phi, dim: int):
@@ -230,7 +240,11 @@ def _solve_steady(alpha: float, approximation: str, a2_fixed: float | None, dim:
 def enskog_factors(density: float, dim: int, alpha: float = 1.0, diameter: float = 1.0) -> dict[str, float]:
     """The Enskog factors of the collision rates, eta, kappa and mu at `density` (the
     formulas and their sources: `DeltaModel.enskog_factors`)."""
+    alpha = in_range("alpha", alpha, 0.0, 1.0, low_open=True)
     phi = packing_fraction(density, diameter, dim)
+    if phi >= CLOSE_PACKING[dim]:
+        raise GrainflowInputError(f"density {density!r} is a packing fraction {phi:.3g}, at or beyond close "
+                                  f"packing ({CLOSE_PACKING[dim]}): no gas")
     chi = float(contact_value(phi, dim))
     if dim == 3:
         b = 4.0 * phi
@@ -277,32 +291,27 @@ class DeltaModel:
 
     def __init__(self, alpha, delta, density, *, dim=2, mass=1.0, diameter=1.0, approximation="sonine",
                  a2=None, pressure="ideal", transport="dilute"):
-        alpha = finite("alpha", alpha)
-        if not 0.0 < alpha <= 1.0:
-            raise GrainflowInputError(f"alpha must lie in (0, 1], got {alpha}")
-        delta = finite("delta", delta)
-        if delta < 0:
-            raise GrainflowInputError(f"delta must be >= 0, got {delta}")
+        alpha = in_range("alpha", alpha, 0.0, 1.0, low_open=True)
+        delta = nonnegative("delta", delta)
         density = positive("density", density)
         mass, diameter = positive("mass", mass), positive("diameter", diameter)
-        if dim not in COLLISION_INTEGRALS or isinstance(dim, bool):
-            raise GrainflowInputError(f"dim must be 2 (hard disks) or 3 (hard spheres), got {dim!r}")
+        dim = _dimension(dim)
         phi = packing_fraction(density, diameter, dim)
         if phi >= CLOSE_PACKING[dim]:
             word = "area" if dim == 2 else "volume"
             raise GrainflowInputError(f"density {density} is beyond close packing ({word} fraction {phi:.3f})")
-        if approximation not in ("sonine", "maxwellian"):
-            raise GrainflowInputError(f"approximation must be 'sonine' or 'maxwellian', got {approximation!r}")
+        approximation = choice("approximation", approximation, ("sonine", "maxwellian"))
         if alpha == 1.0 or delta == 0.0:
             raise GrainflowInputError(
                 f"no homogeneous steady state for alpha={alpha}, delta={delta}: it needs alpha < 1 "
                 "(dissipation) and delta > 0 (injection)")
         if a2 is not None:
-            a2 = finite("a2", a2)
-        if pressure not in ("ideal", "enskog"):
-            raise GrainflowInputError(f"pressure must be 'ideal' or 'enskog', got {pressure!r}")
-        if transport not in ("dilute", "enskog"):
-            raise GrainflowInputError(f"transport must be 'dilute' or 'enskog', got {transport!r}")
+            # the first-Sonine distribution M (1 + a2 S2) turns negative near c^2 = (D + 2)/2 for
+            # a2 >= 1 and loses its meaning long before; measured a2 of driven gases are |a2| < 0.2
+            a2 = in_range("a2", a2, -1.0, 1.0, low_open=True, high_open=True,
+                          why=" (a first-Sonine coefficient: |a2| << 1)")
+        pressure = choice("pressure", pressure, ("ideal", "enskog"))
+        transport = choice("transport", transport, ("dilute", "enskog"))
         for name, value in (("alpha", alpha), ("delta", delta), ("density", density), ("dim", dim),
                             ("mass", mass), ("diameter", diameter), ("approximation", approximation),
                             ("a2_override", a2), ("pressure", pressure), ("transport", transport)):

@@ -83,7 +83,7 @@ BOUNDARIES = {"no-slip": ("bounce_back", 6 * math.pi), "slip": ("specular", 4 * 
 def janus_potential(w0: float = 1.0, p: float = 1.0, radius: float = 1.0) -> Callable:
     """W = W0 e^{-r/R}(1 + p cos theta), Eq. (partW): `theory.phoresis.janus_potential` with
     its parameters bound (picklable, for worker processes)."""
-    return partial(theory_janus_potential, radius=radius, W0=w0, p=p)
+    return partial(theory_janus_potential, radius=positive("radius", radius), W0=finite("w0", w0), p=finite("p", p))
 
 
 def isotropic_potential(w0: float = 1.0, radius: float = 1.0) -> Callable:
@@ -100,7 +100,7 @@ def dipole_potential(w1: float = 1.0, radius: float = 1.0) -> Callable:
     """W = W1 e^{-r/R} cos theta: a pure dipole, no monopole. The O(W^2) theory gives it no
     velocity at all (Eq. selectionPar pairs l with l +- 1, and it has only l = 1), and
     z -> -z maps W1 to -W1, so any V_z it has is odd in W1 (a decisive test of the theory)."""
-    return partial(_dipole, w1=w1, radius=radius)
+    return partial(_dipole, w1=finite("w1", w1), radius=positive("radius", radius))
 
 
 def no_potential() -> Callable:

@@ -17,6 +17,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from .errors import GrainflowInputError
 from .validation import finite, lengths_for
 
 #: the named potentials of `MDConfig(potential=...)` and the dimension each needs (None: any)
@@ -52,7 +53,7 @@ def named_potential(name: str, lengths: Sequence[float], W0: float) -> Callable:
         return two_mode_potential(lengths, W0)
     if name == "three-mode":
         return three_mode_potential(lengths, W0)
-    raise ValueError(f"no callable for the potential {name!r}")
+    raise GrainflowInputError(f"name must be 'two-mode' or 'three-mode' (a named potential), got {name!r}")
 
 
 def two_mode_shape(x: np.ndarray, y: np.ndarray, lengths) -> tuple[np.ndarray, np.ndarray]:

@@ -10,26 +10,133 @@ import numpy as np
 from .errors import GrainflowInputError
 
 
+def real(name: str, value) -> float:
+    """`value` as a float: a real number (int, float, numpy scalar), never a bool, a string,
+    None, a complex number or an array (each refused by `name`)."""
+    if value is None or isinstance(value, bool | np.bool_ | str | bytes):
+        raise GrainflowInputError(f"{name} must be a number, got {value!r}")
+    if isinstance(value, complex | np.complexfloating):
+        raise GrainflowInputError(f"{name} must be a real number, got {value!r}")
+    if np.ndim(value) != 0:
+        raise GrainflowInputError(f"{name} must be a single number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError, OverflowError):
+        raise GrainflowInputError(f"{name} must be a number, got {value!r}") from None
+
+
+def finite(name: str, value) -> float:
+    """`value` as a finite float (any sign)."""
+    v = real(name, value)
+    if not math.isfinite(v):
+        raise GrainflowInputError(f"{name} must be finite, got {value!r}")
+    return v
+
+
 def positive(name: str, value) -> float:
     """`value` as a float, which must be finite and > 0."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise GrainflowInputError(f"{name} must be a number, got {value!r}") from None
+    v = real(name, value)
     if not math.isfinite(v) or v <= 0.0:
         raise GrainflowInputError(f"{name} must be finite and positive, got {value!r}")
     return v
 
 
-def finite(name: str, value) -> float:
-    """`value` as a finite float (any sign)."""
-    try:
-        v = float(value)
-    except (TypeError, ValueError):
-        raise GrainflowInputError(f"{name} must be a number, got {value!r}") from None
-    if not math.isfinite(v):
-        raise GrainflowInputError(f"{name} must be finite, got {value!r}")
+def nonnegative(name: str, value) -> float:
+    """`value` as a float, finite and >= 0."""
+    v = real(name, value)
+    if not math.isfinite(v) or v < 0.0:
+        raise GrainflowInputError(f"{name} must be >= 0 and finite, got {value!r}")
     return v
+
+
+def in_range(name: str, value, low: float, high: float, *, low_open: bool = False, high_open: bool = False,
+             why: str = "") -> float:
+    """`value` as a finite float in [low, high] (an end excluded when `*_open`)."""
+    v = finite(name, value)
+    if (v < low or (low_open and v == low)) or (v > high or (high_open and v == high)):
+        interval = f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
+        raise GrainflowInputError(f"{name} must lie in {interval}{why}, got {value!r}")
+    return v
+
+
+def integer(name: str, value, *, minimum: int | None = None, maximum: int | None = None, why: str = "") -> int:
+    """`value` as an int: an integer (Python or numpy), never a bool, a float or a string."""
+    if isinstance(value, bool | np.bool_) or not isinstance(value, int | np.integer):
+        raise GrainflowInputError(f"{name} must be an integer, got {value!r}")
+    v = int(value)
+    if minimum is not None and v < minimum:
+        raise GrainflowInputError(f"{name} must be >= {minimum}{why}, got {v}")
+    if maximum is not None and v > maximum:
+        raise GrainflowInputError(f"{name} must be <= {maximum}{why}, got {v}")
+    return v
+
+
+#: seeds are 64-bit unsigned integers (the engine's and numpy's SeedSequence entropy)
+SEED_LIMIT = 2**64
+
+
+def seed_value(name: str, value) -> int:
+    """A seed: an integer in [0, 2^64)."""
+    return integer(name, value, minimum=0, maximum=SEED_LIMIT - 1, why=" (a 64-bit unsigned seed)")
+
+
+def boolean(name: str, value) -> bool:
+    """`value` as a bool: True or False only (a string such as "no" or a number is refused)."""
+    if not isinstance(value, bool | np.bool_):
+        raise GrainflowInputError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
+def choice(name: str, value, options) -> str:
+    """`value`, which must be one of `options` (strings)."""
+    options = tuple(options)
+    if not isinstance(value, str) or value not in options:
+        raise GrainflowInputError(f"{name} must be one of {', '.join(repr(o) for o in options)}, got {value!r}")
+    return value
+
+
+def shape_of(name: str, shape, *, ndim=(2, 3), minimum: int = 2) -> tuple[int, ...]:
+    """A grid shape: a sequence of 2 or 3 integers >= `minimum` (16.9 is refused, not truncated)."""
+    if isinstance(shape, str | bytes) or not isinstance(shape, Sequence | np.ndarray):
+        raise GrainflowInputError(f"{name} must be a sequence of integers (nx, ny[, nz]), got {shape!r}")
+    values = tuple(integer(f"{name}[{i}]", n, minimum=minimum) for i, n in enumerate(shape))
+    if len(values) not in ndim:
+        raise GrainflowInputError(f"{name} must have {' or '.join(map(str, ndim))} entries, got {shape!r}")
+    return values
+
+
+def increasing(name: str, values, *, positive_values: bool = True) -> np.ndarray:
+    """A non-empty, strictly increasing sequence of finite (positive) numbers."""
+    if isinstance(values, str | bytes) or np.ndim(values) != 1:
+        raise GrainflowInputError(f"{name} must be a sequence of numbers, got {values!r}")
+    check = positive if positive_values else finite
+    arr = np.array([check(f"{name}[{i}]", v) for i, v in enumerate(values)], dtype=float)
+    if arr.size == 0:
+        raise GrainflowInputError(f"{name} is empty")
+    if np.any(np.diff(arr) <= 0):
+        raise GrainflowInputError(f"{name} must be strictly increasing, got {values!r}")
+    return arr
+
+
+def memory_budget() -> int:
+    """Bytes a single array-heavy computation may ask for: GRAINFLOW_MEMORY_LIMIT (bytes)
+    if set, otherwise half of the machine's physical memory."""
+    import os
+    env = os.environ.get("GRAINFLOW_MEMORY_LIMIT")
+    if env:
+        return int(float(env))
+    try:
+        return int(os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES") // 2)
+    except (ValueError, OSError, AttributeError):  # pragma: no cover - non-POSIX
+        return 8 * 2**30
+
+
+def check_memory(name: str, n_bytes: float, what: str) -> None:
+    """Refuse before allocating when `what` needs more than `memory_budget()`."""
+    budget = memory_budget()
+    if n_bytes > budget:
+        raise GrainflowInputError(f"{name}: {what} needs ~{n_bytes / 2**30:.3g} GiB, more than the "
+                                  f"{budget / 2**30:.3g} GiB allowed (half the memory, or GRAINFLOW_MEMORY_LIMIT)")
 
 
 def lengths_for(name: str, lengths, dim: int | None = None) -> tuple[float, ...]:
@@ -83,12 +190,9 @@ def ensemble_run(realisations, duration, equilibrate, seed) -> float:
     """The common arguments of an MD comparison: realisations an integer >= 3 (errors come
     from their spread and a jackknife), duration > 0 (returned as a float), equilibrate
     None (measured) or >= 0, seed a non-negative integer."""
-    if not isinstance(realisations, int | np.integer) or realisations < 3:
-        raise GrainflowInputError(f"realisations must be an integer >= 3 (errors come from their spread and a "
-                                  f"jackknife), got {realisations!r}")
+    integer("realisations", realisations, minimum=3, why=" (errors come from their spread and a jackknife)")
     duration = positive("duration", duration)
-    if equilibrate is not None and (not math.isfinite(float(equilibrate)) or float(equilibrate) < 0):
-        raise GrainflowInputError(f"equilibrate must be >= 0 (or None: measured), got {equilibrate!r}")
-    if not isinstance(seed, int | np.integer) or seed < 0:
-        raise GrainflowInputError(f"seed must be a non-negative integer, got {seed!r}")
+    if equilibrate is not None:
+        nonnegative("equilibrate (or None: measured)", equilibrate)
+    seed_value("seed", seed)
     return duration

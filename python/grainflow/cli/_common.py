@@ -223,12 +223,26 @@ def load_user_function(spec: str):
     module = importlib.util.module_from_spec(module_spec)
     try:
         module_spec.loader.exec_module(module)
-    except Exception as exc:
+    except (Exception, SystemExit) as exc:  # a user's sys.exit() is a failed load, not a result
         raise GrainflowInputError(f"executing {path!r} failed: {exc!r}") from None
     func = getattr(module, name, None)
     if not callable(func):
         raise GrainflowInputError(f"{path!r} defines no function {name!r}")
-    return func
+    return _guarded_user_function(func, f"{path}:{name}")
+
+
+def _guarded_user_function(func, label: str):
+    """The user's function, with a sys.exit() inside it turned into an error that names it
+    (else the command would exit 0 with no output)."""
+    import functools
+
+    @functools.wraps(func)
+    def call(*args, **kwargs):
+        try:
+            return func(*args, **kwargs)
+        except SystemExit as exc:
+            raise GrainflowInputError(f"the potential {label} called sys.exit({exc.code!r})") from None
+    return call
 
 
 

@@ -4,6 +4,8 @@ last converged steady state."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import xarray as xr
 
@@ -32,12 +34,25 @@ class AmplitudeStages:
         return out
 
 
-def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64):
+#: the progress test starts after this many seconds of continuation
+PROGRESS_GRACE = 10.0
+
+
+def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64, *,
+                          time_left: float | None = None):
     """Homotopy in the potential's amplitude: solve for lam W with lam -> 1, each stage
     from the last converged state (None: the stage's own barometric start); the step in
     lam grows by `growth` after a success and halves after a failure, down to `smallest`.
     stage_solve(lam, start) -> (y, converged, reason). Returns (y, lam reached, the lams
-    solved, the last failure's reason)."""
+    solved, the last failure's reason).
+
+    Progress test (`time_left`: the seconds the caller's budget has left): after
+    PROGRESS_GRACE seconds, if the rate reached so far (lam per second, the easy part of the
+    ramp) would need more than the time left to reach lam = 1, stop now and say so rather
+    than spend the budget on a ramp that cannot finish."""
+    import time
+
+    started = time.perf_counter()
     lam_done, y_done, dlam, stages, last = 0.0, None, first, [], ""
     while lam_done < 1.0 and dlam >= smallest:
         lam = min(1.0, lam_done + dlam)
@@ -48,6 +63,13 @@ def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64)
         else:
             dlam /= 2
             last = why
+        elapsed = time.perf_counter() - started
+        if time_left is not None and lam_done < 1.0 and elapsed > PROGRESS_GRACE:
+            needed = math.inf if lam_done == 0 else elapsed * (1.0 - lam_done) / lam_done
+            if needed > time_left - elapsed:
+                last = (f"{why or last}; progress test: {lam_done:.3g} of W in {elapsed:.3g} s, so ~{needed:.3g} s "
+                        f"more at best, beyond the {max(time_left - elapsed, 0):.3g} s left of the time budget")
+                break
     return y_done, lam_done, stages, last
 
 

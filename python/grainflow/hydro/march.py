@@ -15,8 +15,10 @@ from .record import SolveRecord
 
 def _scaled_rate(old: State, new: State, dt: float, scale) -> float:
     """The scheme's own d/dt, scaled: zero exactly at its fixed point (the steady state)."""
-    return max(float(np.max(np.abs(b - a))) / (dt * c) for a, b, c in
-               zip((old.n, old.jx, old.jy, old.T), (new.n, new.jx, new.jy, new.T), scale, strict=True))
+    rates = np.array([float(np.max(np.abs(b - a))) / (dt * c) for a, b, c in
+                      zip((old.n, old.jx, old.jy, old.T), (new.n, new.jx, new.jy, new.T), scale, strict=True)])
+    # np.max, not Python's max: a NaN anywhere is NaN (never "below tol"), and dt > 0 always
+    return float(np.max(rates)) if np.all(np.isfinite(rates)) else math.inf
 
 
 def _check_physical(new: State, where: str, record: SolveRecord, last_good: State) -> None:

@@ -4,6 +4,7 @@ Newton-GMRES on it, preconditioned by the sparse LU of a finite-difference Jacob
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import scipy.fft as sfft
@@ -148,8 +149,10 @@ class LogForm:
         s, ux, uy, _ = (self.filter(f) for f in self.fields(y))
         w = np.exp(s)
         dn = w * r_s  # (dn/dt)/n0
-        return float(max(np.abs(dn).max(), np.abs(self.m * r_ux + ux * dn).max(),
-                         np.abs(self.m * r_uy + uy * dn).max(), np.abs(r_T / w).max()))
+        parts = np.array([np.abs(dn).max(), np.abs(self.m * r_ux + ux * dn).max(),
+                          np.abs(self.m * r_uy + uy * dn).max(), np.abs(r_T / w).max()])
+        # a NaN anywhere is infinitely far from converged (Python's max would skip it)
+        return float(parts.max()) if np.all(np.isfinite(parts)) else math.inf
 
     # -- the finite-difference preconditioner
     def fd_rows(self, y):
@@ -268,6 +271,8 @@ def newton_ptc(system: LogForm, y, *, tol, maxiter, tau, krylov_rtol=1e-3, on_it
             on_iteration(it, y, tau, res)
         if res < tol:
             return y, True, ""
+        if not math.isfinite(res):
+            return y, False, "the residual is not finite (NaN or overflow)"
         if it == maxiter:
             break
         if it >= stall_window and res > 0.5 * residuals[it - stall_window]:
@@ -362,7 +367,8 @@ def solve(record: SolveRecord, system: LogForm, y: np.ndarray, *, tol: float, ma
             bar.update(task, description=f"hydro: direct Newton failed ({reason}); continuation in W")
             monitor.checkpointing = False
             stages = AmplitudeStages(stage_form, monitor, totals=system, tol=tol, maxiter=maxiter, tau0=tau0)
-            y_done, lam_done, lams, last = continue_in_amplitude(stages)
+            left = None if record.time_budget is None else record.time_budget - (time.perf_counter() - record.started)
+            y_done, lam_done, lams, last = continue_in_amplitude(stages, time_left=left)
             monitor.checkpointing = True
             record.attrs["continuation"] = lams
             if lam_done < 1.0:

@@ -9,12 +9,15 @@ import numpy as np
 import xarray as xr
 
 from ..errors import GrainflowInputError
-from ..validation import positive
+from ..validation import boolean, choice, in_range, integer, nonnegative, positive, shape_of
 from . import newton
 from .conservative import ConservativeForm, State, initial_state
 from .march import march
 from .newton import LogForm
 from .record import SolveRecord
+
+#: the largest (max W - min W)/T0 `steady_state` attempts (a density contrast of e^30)
+MAX_BAROMETRIC_EXPONENT = 30.0
 
 
 def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = None, tol: float = 1e-8,
@@ -51,19 +54,41 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     lengths = tuple(positive(f"lengths[{i}]", v) for i, v in enumerate(lengths))
     if len(lengths) != 2:
         raise GrainflowInputError("the hydrodynamic solver is 2D: lengths must be (Lx, Ly)")
-    shape = tuple(int(s) for s in shape)
-    if len(shape) != 2 or min(shape) < 8 or any(s % 2 for s in shape):
+    shape = shape_of("shape", shape, ndim=(2,), minimum=8)
+    if any(s % 2 for s in shape):
         raise GrainflowInputError(f"shape must be two even sizes >= 8, got {shape}")
+    model_dim = getattr(model, "dim", 2)
+    if model_dim != 2:
+        raise GrainflowInputError(f"model is {model_dim}D but the hydrodynamic solver is 2D: use DeltaModel(..., "
+                                  "dim=2)")
     n0, tol, tau0 = positive("n0", n0), positive("tol", tol), positive("tau0", tau0)
     if time_budget is not None:
         time_budget = positive("time_budget", time_budget)
-    if method not in ("newton", "march"):
-        raise GrainflowInputError(f"method must be 'newton' (pseudo-transient Newton-Krylov) or 'march', got {method!r}")
+    if t_max is not None:
+        t_max = positive("t_max", t_max)
+    # the IMEX march is stable for CFL numbers up to ~1 (its advective part is explicit)
+    cfl = in_range("cfl", cfl, 0.0, 1.0, low_open=True, why=" (the march's explicit advection)")
+    # checkpoint_every = 0: at every step
+    cg_rtol, checkpoint_every = positive("cg_rtol", cg_rtol), nonnegative("checkpoint_every", checkpoint_every)
+    max_steps = integer("max_steps", max_steps, minimum=1)
+    newton_maxiter = integer("newton_maxiter", newton_maxiter, minimum=1)
+    progress, continuation = boolean("progress", progress), boolean("continuation", continuation)
+    method = choice("method", method, ("newton", "march"))
+    if checkpoint is not None:
+        from ..io import check_output_file
+        check_output_file(checkpoint, name="checkpoint")
     W_arr = np.asarray(sample_potential(W, lengths, shape), dtype=float)
     form = ConservativeForm(W_arr, lengths, model, shape)
     if T0 is None:
         T0 = float(getattr(model, "steady_temperature", getattr(model, "T0", 1.0)))
     T0 = positive("T0", T0)
+    # the barometric density contrast e^{(max W - min W)/T0} sets the stiffness: the paper's
+    # W0 = 2 is e^8.5; beyond e^30 (1e13) the dilute cells are below the solver's resolution
+    spread = float(W_arr.max() - W_arr.min()) / T0
+    if spread > MAX_BAROMETRIC_EXPONENT:
+        raise GrainflowInputError(
+            f"W: its range over T0 is {spread:.3g}, a barometric density contrast e^{spread:.3g}, beyond the "
+            f"solver's e^{MAX_BAROMETRIC_EXPONENT:g} (the paper's W0 = 2 is e^8.5): use a weaker W")
     scheme = ("Fourier pseudo-spectral (3/2 rule), log form (ln n, u, ln T) on the modes |k| < 2/3 of Nyquist; "
               "pseudo-transient Newton-GMRES, finite-difference LU preconditioner" if method == "newton" else
               "Fourier pseudo-spectral (3/2 rule), conservative (n, j, T), IMEX Euler with PCG implicit diffusion")
@@ -95,7 +120,17 @@ def _resumed(ckpt: Path | None, shape, method: str, record: SolveRecord):
     """(state, Newton vector, tau) from an existing checkpoint, else (None, None, None)."""
     if ckpt is None or not ckpt.exists():
         return None, None, None
-    with np.load(ckpt) as z:
+    import zipfile
+    try:
+        z = np.load(ckpt, allow_pickle=False)
+        needed = ("n", "jx", "jy", "T", "t", "step", "history")
+        missing = [k for k in needed if k not in z] if hasattr(z, "files") else ["(an .npz)"]
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile) as exc:
+        raise GrainflowInputError(f"checkpoint {str(ckpt)!r} is damaged or not a hydro checkpoint: {exc}") from None
+    if missing:
+        raise GrainflowInputError(f"checkpoint {str(ckpt)!r} is not a hydro checkpoint (it lacks "
+                                  f"{', '.join(missing)})")
+    with z:
         if tuple(z["n"].shape) != shape:
             raise GrainflowInputError(f"checkpoint {ckpt} is for a {tuple(z['n'].shape)} grid, not {shape}")
         if ("y" in z) != (method == "newton"):

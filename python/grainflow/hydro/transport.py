@@ -72,18 +72,26 @@ class CallableTransport:
             f = getattr(model, name, None)
             if not callable(f):
                 raise GrainflowInputError(f"the transport model needs a callable {name}(n, T)")
-            setattr(self, name, self._vectorised(f))
+            setattr(self, name, self._vectorised(f, name))
 
     @staticmethod
-    def _vectorised(f):
+    def _vectorised(f, name: str):
         def g(n, T):
+            out = None
             try:
                 out = np.asarray(f(n, T), dtype=float)
-                if out.shape == np.broadcast(n, T).shape:
-                    return out
+                if out.shape != np.broadcast(n, T).shape:
+                    out = None
             except (TypeError, ValueError):
-                pass
-            return np.vectorize(lambda a, b: float(f(a, b)))(n, T)
+                out = None
+            if out is None:
+                out = np.vectorize(lambda a, b: float(f(a, b)))(n, T)
+            if not np.all(np.isfinite(out)):  # NaN anywhere is a failure, never a converged state
+                k = np.unravel_index(int(np.argmax(~np.isfinite(out))), out.shape) if out.ndim else ()
+                nk, Tk = np.broadcast_to(n, out.shape)[k], np.broadcast_to(T, out.shape)[k]
+                raise GrainflowInputError(f"the transport model's {name}(n, T) is not finite ({out[k]}) at "
+                                          f"n = {float(nk):.6g}, T = {float(Tk):.6g}")
+            return out
         return g
 
 

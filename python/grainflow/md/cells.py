@@ -118,6 +118,9 @@ def discretise_potential(W, grid: CellGrid) -> np.ndarray:
             raw = W(*mesh)
         except Exception as exc:  # a user's function: say whose error it is
             raise GrainflowInputError(f"your potential raised: {type(exc).__name__}: {exc}") from exc
-        values = np.broadcast_to(np.asarray(raw, dtype=float), grid.shape)
-        return grid.check_values(np.array(values))
+        if np.shape(raw) != grid.shape:
+            raise GrainflowInputError(f"your potential returned shape {np.shape(raw)}, not the cell grid's "
+                                      f"{grid.shape}: return an array over the mesh (np.full_like(x, c) for a "
+                                      "constant)")
+        return grid.check_values(np.array(raw, dtype=float))
     return grid.check_values(W)

@@ -36,7 +36,7 @@ import xarray as xr
 from .. import __version__
 from ..errors import GrainflowInputError, GrainflowWarning
 from ..io import write_json, write_netcdf
-from ..validation import positive
+from ..validation import boolean, integer, nonnegative, positive, seed_value
 from .simulation import MDConfig, Simulation
 
 MANIFEST = "manifest.json"
@@ -46,8 +46,7 @@ STORE_FORMAT = 1
 def realization_seed(master_seed: int, index: int) -> int:
     """Engine seed of realisation `index`: child `index` of `SeedSequence(master_seed)`
     (identical to `SeedSequence(master_seed).spawn(index + 1)[index]`)."""
-    if not isinstance(master_seed, int | np.integer) or master_seed < 0:
-        raise GrainflowInputError(f"seed must be a non-negative integer, got {master_seed!r}")
+    master_seed = seed_value("seed", master_seed)
     ss = np.random.SeedSequence(int(master_seed), spawn_key=(int(index),))
     return int(ss.generate_state(1, dtype=np.uint64)[0])
 
@@ -175,8 +174,13 @@ class EnsembleStore:
         if self.manifest_path.exists():
             try:
                 manifest = json.loads(self.manifest_path.read_text())
-            except ValueError:
+            except (ValueError, OSError):
                 raise GrainflowInputError(f"{self.manifest_path} is not a grainflow ensemble manifest") from None
+            if not isinstance(manifest, dict) or not isinstance(manifest.get("identity"), dict) \
+                    or not isinstance(manifest.get("finished"), dict) \
+                    or not isinstance(manifest.get("identity", {}).get("config", {}), dict):
+                raise GrainflowInputError(f"{self.manifest_path} is damaged: it lacks the identity, config or "
+                                          "finished table of a grainflow ensemble manifest")
             if manifest.get("format") != STORE_FORMAT:
                 raise GrainflowInputError(f"{self.manifest_path} has store format {manifest.get('format')}, "
                                           f"this grainflow reads {STORE_FORMAT}")
@@ -334,13 +338,21 @@ def run_ensemble(config: MDConfig, realizations: int, *, seed: int, equilibrate:
     """
     if not isinstance(config, MDConfig):
         raise GrainflowInputError("config must be an MDConfig")
-    if not isinstance(realizations, int | np.integer) or realizations < 0:
-        raise GrainflowInputError(f"realizations must be a non-negative integer, got {realizations!r}")
-    if not isinstance(add, int | np.integer) or add < 0:
-        raise GrainflowInputError(f"add must be a non-negative integer, got {add!r}")
+    # every argument is checked before the store is touched: a refused call writes nothing
+    realizations = integer("realizations", realizations, minimum=0)
+    add = integer("add", add, minimum=0)
     duration = positive("duration", duration)
-    if not np.isfinite(equilibrate) or equilibrate < 0:
-        raise GrainflowInputError(f"equilibrate must be >= 0, got {equilibrate}")
+    equilibrate = nonnegative("equilibrate", equilibrate)
+    seed = seed_value("seed", seed)
+    progress = boolean("progress", progress)
+    if workers is not None:
+        workers = integer("workers", workers, minimum=1)
+    if realizations + add < 1 and (store is None or not (Path(store) / "manifest.json").exists()):
+        raise GrainflowInputError(f"realizations must be >= 1 (an ensemble needs at least one realisation), got "
+                                  f"{realizations}")
+    if store is not None:
+        from ..io import check_output_folder
+        check_output_folder(store, name="store")
     identity = _identity(config, seed, equilibrate, duration)
     st = EnsembleStore(store, identity) if store is not None else None
     target = max(int(realizations), st.manifest["target"] if st else 0) + int(add)

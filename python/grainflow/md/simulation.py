@@ -36,7 +36,7 @@ from ..errors import (
 )
 from ..io import atomic_write_bytes
 from ..potentials import NAMED_POTENTIALS, named_potential
-from ..validation import finite, positive
+from ..validation import boolean, check_memory, field_array, finite, integer, nonnegative, positive, seed_value
 from .cells import CellGrid, discretise_potential
 
 #: the environment variable that chooses the event loop, and what it may say (the
@@ -109,9 +109,9 @@ class MDConfig:
     OBSTACLE_RULES = ("bounce_back", "specular")
 
     def __post_init__(self):
-        if not isinstance(self.n_particles, int | np.integer) or isinstance(self.n_particles, bool) \
-                or self.n_particles < 1:
-            raise GrainflowInputError(f"n_particles must be a positive integer, got {self.n_particles!r}")
+        n = integer("n_particles", self.n_particles, minimum=1)
+        # ~200 bytes a particle (state, event records, tree): refuse before anything is sized by it
+        check_memory("n_particles", 200.0 * n, f"{n} particles")
         if isinstance(self.lengths, str | bytes) or not hasattr(self.lengths, "__len__") \
                 or len(self.lengths) not in (2, 3):
             raise GrainflowInputError(f"lengths must be (Lx, Ly) or (Lx, Ly, Lz), got {self.lengths!r}")
@@ -137,6 +137,15 @@ class MDConfig:
                                           f"{self.lengths} make a {dim}D box")
         if self.obstacle is not None:
             object.__setattr__(self, "obstacle", self._checked_obstacle(self.obstacle))
+        if not isinstance(self.potential, str) and not callable(self.potential):
+            # our own read-only copy: editing the caller's array later must not change the config
+            values = field_array("potential", self.potential, ndim=(dim,), min_points=1)
+            if values.shape != self.grid.shape:
+                raise GrainflowInputError(f"potential has shape {values.shape}, not the cell grid's "
+                                          f"{self.grid.shape} (lengths {self.lengths}, cell_size {self.cell_size})")
+            values = values.copy()
+            values.flags.writeable = False
+            object.__setattr__(self, "potential", values)
         if self.density is not None:
             want = positive("density", self.density) * self.free_volume
             if abs(want - self.n_particles) > 0.5:
@@ -299,9 +308,7 @@ class Simulation:
         _check_isa_variable()
         if not isinstance(config, MDConfig):
             raise GrainflowInputError("config must be an MDConfig")
-        if not isinstance(seed, int | np.integer) or isinstance(seed, bool) or seed < 0:
-            raise GrainflowInputError(f"seed must be a non-negative integer, got {seed!r}")
-        self.config, self.seed = config, int(seed)
+        self.config, self.seed = config, seed_value("seed", seed)
         if _engine is None:
             _check_fits_in_memory(config)
             values = np.ascontiguousarray(config.cell_values())
@@ -333,6 +340,12 @@ class Simulation:
         """Advance by `duration` time units (GIL released inside the engine), with a
         progress bar; optionally checkpoint atomically every `checkpoint_every` seconds."""
         duration = positive("duration", duration)
+        chunks = integer("chunks", chunks, minimum=1)
+        progress = boolean("progress", progress)
+        checkpoint_every = nonnegative("checkpoint_every", checkpoint_every)  # 0: after every chunk
+        if checkpoint is not None:  # a checkpoint that cannot be written fails now, not after the run
+            from ..io import check_output_file
+            check_output_file(checkpoint, name="checkpoint")
         chunk = duration / chunks
         t0 = last_ckpt = time.perf_counter()
         events = 0
@@ -417,8 +430,13 @@ class Simulation:
         """Time measured so far (0 before `start_measuring`)."""
         return float(self._engine.measured_time)
 
-    def start_measuring(self) -> None:
-        """Start the exact time integrals (call after equilibration)."""
+    def start_measuring(self, *, reset: bool = False) -> None:
+        """Start the exact time integrals (call after equilibration). A measurement already
+        under way is not thrown away silently: pass reset=True to discard it and start again."""
+        if self.is_measuring and self.measured_time > 0 and not boolean("reset", reset):
+            raise GrainflowInputError(
+                f"a measurement of {self.measured_time:.6g} time units is under way: start_measuring() would "
+                "discard it; read it first (fields(), measured_totals()) and pass reset=True to start again")
         self._engine.start_measuring()
 
     # --- observables ---------------------------------------------------------------

@@ -49,7 +49,7 @@ from ..grids import (
     wavenumbers,
 )
 from ..potentials import three_mode_potential, two_mode_potential  # noqa: F401  (public here too)
-from ..validation import finite, lengths_for, positive
+from ..validation import boolean, check_memory, finite, increasing, lengths_for, positive
 from .state import coerce_state
 
 #: Warn when more than this share of W's spectral energy sits in the outer third of its modes.
@@ -127,14 +127,20 @@ def solve(
     `uy` (`uz`), optionally `n1`, `T1`; attrs `u_kin`, `K_over_m_n0`, and
     every parameter.
     """
+    dealias = boolean("dealias", dealias)
+    xi, gamma, eta0, state = _resolve_parameters(xi, gamma, eta0, state)
     W_arr = sample_potential(W, lengths, shape)
     dim = W_arr.ndim
     L = lengths_for("lengths", lengths, dim)
-    xi, gamma, eta0, state = _resolve_parameters(xi, gamma, eta0, state)
-    tail = _check_resolution(W_arr)
-
+    if state is not None and getattr(state, "dim", dim) != dim:
+        raise GrainflowInputError(f"state is a {state.dim}D reference state but W is {dim}-dimensional: "
+                                  f"use DeltaModel(..., dim={dim})")
     n_shape = W_arr.shape
     m_shape = product_grid_shape(n_shape) if dealias else n_shape
+    # ~2 dim + 8 complex fields on the product grid (gradients, sources, flow)
+    check_memory("shape", 16.0 * (2 * dim + 8) * math.prod(m_shape), f"the solve on a {m_shape} grid")
+    tail = _check_resolution(W_arr)
+
     N, M = math.prod(n_shape), math.prod(m_shape)
 
     W_hat = sfft.fftn(W_arr)
@@ -261,11 +267,10 @@ def two_mode_flow(x, y, Lx: float, Ly: float, xi: float, gamma: float, eta0: flo
 def scan_xi(W, lengths, xis: Sequence[float] | np.ndarray, *, gamma: float = 1.0, eta0: float = 1.0,
             shape=None, dealias: bool = True, progress: Callable | None = None) -> xr.Dataset:
     """u_kin versus xi at fixed W and box (Fig. A, right)."""
-    xis = np.asarray(xis, dtype=float)
-    if xis.ndim != 1 or xis.size < 2:
-        raise GrainflowInputError("xis must be a 1D sequence of at least two values")
-    for i, v in enumerate(xis):
-        positive(f"xis[{i}]", v)
+    xis = increasing("xis", xis)
+    if xis.size < 2:
+        raise GrainflowInputError("xis must hold at least two values")
+    gamma, eta0, dealias = finite("gamma", gamma), positive("eta0", eta0), boolean("dealias", dealias)
     W_arr = sample_potential(W, lengths, shape)
     u = np.empty_like(xis)
     with warnings.catch_warnings():
@@ -295,7 +300,9 @@ def two_mode_xi_scan(lengths, xis, *, gamma: float = 1.0, eta0: float = 1.0, W0:
     exponents as local end slopes against the known laws (`asymptotics.end_slopes`)."""
     from ..asymptotics import end_slopes, refined_maximum
 
-    lx, ly = lengths_for("lengths", lengths)
+    lx, ly = lengths_for("lengths", lengths, 2)
+    xis = increasing("xis", xis)  # sorted: the end slopes and the maximum read them in order
+    gamma, eta0, W0 = finite("gamma", gamma), positive("eta0", eta0), finite("W0", W0)
     W = sample_potential(two_mode_potential((lx, ly), W0), (lx, ly), shape)
     scan = scan_xi(W, (lx, ly), xis, gamma=gamma, eta0=eta0)
     xs = scan["xi"].values

@@ -48,7 +48,7 @@ from scipy.sparse import csr_matrix
 from scipy.special import ive, kve, sph_harm_y
 
 from ..errors import GrainflowError, GrainflowInputError, GrainflowWarning
-from ..validation import finite, positive
+from ..validation import boolean, finite, integer, positive
 
 
 class QuadratureError(GrainflowError):
@@ -655,6 +655,10 @@ def _kinks_of(W, breakpoints) -> tuple[float, ...]:
     return tuple(sorted(set(out)))
 
 
+#: the largest lmax `velocities` accepts (~2 min here; cost ~ lmax^4.3)
+LMAX_LIMIT = 40
+
+
 def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: int | None = None,
                tol: float = 1e-8, r_max: float | None = None, estimate_error: bool = True,
                boundary: str = "no-slip", breakpoints=None,
@@ -682,11 +686,17 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
     largest single pair's contribution (a velocity that vanishes by symmetry is not
     "unresolved" because its rounding noise differs between the grids)."""
     R = positive("radius", radius)
-    if boundary not in _TRANSLATION_KERNELS:
+    if not isinstance(boundary, str) or boundary not in _TRANSLATION_KERNELS:
         raise GrainflowInputError(f"boundary must be one of {', '.join(BOUNDARIES)}, got {boundary!r}")
     xi, eta = positive("xi", xi), positive("eta", eta)
     gamma = finite("gamma", gamma)
     tol = positive("tol", tol)
+    estimate_error = boolean("estimate_error", estimate_error)
+    if lmax is not None:
+        # the Gaunt pair sums cost ~ lmax^4.3: 45 s at lmax = 32 here, hours beyond ~64
+        lmax = integer("lmax", lmax, minimum=1, maximum=LMAX_LIMIT,
+                       why=f" (the pair sums grow as lmax^4: ~{45 * (max(int(lmax), 1) / 32) ** 4.3:.3g} s "
+                           "at this lmax)" if isinstance(lmax, int) and not isinstance(lmax, bool) else "")
     if quadrature_tol is not None:
         quadrature_tol = positive("quadrature_tol", quadrature_tol)
     if xi / R < XI_OVER_R_MIN:
@@ -767,6 +777,7 @@ def _assemble(lm, w, rho, drho, grid, R, eta, truncation, rmax, boundary="no-sli
 def janus_multipoles(*, radius: float = 1.0, W0: float = 1.0, p: float = 1.0) -> Multipoles:
     """W = W0 e^{-r/R}(1 + p cos theta), Eqs. (partW), (partw)."""
     R = positive("radius", radius)
+    W0, p = finite("W0", W0), finite("p", p)
     return Multipoles.from_mapping({
         (0, 0): lambda r: math.sqrt(4 * math.pi) * W0 * np.exp(-r / R),
         (1, 0): lambda r: math.sqrt(4 * math.pi / 3) * p * W0 * np.exp(-r / R),
@@ -790,14 +801,16 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
     delta c from xi^2 lap c - c = -delta mu/kT with a no-flux surface, i.e. the granular
     machinery with W -> delta mu, rho -> delta c, gamma -> -1/kT."""
     R = positive("radius", radius)
-    a00 = math.sqrt(4 * math.pi) * A0 if a00 is None else a00
-    a10 = math.sqrt(4 * math.pi / 3) * p * A0 if a10 is None else a10
+    xi, eta = positive("xi", xi), positive("eta", eta)
+    A0, p = finite("A0", A0), finite("p", p)
+    Gamma, c0, kT = positive("Gamma", Gamma), positive("c0", c0), positive("kT", kT)
+    a00 = math.sqrt(4 * math.pi) * A0 if a00 is None else finite("a00", a00)
+    a10 = math.sqrt(4 * math.pi / 3) * p * A0 if a10 is None else finite("a10", a10)
     mu = {0: a00 * R**2 / (Gamma * c0), 1: a10 * R**3 / (2 * Gamma * c0)}  # delta mu_l0 = C_l / r^{l+1}
     # delta c = delta mu/kT + c_hat with xi^2 lap c_hat - c_hat = 0 (delta mu is harmonic) and
     # d c_hat/dr = -d(delta mu)/dr /kT at R: c_hat_l = -(mu_l'(R)/kT) k_l(r/xi) / (k_l'(R/xi)/xi).
     # The flow source grad(delta mu) x grad(delta c) only sees c_hat, which is screened: the
     # integrals converge within a few xi of the surface.
-    xi = positive("xi", xi)
     rmax = R + 60.0 * xi
     grid = RadialGrid(R, rmax, xi, relative_width=0.2)
     r = grid.nodes
@@ -814,7 +827,7 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
         c_hat = -(dmu_R / kT) * xi * k * decay / dkR[0]
         dc_hat = -(dmu_R / kT) * dk * decay / dkR[0]
         rho[row], drho[row] = c_hat, dc_hat  # only c_hat enters the source (see above)
-    return _assemble([(0, 0), (1, 0)], w, rho, drho, grid, R, positive("eta", eta), 0.0, rmax)
+    return _assemble([(0, 0), (1, 0)], w, rho, drho, grid, R, eta, 0.0, rmax)
 
 
 SCAN_EXAMPLES: dict[str, Callable[..., PhoreticResult]] = {"janus": janus_velocity,
@@ -892,7 +905,7 @@ class CreepVelocity:
                 "kinematic_viscosity": self.kinematic_viscosity}
 
 
-def surface_dipole(surface_field, *, degree: int = 16) -> np.ndarray:
+def surface_dipole(surface_field, *, degree: int = 16, name: str = "surface_field") -> np.ndarray:
     """a = (3/4 pi) int f(n) n dOmega: the l = 1 part of a field f(theta, phi) on the unit
     sphere, f = a . n + (other l). `surface_field` is a callable f(theta, phi) (numpy
     broadcasting) or already a 3-vector a; `degree`: the sphere quadrature's (exact for f of
@@ -903,13 +916,16 @@ def surface_dipole(surface_field, *, degree: int = 16) -> np.ndarray:
         if values.shape != T.shape:
             values = np.broadcast_to(values, T.shape) if values.ndim == 0 else values
         if values.shape != T.shape or not np.all(np.isfinite(values)):
-            raise GrainflowInputError("surface_field(theta, phi) must return finite values of the shape of theta "
+            raise GrainflowInputError(f"{name}(theta, phi) must return finite values of the shape of theta "
                                       f"{T.shape}, got {np.shape(values)}")
         normal = np.stack([np.sin(T) * np.cos(P), np.sin(T) * np.sin(P), np.cos(T)])
         return 3.0 / (4.0 * np.pi) * np.einsum("kij,ij,ij->k", normal, values, weights)
-    a = np.asarray(surface_field, dtype=float)
+    try:
+        a = np.asarray(surface_field, dtype=float)
+    except (TypeError, ValueError):
+        a = np.full(0, np.nan)
     if a.shape != (3,) or not np.all(np.isfinite(a)):
-        raise GrainflowInputError(f"surface_field must be a callable f(theta, phi) or a finite 3-vector, got "
+        raise GrainflowInputError(f"{name} must be a callable f(theta, phi) or a finite 3-vector, got "
                                   f"shape {a.shape}")
     return a
 
@@ -948,7 +964,7 @@ def creep_velocity(surface_temperature, *, radius: float, eta: float, mass_densi
     if wall not in THERMAL_CREEP_COEFFICIENT:
         raise GrainflowInputError(f"wall must be one of {sorted(THERMAL_CREEP_COEFFICIENT)}, got {wall!r}")
     c = THERMAL_CREEP_COEFFICIENT[wall] if coefficient is None else finite("coefficient", coefficient)
-    a = surface_dipole(surface_temperature)
+    a = surface_dipole(surface_temperature, name="surface_temperature")
     nu = eta / rho
     slip = c * nu * a / (T * R)        # u_s = slip - (slip . n) n
     velocity = -(2.0 / 3.0) * slip     # V = -<u_s>

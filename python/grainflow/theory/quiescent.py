@@ -65,7 +65,7 @@ import scipy.fft as sfft
 
 from ..errors import GrainflowInputError
 from ..grids import spectral_gradient, wavenumbers
-from ..validation import field_array, positive
+from ..validation import boolean, field_array, integer, positive
 
 #: Relative spread or defect below which a level-set property counts as exact.
 DEFAULT_TOLERANCE = 1e-3
@@ -150,6 +150,13 @@ def assess(W, spacing, *, periodic: bool = True, xi: float | None = None,
     W = field_array("W", W, min_points=3)
     h = _spacings(spacing, W.ndim)
     tol = positive("tol", tol)
+    periodic = boolean("periodic", periodic)
+    if xi is not None:
+        xi = positive("xi", xi)
+    if levels is not None:
+        # each level set is a pass over the grid; more levels than grid points say nothing more
+        levels = integer("levels", levels, minimum=1, maximum=W.size,
+                         why=f" (at most one level set per grid point of W, {W.shape})")
     calc = _Calculus(W.shape, h, periodic)
 
     grad_W = calc.grad(W)
@@ -160,7 +167,6 @@ def assess(W, spacing, *, periodic: bool = True, xi: float | None = None,
 
     lfs = None
     if xi is not None:
-        xi = positive("xi", xi)
         rho = calc.helmholtz(W, xi)
         grad_rho = calc.grad(rho)
         if W.ndim == 2:
