@@ -183,6 +183,11 @@ def _W2():
     return np.cos(2 * np.pi * X / 40.0) + np.cos(2 * np.pi * Y / 20.0) * np.sin(2 * np.pi * X / 40.0)
 
 
+def _missing(*args, **kwargs):
+    """Stands in for an entry point an older grainflow lacks (to count its cases there)."""
+    raise NotImplementedError("not in this version")
+
+
 def _specs() -> list[Spec]:
     from grainflow import kinetics, phoresis_md, potentials
     from grainflow.md import CellGrid, MDConfig
@@ -246,7 +251,7 @@ def _specs() -> list[Spec]:
               "periodic": "bool", "cell_size": [0.0, -1.0, NAN, True], "taper": [(11.0, 8.5), (8.5, 40.0),
                                                                                   (NAN, 11.0), "8.5,11"]},
              valid=False),
-        Spec("phoresis.creep_velocity", phoresis.creep_velocity, ([0.0, 0.0, 0.02],),
+        Spec("phoresis.creep_velocity", getattr(phoresis, "creep_velocity", _missing), ([0.0, 0.0, 0.02],),
              dict(radius=6.0, eta=0.2, mass_density=0.2, temperature=1.0),
              {"radius": "positive", "eta": "positive", "mass_density": "positive", "temperature": "positive",
               "wall": "enum", "coefficient": [NAN, INF, True, "2"], 0: [[0.0, 0.02], [NAN, 0.0, 0.0], "T1"]}),

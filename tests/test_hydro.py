@@ -303,3 +303,24 @@ def test_a_user_transport_model_gives_the_same_state_as_the_built_in_one():
     user = steady_state(W, BOX, UserModel(), n0=0.028, shape=(16, 8), tol=1e-11)
     assert user.attrs["u_kin"] == pytest.approx(built_in.attrs["u_kin"], rel=1e-9)
     assert float(np.abs(user["T"] - built_in["T"]).max()) < 1e-10
+
+
+def test_the_continuation_stops_when_it_cannot_reach_W_within_the_budget(monkeypatch):
+    """The progress test behind the time budget: a ramp that reaches 1/16 of W in 20 (fake)
+    seconds needs ~300 s more at that rate, beyond 100 s left: it stops, and says why."""
+    import time
+
+    from grainflow.hydro import continuation
+
+    clock = [0.0]
+    monkeypatch.setattr(time, "perf_counter", lambda: clock[0])
+
+    def stage(lam, start):  # each stage costs 5 s; only lam <= 1/16 converges
+        clock[0] += 5.0
+        return (object(), True, "") if lam <= 1 / 16 + 1e-12 else (None, False, "too hard")
+    y, lam_done, stages, reason = continuation.continue_in_amplitude(stage, time_left=100.0)
+    assert lam_done == pytest.approx(1 / 16) and "progress test" in reason and clock[0] == 20.0
+    # with no budget the same ramp runs on until its step in lam is too small
+    clock[0] = 0.0
+    _, lam_free, _, reason_free = continuation.continue_in_amplitude(stage)
+    assert lam_free == pytest.approx(1 / 16) and "progress test" not in reason_free and clock[0] == 35.0

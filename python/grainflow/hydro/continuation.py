@@ -48,8 +48,9 @@ def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64,
 
     Progress test (`time_left`: the seconds the caller's budget has left): after
     PROGRESS_GRACE seconds, if the rate reached so far (lam per second, the easy part of the
-    ramp) would need more than the time left to reach lam = 1, stop now and say so rather
-    than spend the budget on a ramp that cannot finish."""
+    ramp) would need more than the time left to reach lam = 1 (or nothing has converged in a
+    quarter of it), stop now and say so rather than spend the budget on a ramp that cannot
+    finish."""
     import time
 
     started = time.perf_counter()
@@ -65,7 +66,9 @@ def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64,
             last = why
         elapsed = time.perf_counter() - started
         if time_left is not None and lam_done < 1.0 and elapsed > PROGRESS_GRACE:
-            needed = math.inf if lam_done == 0 else elapsed * (1.0 - lam_done) / lam_done
+            # nothing converged yet: give the first stage a quarter of the budget
+            needed = (math.inf if elapsed > 0.25 * time_left else 0.0) if lam_done == 0 \
+                else elapsed * (1.0 - lam_done) / lam_done
             if needed > time_left - elapsed:
                 last = (f"{why or last}; progress test: {lam_done:.3g} of W in {elapsed:.3g} s, so ~{needed:.3g} s "
                         f"more at best, beyond the {max(time_left - elapsed, 0):.3g} s left of the time budget")
