@@ -32,7 +32,7 @@ if __name__ == "__main__":
     f1 = reproduce("fig1", preset=args.preset, out=args.out, progress=True)["fig1"]
     wall = time.perf_counter() - t0
     p = PRESETS[args.preset]
-    t_here, t_paper = p.realizations * p.duration, 100 * 1e7
+    t_here, t_paper = p.realisations * p.duration, 100 * 1e7
     print(f"{args.preset} preset: {f1['events']:.3g} events, {f1['compute_seconds']:.0f} worker-s "
           f"(this call {wall:.0f} s wall)")
     rate = f1["events"] / f1["compute_seconds"]

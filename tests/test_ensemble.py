@@ -31,14 +31,14 @@ def test_seeds_are_seedsequence_children():
 def test_store_resumes_extends_and_refuses_to_mix(tmp_path):
     store = tmp_path / "ens"
     first = run_ensemble(CFG, 3, store=store, workers=2, **RUN)
-    assert first.computed == 3 and first.realizations == 3
+    assert first.computed == 3 and first.realisations == 3
     manifest = json.loads((store / "manifest.json").read_text())
     assert sorted(manifest["finished"]) == ["0", "1", "2"]
     assert len(list(store.glob("realization_*.nc"))) == 3
     again = run_ensemble(CFG, 3, store=store, **RUN)
     assert again.computed == 0 and same(first, again)  # merging from the store is exact
     more = run_ensemble(CFG, 3, store=store, add=2, workers=2, **RUN)
-    assert more.computed == 2 and more.realizations == 5
+    assert more.computed == 2 and more.realisations == 5
     fresh = run_ensemble(CFG, 5, executor=cf.ThreadPoolExecutor(2), **RUN)
     assert same(more, fresh)  # realisation k is the same however it was scheduled
     # distinct realisations really differ
@@ -82,16 +82,16 @@ def test_unreachable_scheduler_is_a_clear_error():
 
 
 @pytest.mark.parametrize("kwargs, needle", [
-    (dict(realizations=-1), "realizations"),
-    (dict(realizations=2, duration=0.0), "duration"),
-    (dict(realizations=2, equilibrate=-1.0), "equilibrate"),
-    (dict(realizations=2, seed=-3), "seed"),
+    (dict(realisations=-1), "realisations"),
+    (dict(realisations=2, duration=0.0), "duration"),
+    (dict(realisations=2, equilibrate=-1.0), "equilibrate"),
+    (dict(realisations=2, seed=-3), "seed"),
 ])
 def test_bad_ensemble_input(kwargs, needle):
     args = {**RUN, **kwargs}
-    realizations = args.pop("realizations")
+    realisations = args.pop("realisations")
     with pytest.raises(GrainflowInputError, match=needle):
-        run_ensemble(CFG, realizations, **args)
+        run_ensemble(CFG, realisations, **args)
 
 
 def test_config_density_must_match_n_and_box():
@@ -107,7 +107,7 @@ def test_md_ensemble_cli(tmp_path):
     toml = tmp_path / "run.toml"
     toml.write_text('n_particles = 20\nlengths = [24.0, 12.0]\nw0 = 1.0\nblock = 50.0\n')
     store = tmp_path / "store"
-    args = ["md", "ensemble", str(toml), "--store", str(store), "--realizations", "3", "--seed", "7",
+    args = ["md", "ensemble", str(toml), "--store", str(store), "--realisations", "3", "--seed", "7",
             "--equilibrate", "50", "--duration", "300", "--workers", "2", "--json"]
     runner = CliRunner()
     r = runner.invoke(app, args)
@@ -130,14 +130,25 @@ def _square_after(seconds, x):
     return x * x
 
 
+def _interval_of_sleep(seconds):
+    """(start, end) of a sleep, on the system-wide monotonic clock (the same in every process)."""
+    import time
+    start = time.monotonic()
+    time.sleep(seconds)
+    return start, time.monotonic()
+
+
 def test_background_task_runs_beside_the_caller_and_stops_on_cancel():
     import time
 
     from grainflow.md.ensemble import BackgroundTask
-    t0 = time.perf_counter()
-    a, b = BackgroundTask(_square_after, 1.0, 3.0), BackgroundTask(_square_after, 1.0, 4.0)
+    a, b = BackgroundTask(_square_after, 0.2, 3.0), BackgroundTask(_square_after, 0.2, 4.0)
     assert (a.result(), b.result()) == (9.0, 16.0)
-    assert time.perf_counter() - t0 < 1.9  # side by side, not one after the other
+    # side by side, not one after the other: the workers' own timestamps overlap (a busy
+    # machine can delay a start, never serialise two running tasks)
+    ia, ib = BackgroundTask(_interval_of_sleep, 1.0), BackgroundTask(_interval_of_sleep, 1.0)
+    (a0, a1), (b0, b1) = ia.result(), ib.result()
+    assert a0 < b1 and b0 < a1
     with pytest.raises(ValueError, match="negative -1"):  # the worker's exception, re-raised
         BackgroundTask(_square_after, 0.0, -1.0).result()
     slow = BackgroundTask(_square_after, 60.0, 2.0)
@@ -150,3 +161,13 @@ def test_background_task_runs_beside_the_caller_and_stops_on_cancel():
     while process.is_alive() and time.perf_counter() - t0 < 5.0:
         process.join(0.05)
     assert not process.is_alive() and time.perf_counter() - t0 < 5.0
+
+
+def test_the_old_spelling_realizations_still_works_with_a_deprecation_warning(tmp_path):
+    with pytest.warns(DeprecationWarning, match="realisations"):
+        res = run_ensemble(CFG, realizations=1, seed=2, equilibrate=1.0, duration=2.0, progress=False, workers=1)
+    assert res.realisations == 1
+    with pytest.warns(DeprecationWarning, match="realisations"):
+        assert res.realizations == 1
+    with pytest.raises(GrainflowInputError, match="realisations"):
+        run_ensemble(CFG, 1, realizations=1, seed=2, equilibrate=1.0, duration=2.0, progress=False)

@@ -185,7 +185,7 @@ def test_a_3d_ensemble_runs_and_its_fields_are_3d(tmp_path):
 
     res = run_ensemble(small_3d(), 3, seed=5, equilibrate=10.0, duration=20.0, store=tmp_path / "store",
                        workers=1, progress=False)
-    assert res.realizations == 3
+    assert res.realisations == 3
     fields = ensemble_fields(res.datasets)
     assert fields["uz"].dims == ("x", "y", "z") and "jz_err" in fields
     est = flow_estimates(res.datasets)

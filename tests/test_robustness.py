@@ -172,7 +172,7 @@ def test_sigterm_on_an_ensemble_stops_its_workers(tmp_path):
     toml = tmp_path / "run.toml"
     toml.write_text("n_particles = 2000\nlengths = [400.0, 200.0]\nw0 = 1.0\n")
     proc = subprocess.Popen([GRAINFLOW, "md", "ensemble", str(toml), "--store", str(tmp_path / "s"),
-                             "--realizations", "2", "--workers", "2", "--duration", "1e9", "--equilibrate", "0",
+                             "--realisations", "2", "--workers", "2", "--duration", "1e9", "--equilibrate", "0",
                              "--json"], stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     deadline = time.time() + 60
     workers = []

@@ -452,7 +452,7 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
     fields = _fields_dataset(x, y, md_arrays, pert, hyd, config, model)
     comparison = Comparison(
         lengths=L, n_particles=N, density=density_used, knudsen=mfp / lmin, w0=w0, alpha=alpha, delta=delta,
-        seed=int(seed), realisations=res.realizations, duration=duration, equilibrate_used=equilibrate_used,
+        seed=int(seed), realisations=res.realisations, duration=duration, equilibrate_used=equilibrate_used,
         relaxation_time=relaxation.tau if relaxation else None, events=res.events,
         wall_seconds=time.perf_counter() - t_start, md=md, perturbative=pe, hydro=he, hydro_status=hydro_status,
         ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
@@ -556,13 +556,13 @@ def _md_to_target(config: MDConfig, estimate: _Estimator, *, realisations: int, 
             arrays = _md_arrays(res.datasets, config)
             md = estimate.flow(arrays["n"], arrays["jx"], arrays["jy"], arrays["e"])
             rel = abs(md["mode_amplitude_err"] / md["mode_amplitude"]) if md["mode_amplitude"] else math.inf
-            say(f"  {res.realizations} realisations: mode amplitude {md['mode_amplitude']:.4g} +- "
+            say(f"  {res.realisations} realisations: mode amplitude {md['mode_amplitude']:.4g} +- "
                 f"{md['mode_amplitude_err']:.2g} ({100 * rel:.1f} %)")
-            if target_error is None or rel <= target_error or res.realizations >= max_realisations:
+            if target_error is None or rel <= target_error or res.realisations >= max_realisations:
                 break
             # the error falls as 1/sqrt(R): ask for what the measured spread says is needed (+10 %)
-            target = min(max_realisations, max(res.realizations + 1,
-                                               math.ceil(1.1 * res.realizations * (rel / target_error) ** 2)))
+            target = min(max_realisations, max(res.realisations + 1,
+                                               math.ceil(1.1 * res.realisations * (rel / target_error) ** 2)))
     finally:
         if tmp is not None:
             tmp.cleanup()

@@ -179,7 +179,7 @@ def compare_3d(lengths, *, alpha: float = 0.85, delta: float = 0.1643, density: 
     comparison = Comparison3D(
         lengths=L, n_particles=N, density=density_used, knudsen=model.mean_free_path / min(L),
         mean_free_path=model.mean_free_path, w0=w0, alpha=alpha, delta=delta, seed=int(seed),
-        realisations=res.realizations, duration=duration, equilibrate_used=equilibrate_used,
+        realisations=res.realisations, duration=duration, equilibrate_used=equilibrate_used,
         relaxation=relaxation.to_dict() if relaxation else None, events=res.events,
         wall_seconds=time.perf_counter() - t_start, xi=model.xi, gamma=model.gamma,
         ratio_md_perturbative=est["mode_amplitude"], ratio_md_perturbative_err=est["mode_amplitude_err"],

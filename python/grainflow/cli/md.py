@@ -16,6 +16,7 @@ from ._common import (
     OUT,
     POSITIVE,
     checked,
+    console,
     dask_executor,
     emit,
     file_option,
@@ -124,7 +125,9 @@ def md_ensemble(
     config_file: Annotated[Path, typer.Argument(help="TOML file with MDConfig keys", callback=checked(input_file))],
     store: Annotated[Path, typer.Option(help="folder: one NetCDF per realisation + manifest.json (resumable)",
                                         callback=folder_option())],
-    realizations: Annotated[int, typer.Option(help="realisations wanted (finished ones in --store are kept)", min=1)] = 8,
+    realisations: Annotated[int, typer.Option(help="realisations wanted (finished ones in --store are kept)", min=1)] = 8,
+    realizations: Annotated[Optional[int], typer.Option(help="deprecated spelling of --realisations", min=1,
+                                                        hidden=True)] = None,
     seed: Annotated[int, typer.Option(help="master seed (realisation k uses SeedSequence(seed) child k)", min=0)] = 1,
     duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 1e5,
     equilibrate: Annotated[float, typer.Option(help="transient per realisation", callback=NONNEGATIVE)] = 1e4,
@@ -139,17 +142,25 @@ def md_ensemble(
     from ..analysis import ensemble_fields, flow_estimates
     from ..md import MDConfig, run_ensemble
 
+    if realizations is not None:
+        console.print("warning: --realizations is deprecated: use --realisations", style="yellow", highlight=False)
+        wanted = realizations
+    else:
+        wanted = realisations
+
     def work():
         cfg = MDConfig.from_toml(config_file)
         with dask_executor(scheduler) as executor:
-            res = run_ensemble(cfg, realizations, seed=seed, equilibrate=equilibrate, duration=duration,
+            res = run_ensemble(cfg, wanted, seed=seed, equilibrate=equilibrate, duration=duration,
                                executor=executor, store=store, add=add, workers=workers, progress=not as_json)
-        result = {"realizations": res.realizations, "computed": res.computed, "events": res.events,
+        # "realizations": the key's old spelling, kept for scripts that read it
+        result = {"realisations": res.realisations, "realizations": res.realisations, "computed": res.computed,
+                  "events": res.events,
                   "wall_seconds": res.wall_seconds, "compute_seconds": res.compute_seconds, "store": str(store),
                   "temperature": float(np.mean([ds.attrs["temperature"] for ds in res.datasets]))}
-        if res.realizations >= 3:
+        if res.realisations >= 3:
             result.update({k: v for k, v in flow_estimates(res.datasets).items() if isinstance(v, int | float)})
-        if res.realizations >= 2:
+        if res.realisations >= 2:
             write_dataset(result, ensemble_fields(res.datasets), out)
         return result
 

@@ -1,12 +1,12 @@
 """Independent realisations of one MD configuration, on all local cores or a Dask cluster.
 
-`run_ensemble(config, realizations, seed=..., equilibrate=..., duration=..., store=...)`
+`run_ensemble(config, realisations, seed=..., equilibrate=..., duration=..., store=...)`
 runs realisation k with the engine seed drawn from `SeedSequence(seed).spawn(...)[k]`,
 so realisation k is the same whatever the executor, the order of completion or how
 often the ensemble was extended. Each finished realisation is written to the store at
 once (`realization_00007.nc`, atomically) and recorded in `manifest.json` (also
 atomic): a crash or Ctrl-C loses at most the realisations in flight, rerunning the same
-call skips finished work, and a larger `realizations` (or `add=`) extends the ensemble.
+call skips finished work, and a larger `realisations` (or `add=`) extends the ensemble.
 The store refuses to mix parameters: it names the one that differs.
 
 The worker returns the dataset to the caller, which writes it: a Dask cluster needs no
@@ -150,7 +150,14 @@ class EnsembleResult:
     stats: dict = field(default_factory=dict)
 
     @property
+    def realisations(self) -> int:
+        return len(self.datasets)
+
+    @property
     def realizations(self) -> int:
+        """Deprecated spelling of `realisations` (kept for one release)."""
+        warnings.warn("EnsembleResult.realizations is deprecated: use .realisations", DeprecationWarning,
+                      stacklevel=2)
         return len(self.datasets)
 
     @property
@@ -326,11 +333,13 @@ def connect(scheduler: str, timeout: float = 10.0):
                                   "Nothing was run; the store is unchanged.") from None
 
 
-def run_ensemble(config: MDConfig, realizations: int, *, seed: int, equilibrate: float, duration: float,
+def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int, equilibrate: float, duration: float,
                  executor: cf.Executor | None = None, store=None, add: int = 0, workers: int | None = None,
                  progress: bool = True, description: str = "realisations",
-                 on_result: Callable[[int, xr.Dataset], None] | None = None) -> EnsembleResult:
-    """Realisations 0 .. R-1 of `config` with R = max(realizations, the store's target) + add.
+                 on_result: Callable[[int, xr.Dataset], None] | None = None,
+                 realizations: int | None = None) -> EnsembleResult:
+    """Realisations 0 .. R-1 of `config` with R = max(realisations, the store's target) + add.
+    (`realizations=` is the deprecated spelling, accepted for one release.)
 
     executor: any `concurrent.futures.Executor` (e.g. `distributed.Client(...).get_executor()`);
     default: a process pool on all local cores (`workers` to limit it). Finished work in
@@ -338,8 +347,16 @@ def run_ensemble(config: MDConfig, realizations: int, *, seed: int, equilibrate:
     """
     if not isinstance(config, MDConfig):
         raise GrainflowInputError("config must be an MDConfig")
+    if realizations is not None:
+        if realisations is not None:
+            raise GrainflowInputError("pass realisations= only (realizations= is its deprecated spelling)")
+        warnings.warn("run_ensemble(realizations=...) is deprecated: use realisations=", DeprecationWarning,
+                      stacklevel=2)
+        realisations = realizations
+    if realisations is None:
+        raise GrainflowInputError("run_ensemble needs realisations (the number of realisations wanted)")
     # every argument is checked before the store is touched: a refused call writes nothing
-    realizations = integer("realizations", realizations, minimum=0)
+    realisations = integer("realisations", realisations, minimum=0)
     add = integer("add", add, minimum=0)
     duration = positive("duration", duration)
     equilibrate = nonnegative("equilibrate", equilibrate)
@@ -347,15 +364,15 @@ def run_ensemble(config: MDConfig, realizations: int, *, seed: int, equilibrate:
     progress = boolean("progress", progress)
     if workers is not None:
         workers = integer("workers", workers, minimum=1)
-    if realizations + add < 1 and (store is None or not (Path(store) / "manifest.json").exists()):
-        raise GrainflowInputError(f"realizations must be >= 1 (an ensemble needs at least one realisation), got "
-                                  f"{realizations}")
+    if realisations + add < 1 and (store is None or not (Path(store) / "manifest.json").exists()):
+        raise GrainflowInputError(f"realisations must be >= 1 (an ensemble needs at least one realisation), got "
+                                  f"{realisations}")
     if store is not None:
         from ..io import check_output_folder
         check_output_folder(store, name="store")
     identity = _identity(config, seed, equilibrate, duration)
     st = EnsembleStore(store, identity) if store is not None else None
-    target = max(int(realizations), st.manifest["target"] if st else 0) + int(add)
+    target = max(int(realisations), st.manifest["target"] if st else 0) + int(add)
     if target < 1:
         raise GrainflowInputError("an ensemble needs at least one realisation")
     if st is not None:

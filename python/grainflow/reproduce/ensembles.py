@@ -80,7 +80,7 @@ def run_ensembles(out: Path, preset: Preset, *, seed: int, executor=None, worker
         # the duration is part of the ensemble's identity (as in Fig. K): a preset with
         # another duration gets its own store, instead of a refusal to mix in an old one
         store = out / "md" / f"ensemble_Lx{lx:g}_Ly{ly:g}_T{preset.duration:g}"
-        res = run_ensemble(cfg, preset.realizations, seed=seed, equilibrate=preset.equilibrate,
+        res = run_ensemble(cfg, preset.realisations, seed=seed, equilibrate=preset.equilibrate,
                            duration=preset.duration, executor=executor, store=store, workers=workers,
                            progress=progress, description=f"MD Lx/Ly = {r:g} (N = {cfg.n_particles})")
         model = DeltaModel(ALPHA, DELTA, cfg.number_density)

@@ -91,7 +91,8 @@ class Reproduction:
             "temperature_md": [rec.temperature for rec in records],
             "n_particles": [rec.config.n_particles for rec in records],
             "u_kin_hydro": None,  # the nonlinear-hydrodynamics column, with hydro=True
-            "realizations": self.preset.realizations, "equilibrate": self.preset.equilibrate,
+            "realizations": self.preset.realisations, "realisations": self.preset.realisations,
+            "equilibrate": self.preset.equilibrate,
             "duration": self.preset.duration, "seed": self.seed, "units": "sigma, sqrt(T_init/m)",
             "events": int(sum(rec.events for rec in records)),
             "compute_seconds": float(sum(rec.compute_seconds for rec in records)),
@@ -114,7 +115,7 @@ class Reproduction:
         tx, ty = _theory_flow(x, y, lx, LY, r4.model)
         square = md.at(1.0).estimates
         floor = square["u_kin_cells"] + square["u_kin_cells_err"]
-        note = (f"{self.preset.realizations} realisations x {self.preset.duration:.0e} per point; "
+        note = (f"{self.preset.realisations} realisations x {self.preset.duration:.0e} per point; "
                 f"density contrast {summary['density_contrast'][-1]:.1f}, Re {summary['reynolds'][-1]:.1e}, "
                 f"Ma {summary['mach'][-1]:.1e}, Kn {summary['knudsen'][-1]:.2f} at Lx/Ly = 4")
         from ..plotting import plot_fig1

@@ -12,7 +12,7 @@ ASPECT_RATIOS = (1.0, 1.6, 2.0, 3.0, 4.0)
 
 @dataclass(frozen=True)
 class Preset:
-    realizations: int
+    realisations: int
     equilibrate: float
     duration: float
     block: float
