@@ -30,7 +30,6 @@ Units: sigma, m, T_init (velocities in sqrt(T_init/m)).
 from __future__ import annotations
 
 import concurrent.futures as cf
-import json
 import math
 import tempfile
 import time
@@ -46,8 +45,17 @@ from .estimators import default_block, flow_estimators, response_coefficients, t
 from .io import check_output_folder, json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
-from .md.ensemble import realization_seed
-from .md.relaxation import Relaxation, relaxation_series, relaxation_time, rounded_up
+from .md.relaxation import (  # noqa: F401  (PILOT_*, measure_relaxation: public here too, as before)
+    PILOT_DOUBLINGS,
+    PILOT_FIRST_DURATION,
+    PILOT_LENGTH_PER_LY,
+    PILOT_REALISATIONS,
+    PILOT_SEED_OFFSET,
+    SETTLE_MULTIPLE,
+    Relaxation,
+    measure_relaxation,
+    rounded_up,
+)
 from .validation import ensemble_run, finite, positive
 
 #: the largest W0 the nonlinear solver reaches at the paper's gas (by continuation)
@@ -55,12 +63,6 @@ HYDRO_W0_MAX = 2.6
 #: the largest W0/T at which the MD gas's measured response is taken as its linear response
 #: (Fig. K: the O(W0^2) theory holds within ~20 % at W0 = 0.5)
 LINEAR_RESPONSE_W0_MAX = 0.5
-PILOT_REALISATIONS = 4
-PILOT_FIRST_DURATION = 2000.0  # the first pilot is max(this, PILOT_LENGTH_PER_LY x Ly): only a start
-PILOT_LENGTH_PER_LY = 32.0
-PILOT_DOUBLINGS = 5
-PILOT_SEED_OFFSET = 1_000_000  # pilot k uses realisation seed index 1e6 + k: never a production one
-SETTLE_MULTIPLE = 2.0
 ESTIMATOR_KEYS = ("u_kin", "mode_amplitude", "hydro_field_amplitude", "density_contrast", "temperature_range")
 
 
@@ -265,74 +267,6 @@ def _hydro_sample(ds: xr.Dataset, lengths, shape, x, y) -> dict:
             "u_kin_grid": float(ds.attrs["u_kin"]), "shape": list(shape),
             "newton_iterations": int(ds.attrs.get("newton_iterations", ds.attrs.get("steps", 0))),
             "wall_seconds": float(ds.attrs.get("wall_seconds", float("nan")))}
-
-
-# --- the measured equilibration -------------------------------------------------------------
-
-def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | None = None,
-                       workers: int | None = None, first_duration: float = PILOT_FIRST_DURATION,
-                       multiple: float = SETTLE_MULTIPLE, store: Path | None = None,
-                       progress: bool = False, flow_shape=None) -> Relaxation:
-    """Pilot realisations from t = 0 (seeds 1e6 + k of `seed`), doubled in length until
-    every observable has settled within the first half of the pilot (`md.relaxation`).
-    `flow_shape`: the flow the pilot's flow observable projects on, one array per axis
-    (default: the two-mode shape of a 2D box)."""
-    from .md.ensemble import _default_executor
-
-    if flow_shape is None:
-        if config.dim != 2:
-            raise GrainflowInputError("a 3D relaxation pilot needs flow_shape (one array per axis)")
-        x, y = config.grid.centres()
-        flow_shape = two_mode_shape(x, y, config.lengths)
-    shape = tuple(flow_shape)
-    duration = positive("first_duration", first_duration)
-    cache = store / "pilot.json" if store is not None else None
-    identity = {"config": _jsonable(config.to_dict()), "seed": int(seed), "first_duration": duration,
-                "multiple": float(multiple), "realisations": PILOT_REALISATIONS}
-    if cache is not None and cache.exists():
-        try:
-            old = json.loads(cache.read_text())
-        except ValueError:
-            old = {}
-        if old.get("identity") == identity:  # the pilot is deterministic: reuse it
-            r = old["relaxation"]
-            return Relaxation(tau=r["tau"], settled=r["settled"], multiple=r["multiple"], fits=r["fits"],
-                              pilot_duration=r["pilot_duration"], pilot_realisations=r["pilot_realisations"])
-    own = executor is None
-    pool: cf.Executor = executor if executor is not None else _default_executor(workers)
-    try:
-        for _ in range(PILOT_DOUBLINGS + 1):
-            interval = duration / 100
-            futures = [pool.submit(relaxation_series, config, realization_seed(seed, PILOT_SEED_OFFSET + k),
-                                   duration, interval, shape) for k in range(PILOT_REALISATIONS)]
-            series = [f.result() for f in futures]
-            try:
-                rel = relaxation_time(series, multiple=multiple)
-            except GrainflowInputError:
-                rel = None
-            too_short = rel is None or any(f.get("too_short") for f in rel.fits.values())
-            if progress:
-                print(f"  pilot {duration:g}: " + ("no relaxation seen" if rel is None else
-                      f"tau = {rel.tau:.3g}, settled at {rel.settled:.3g}") + (" -> longer" if too_short else ""))
-            if not too_short:
-                break
-            duration *= 2
-        else:
-            raise GrainflowInputError(f"the pilot did not see the relaxation end within {duration / 2:g} time "
-                                      "units; give equilibrate explicitly")
-    finally:
-        if own:
-            pool.shutdown(wait=True)
-    assert rel is not None  # the loop above breaks only with a relaxation, else raises
-    if cache is not None:
-        write_json(cache, {"identity": identity, "relaxation": rel.to_dict(),
-                           "series": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in s.items()}
-                                      for s in series]})
-    return rel
-
-
-def _jsonable(obj):
-    return json.loads(json.dumps(obj, default=float))
 
 
 # --- the comparison ------------------------------------------------------------------------------

@@ -15,7 +15,7 @@ with errors from the spread between realisations,
   the ideal gas (barometric), and against the perturbative n0 + n1;
 - the temperature against T_st, and the Knudsen number of the box.
 
-The equilibration is measured from pilots (`compare.measure_relaxation` with the theory's
+The equilibration is measured from pilots (`md.relaxation.measure_relaxation` with the theory's
 flow as the flow observable) unless given. Nothing is fitted.
 """
 
@@ -34,12 +34,11 @@ import xarray as xr
 
 from . import __version__
 from .analysis import flow_estimates
-from .compare import PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY, measure_relaxation
 from .errors import GrainflowInputError
 from .io import json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
-from .md.relaxation import rounded_up
+from .md.relaxation import PILOT_FIRST_DURATION, PILOT_LENGTH_PER_LY, measure_relaxation, rounded_up
 from .theory.hydrostatic import local_density
 from .validation import ensemble_run, finite, positive
 

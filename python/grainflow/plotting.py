@@ -74,7 +74,7 @@ def plot_flow(ds: xr.Dataset, path, *, center_well: bool = True, title: str | No
     paper; the axes keep the corner-origin coordinates of the data (shifted).
     """
     ux, uy = ds["ux"].values, ds["uy"].values
-    u_kin = float(ds.attrs.get("u_kin", np.sqrt(np.nanmean(ux**2 + uy**2))))
+    u_kin = float(ds.attrs["u_kin"]) if "u_kin" in ds.attrs else float(np.sqrt(np.nanmean(ux**2 + uy**2)))
     Lx, Ly = ds.attrs["lengths"][:2]
     fig, ax = plt.subplots(figsize=(min(12.0, 2.0 + 8.0 * Lx / max(Lx, Ly)), min(12.0, 1.5 + 8.0 * Ly / max(Lx, Ly))))
     flow_panel(ax, ds["x"].values, ds["y"].values, ux, uy, u_kin, center_well=center_well,

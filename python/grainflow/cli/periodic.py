@@ -141,9 +141,8 @@ def periodic_scan(
     """u_kin versus xi or versus the aspect ratio, with fitted asymptotic slopes."""
     from rich.progress import Progress
 
-    from ..asymptotics import end_slopes, refined_maximum
     from ..plotting import plot_aspect_scan, plot_scan
-    from ..theory.periodic import TWO_MODE_LAWS, scan_aspect_ratio, scan_xi, solve, two_mode_ukin
+    from ..theory.periodic import XI_SCAN_ATTRS, analysed_xi_scan, scan_aspect_ratio
 
     def work():
         if points < 2:
@@ -157,22 +156,14 @@ def periodic_scan(
                     raise GrainflowInputError("--min and --max must satisfy 0 < min < max")
                 W, L, two_mode = potential_values(None, potential_file, box_lengths(lx, ly, None), (nx, ny), w0)
                 xis = np.geomspace(start, stop, points)
-                ds = scan_xi(W, L, xis, gamma=gamma, eta0=eta0, progress=step)
+                ds = analysed_xi_scan(W, L, xis, gamma=gamma, eta0=eta0, closed_form_W0=w0 if two_mode else None,
+                                      progress=step)
                 u = ds["u_kin"].values
                 result = {"xi": xis.tolist(), "u_kin": u.tolist()}
-                closed = None
-                if two_mode:
-                    closed = np.array([two_mode_ukin(L[0], L[1], x, gamma, eta0, w0) for x in xis])
-                    ds["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
+                closed = ds["u_kin_closed_form"].values if "u_kin_closed_form" in ds else None
+                if closed is not None:
                     result["u_kin_closed_form"] = closed.tolist()
-                def ukin(x):  # the solver itself, for the refined maximum
-                    return solve(W, L, xi=x, gamma=gamma, eta0=eta0).attrs["u_kin"]
-                x_max, u_max = refined_maximum(ukin, xis, u)
-                ends = end_slopes(xis, u, known=TWO_MODE_LAWS if two_mode else (None, None))
-                numbers = {"xi_at_max": x_max, "u_kin_max": u_max, "xi_at_max_grid": float(xis[int(np.argmax(u))]),
-                           **ends}
-                result.update(numbers)
-                ds.attrs.update({k: v for k, v in numbers.items() if v is not None})
+                result.update({k: ds.attrs.get(k) for k in XI_SCAN_ATTRS})
                 figure = partial(plot_scan, xis, u, xlabel=r"$\xi$", closed_form=closed,
                                  fit_asymptotes=math.log10(stop / start) >= 2,
                                  title=f"u_kin vs xi, Lx = {L[0]:g}, Ly = {L[1]:g}")

@@ -36,8 +36,8 @@ steady state), `continuation` (in the potential's amplitude, and along a W0 scan
 from __future__ import annotations
 
 from .conservative import ConservativeForm, State, initial_state
-from .continuation import scan_w0
 from .errors import SolverError
+from .scan import scan_w0
 from .spectral import Spectral
 from .steady import steady_state
 from .transport import CallableTransport, D, DeltaTransport, transport_model

@@ -1,16 +1,10 @@
 """Continuation in the potential's amplitude: the homotopy lam W, lam -> 1, that the
-Newton solve falls back to, and the scan along W0 that starts each amplitude from the
-last converged steady state."""
+Newton solve falls back to. It is handed its Newton solver (no import of `newton`, which
+imports this module); the scan along W0 is `hydro.scan`."""
 
 from __future__ import annotations
 
 import math
-
-import numpy as np
-import xarray as xr
-
-from .. import __version__
-from .errors import SolverError
 
 
 class AmplitudeStages:
@@ -18,13 +12,13 @@ class AmplitudeStages:
     of lam W, from `start` (None: that stage's own barometric start); its iterations are
     reported to `monitor` and its counts added to `totals` (the full problem's LogForm)."""
 
-    def __init__(self, stage_form, monitor, *, totals, tol: float, maxiter: int, tau0: float):
+    def __init__(self, stage_form, monitor, *, totals, tol: float, maxiter: int, tau0: float, newton_ptc):
         self.stage_form, self.monitor, self.totals = stage_form, monitor, totals
         self.tol, self.maxiter, self.tau0 = tol, maxiter, tau0
+        self.newton_ptc = newton_ptc
 
     def __call__(self, lam: float, start):
-        from .newton import newton_ptc
-
+        newton_ptc = self.newton_ptc
         stage, barometric = self.stage_form(lam)
         if start is None:
             start = stage.pack(barometric)
@@ -74,41 +68,3 @@ def continue_in_amplitude(stage_solve, first=0.5, growth=1.5, smallest=1.0 / 64,
                         f"more at best, beyond the {max(time_left - elapsed, 0):.3g} s left of the time budget")
                 break
     return y_done, lam_done, stages, last
-
-
-def scan_w0(lengths, model, amplitudes, *, shape, tol: float = 1e-10, progress=None) -> xr.Dataset:
-    """u_kin of the two-mode potential W = -W0 [cos(2 pi x/Lx) + cos(2 pi y/Ly)] (Eq. Wpart)
-    versus W0, nonlinear (steady_state) beside the perturbative closed form (Eq. ukinpart).
-
-    A continuation along the scan: each W0 starts from the last converged steady state, so
-    give the amplitudes in increasing order. A W0 whose solve fails is kept (its last state's
-    u_kin, `converged` = 0) and the next one starts again from the last converged state.
-    `progress`: called after each amplitude."""
-    from ..theory.periodic import two_mode_potential, two_mode_ukin
-    from .steady import steady_state
-
-    lx, ly = (float(v) for v in lengths)
-    values = np.asarray(amplitudes, dtype=float)
-    nonlinear, perturbative, converged = [], [], []
-    previous = None
-    for w0 in values:
-        try:
-            ds = steady_state(two_mode_potential((lx, ly), float(w0)), (lx, ly), model, n0=model.density,
-                              shape=shape, tol=tol, initial=previous)
-            previous = ds
-            converged.append(1)
-        except SolverError as exc:
-            if exc.result is None:
-                raise
-            ds = exc.result
-            converged.append(0)
-        nonlinear.append(ds.attrs["u_kin"])
-        perturbative.append(two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, float(w0)))
-        if progress is not None:
-            progress()
-    return xr.Dataset({"u_kin_nonlinear": ("W0", np.asarray(nonlinear)),
-                       "u_kin_perturbative": ("W0", np.asarray(perturbative)),
-                       "converged": ("W0", np.asarray(converged, dtype=int))},
-                      coords={"W0": values},
-                      attrs={"lengths": [lx, ly], "shape": list(shape), "alpha": model.alpha, "delta": model.delta,
-                             "density": model.density, "grainflow_version": __version__})

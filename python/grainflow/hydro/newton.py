@@ -366,7 +366,8 @@ def solve(record: SolveRecord, system: LogForm, y: np.ndarray, *, tol: float, ma
             # the last converged one (a strong potential's sparse cells are far from the barometric start)
             bar.update(task, description=f"hydro: direct Newton failed ({reason}); continuation in W")
             monitor.checkpointing = False
-            stages = AmplitudeStages(stage_form, monitor, totals=system, tol=tol, maxiter=maxiter, tau0=tau0)
+            stages = AmplitudeStages(stage_form, monitor, totals=system, tol=tol, maxiter=maxiter, tau0=tau0,
+                                     newton_ptc=newton_ptc)
             left = None if record.time_budget is None else record.time_budget - (time.perf_counter() - record.started)
             y_done, lam_done, lams, last = continue_in_amplitude(stages, time_left=left)
             monitor.checkpointing = True

@@ -7,7 +7,7 @@ import io
 import math
 import time
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -15,9 +15,6 @@ import xarray as xr
 from .. import __version__
 from ..io import atomic_write_bytes
 from .conservative import ConservativeForm, State
-
-if TYPE_CHECKING:  # newton imports this module
-    from .newton import LogForm
 
 
 class SolveRecord:
@@ -35,7 +32,9 @@ class SolveRecord:
         self.t, self.step = 0.0, 0
         self.history: list[tuple[float, float, float]] = []
         self.tau: float | None = None
-        self.log_form: LogForm | None = None  # set by the Newton method: its diagnostics go to the output
+        # the Newton method's LogForm, set by it (typed Any: newton imports this module, not
+        # the other way round): its diagnostics go to the output
+        self.log_form: Any = None
         self.started = self.last_checkpoint = time.perf_counter()
 
     def resume(self, z) -> None:

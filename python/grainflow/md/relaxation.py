@@ -18,17 +18,28 @@ well before it settles); it returns the slowest of them and the equilibration to
 
 from __future__ import annotations
 
+import concurrent.futures as cf
+import json
 import math
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ..errors import GrainflowInputError
+from ..io import write_json
+from ..potentials import two_mode_shape
 from ..validation import positive
 from .simulation import MDConfig, Simulation
 
 OBSERVABLES = ("density_mode", "temperature", "flow_mode")
+PILOT_REALISATIONS = 4
+PILOT_FIRST_DURATION = 2000.0  # the first pilot is max(this, PILOT_LENGTH_PER_LY x Ly): only a start
+PILOT_LENGTH_PER_LY = 32.0
+PILOT_DOUBLINGS = 5
+PILOT_SEED_OFFSET = 1_000_000  # pilot k uses realisation seed index 1e6 + k: never a production one
+SETTLE_MULTIPLE = 2.0
 
 
 def relaxation_series(config: MDConfig, seed: int, duration: float, interval: float,
@@ -166,3 +177,69 @@ def rounded_up(value: float) -> float:
         return 0.0
     p = 10 ** (math.floor(math.log10(value)) - 1)
     return math.ceil(value / p) * p
+
+
+def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | None = None,
+                       workers: int | None = None, first_duration: float = PILOT_FIRST_DURATION,
+                       multiple: float = SETTLE_MULTIPLE, store: Path | None = None,
+                       progress: bool = False, flow_shape=None) -> Relaxation:
+    """Pilot realisations from t = 0 (seeds 1e6 + k of `seed`), doubled in length until
+    every observable has settled within the first half of the pilot (`md.relaxation`).
+    `flow_shape`: the flow the pilot's flow observable projects on, one array per axis
+    (default: the two-mode shape of a 2D box)."""
+    from .ensemble import _default_executor, realization_seed  # ensemble does not import this module
+
+    if flow_shape is None:
+        if config.dim != 2:
+            raise GrainflowInputError("a 3D relaxation pilot needs flow_shape (one array per axis)")
+        x, y = config.grid.centres()
+        flow_shape = two_mode_shape(x, y, config.lengths)
+    shape = tuple(flow_shape)
+    duration = positive("first_duration", first_duration)
+    cache = store / "pilot.json" if store is not None else None
+    identity = {"config": _jsonable(config.to_dict()), "seed": int(seed), "first_duration": duration,
+                "multiple": float(multiple), "realisations": PILOT_REALISATIONS}
+    if cache is not None and cache.exists():
+        try:
+            old = json.loads(cache.read_text())
+        except ValueError:
+            old = {}
+        if old.get("identity") == identity:  # the pilot is deterministic: reuse it
+            r = old["relaxation"]
+            return Relaxation(tau=r["tau"], settled=r["settled"], multiple=r["multiple"], fits=r["fits"],
+                              pilot_duration=r["pilot_duration"], pilot_realisations=r["pilot_realisations"])
+    own = executor is None
+    pool: cf.Executor = executor if executor is not None else _default_executor(workers)
+    try:
+        for _ in range(PILOT_DOUBLINGS + 1):
+            interval = duration / 100
+            futures = [pool.submit(relaxation_series, config, realization_seed(seed, PILOT_SEED_OFFSET + k),
+                                   duration, interval, shape) for k in range(PILOT_REALISATIONS)]
+            series = [f.result() for f in futures]
+            try:
+                rel = relaxation_time(series, multiple=multiple)
+            except GrainflowInputError:
+                rel = None
+            too_short = rel is None or any(f.get("too_short") for f in rel.fits.values())
+            if progress:
+                print(f"  pilot {duration:g}: " + ("no relaxation seen" if rel is None else
+                      f"tau = {rel.tau:.3g}, settled at {rel.settled:.3g}") + (" -> longer" if too_short else ""))
+            if not too_short:
+                break
+            duration *= 2
+        else:
+            raise GrainflowInputError(f"the pilot did not see the relaxation end within {duration / 2:g} time "
+                                      "units; give equilibrate explicitly")
+    finally:
+        if own:
+            pool.shutdown(wait=True)
+    assert rel is not None  # the loop above breaks only with a relaxation, else raises
+    if cache is not None:
+        write_json(cache, {"identity": identity, "relaxation": rel.to_dict(),
+                           "series": [{k: (v.tolist() if isinstance(v, np.ndarray) else v) for k, v in s.items()}
+                                      for s in series]})
+    return rel
+
+
+def _jsonable(obj):
+    return json.loads(json.dumps(obj, default=float))

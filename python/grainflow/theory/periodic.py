@@ -292,34 +292,56 @@ def scan_xi(W, lengths, xis: Sequence[float] | np.ndarray, *, gamma: float = 1.0
 TWO_MODE_LAWS = (2.0, -2.0)
 
 
-def two_mode_xi_scan(lengths, xis, *, gamma: float = 1.0, eta0: float = 1.0, W0: float = 1.0,
-                     shape=(16, 8)) -> xr.Dataset:
-    """Fig. A: u_kin of the two-mode potential versus xi from the spectral solver, with the
-    closed form (Eq. ukinpart), the maximum refined by a bounded scalar optimisation on the
-    solver (attrs xi_at_max, u_kin_max; the grid's own xi_at_max_grid) and the asymptotic
-    exponents as local end slopes against the known laws (`asymptotics.end_slopes`)."""
+#: the numbers `analysed_xi_scan` puts in its attrs (a None is left out of them)
+XI_SCAN_ATTRS = ("xi_at_max", "u_kin_max", "xi_at_max_grid", "slope_small_xi", "slope_large_xi", "law_small_xi",
+                 "law_large_xi", "slope_small_xi_converged", "slope_large_xi_converged", "slope_small_xi_fit",
+                 "slope_large_xi_fit")
+
+
+def analysed_xi_scan(W, lengths, xis, *, gamma: float = 1.0, eta0: float = 1.0, shape=None,
+                     closed_form_W0: float | None = None, progress: Callable | None = None) -> xr.Dataset:
+    """`scan_xi` with its analysis: the maximum refined by a bounded scalar optimisation on
+    the solver (attrs xi_at_max, u_kin_max; the grid's own xi_at_max_grid) and the asymptotic
+    exponents as local end slopes (`asymptotics.end_slopes`). With `closed_form_W0` (W is the
+    two-mode potential of that amplitude) the closed form (Eq. ukinpart) is added and the end
+    slopes are judged against its known laws (xi^2, xi^-2)."""
     from ..asymptotics import end_slopes, refined_maximum
 
-    lx, ly = lengths_for("lengths", lengths, 2)
     xis = increasing("xis", xis)  # sorted: the end slopes and the maximum read them in order
-    gamma, eta0, W0 = finite("gamma", gamma), positive("eta0", eta0), finite("W0", W0)
-    W = sample_potential(two_mode_potential((lx, ly), W0), (lx, ly), shape)
-    scan = scan_xi(W, (lx, ly), xis, gamma=gamma, eta0=eta0)
+    gamma, eta0 = finite("gamma", gamma), positive("eta0", eta0)
+    W_arr = sample_potential(W, lengths, shape)
+    L = lengths_for("lengths", lengths, W_arr.ndim)
+    scan = scan_xi(W_arr, L, xis, gamma=gamma, eta0=eta0, progress=progress)
     xs = scan["xi"].values
-    closed = np.array([two_mode_ukin(lx, ly, x, gamma, eta0, W0) for x in xs])
-    scan["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
     u = scan["u_kin"].values
-    i = int(np.argmax(u))
+    known: tuple[float | None, float | None] = (None, None)
+    if closed_form_W0 is not None:
+        W0 = finite("closed_form_W0", closed_form_W0)
+        closed = np.array([two_mode_ukin(L[0], L[1], x, gamma, eta0, W0) for x in xs])
+        scan["u_kin_closed_form"] = ("xi", closed, {"equation": "Eq. (ukinpart)"})
+        known = TWO_MODE_LAWS
 
     def ukin(xi):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", ResolutionWarning)
-            return solve(W, (lx, ly), xi=xi, gamma=gamma, eta0=eta0).attrs["u_kin"]
+            return solve(W_arr, L, xi=xi, gamma=gamma, eta0=eta0).attrs["u_kin"]
 
     x_max, u_max = refined_maximum(ukin, xs, u)
-    scan.attrs.update(xi_at_max=x_max, u_kin_max=u_max, xi_at_max_grid=float(xs[i]), W0=float(W0),
-                      potential="two-mode")
-    scan.attrs.update({k: v for k, v in end_slopes(xs, u, known=TWO_MODE_LAWS).items() if v is not None})
+    scan.attrs.update(xi_at_max=x_max, u_kin_max=u_max, xi_at_max_grid=float(xs[int(np.argmax(u))]))
+    scan.attrs.update({k: v for k, v in end_slopes(xs, u, known=known).items() if v is not None})
+    return scan
+
+
+def two_mode_xi_scan(lengths, xis, *, gamma: float = 1.0, eta0: float = 1.0, W0: float = 1.0,
+                     shape=(16, 8)) -> xr.Dataset:
+    """Fig. A: u_kin of the two-mode potential versus xi from the spectral solver, with the
+    closed form (Eq. ukinpart), the refined maximum and the asymptotic exponents against the
+    known laws (`analysed_xi_scan`)."""
+    lx, ly = lengths_for("lengths", lengths, 2)
+    W0 = finite("W0", W0)
+    W = sample_potential(two_mode_potential((lx, ly), W0), (lx, ly), shape)
+    scan = analysed_xi_scan(W, (lx, ly), xis, gamma=gamma, eta0=eta0, closed_form_W0=W0)
+    scan.attrs.update(W0=float(W0), potential="two-mode")
     return scan
 
 

@@ -160,7 +160,7 @@ def assess(W, spacing, *, periodic: bool = True, xi: float | None = None,
     calc = _Calculus(W.shape, h, periodic)
 
     grad_W = calc.grad(W)
-    g = sum(c * c for c in grad_W)          # |grad W|^2
+    g = np.sum([c * c for c in grad_W], axis=0)  # |grad W|^2
     lap = calc.laplacian(W, grad_W)         # lap W
     w_range = float(W.max() - W.min())
     g_scale = float(g.mean())
