@@ -3,13 +3,13 @@ page with its image and data, every number on it is the number in summary.json, 
 page needs nothing but the files beside it (no script, relative links)."""
 
 import json
-import shutil
-import subprocess
+import os
 from html.parser import HTMLParser
 from pathlib import Path
 
 import pytest
 
+from browser import find_browser, layout, screenshot
 from grainflow.reproduce import reproduce, write_report
 from grainflow.reproduce.report import ENTRIES, _lookup
 
@@ -50,9 +50,16 @@ def check_page(out: Path) -> Page:
     return page
 
 
-def test_the_report_of_the_theory_figures(tmp_path):
+@pytest.fixture(scope="module")
+def smoke_report(tmp_path_factory):
+    out = tmp_path_factory.mktemp("report")
     for fig in ("figA", "fig2", "kinetics"):
-        reproduce(fig, preset="smoke", out=tmp_path, progress=False)
+        reproduce(fig, preset="smoke", out=out, progress=False)
+    return out
+
+
+def test_the_report_of_the_theory_figures(smoke_report):
+    tmp_path = smoke_report
     page = check_page(tmp_path)
     assert page.sections == ["figA", "fig2", "kinetics"]
     assert "fig2_phoresis_janus.png" in page.images and "fig2_phoresis_janus.nc" in page.links
@@ -68,12 +75,55 @@ def test_the_report_of_the_theory_figures(tmp_path):
     assert (tmp_path / "index.html").read_text() == before
 
 
-@pytest.mark.skipif(not any(shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome")),
-                    reason="no headless browser on this machine")
-def test_the_report_renders_headless(tmp_path):
-    reproduce("figA", preset="smoke", out=tmp_path, progress=False)
-    browser = next(shutil.which(b) for b in ("chromium", "chromium-browser", "google-chrome") if shutil.which(b))
-    shot = tmp_path / "page.png"
-    subprocess.run([browser, "--headless", "--disable-gpu", f"--screenshot={shot}", "--window-size=1200,2000",
-                    (tmp_path / "index.html").as_uri()], check=True, capture_output=True, timeout=120)
-    assert shot.stat().st_size > 10_000
+BROWSER_REQUIRED = os.environ.get("GRAINFLOW_REQUIRE_BROWSER") == "1"  # .ci/run sets it
+needs_browser = pytest.mark.skipif(find_browser() is None and not BROWSER_REQUIRED,
+                                   reason="no headless Chromium here (apt-get install chromium-headless-shell)")
+
+
+@needs_browser
+def test_the_report_renders_headless(smoke_report):
+    """The page as a person sees it at 1280 px: every figure loaded and drawn, no text on
+    text or on a figure, no horizontal scroll; the screenshot is kept."""
+    tmp_path = smoke_report
+    seen = layout(tmp_path / "index.html", width=1280)
+    assert len(seen["images"]) == 3
+    for img in seen["images"]:
+        assert img["loaded"] and img["width"] > 300 and img["height"] > 200, img
+    assert seen["overlaps"] == [] and seen["text_on_image"] == []
+    assert seen["text_boxes"] > 50
+    assert seen["scroll_width"] <= seen["width"] == 1280
+    artifacts = Path(os.environ.get("GRAINFLOW_ARTIFACTS", tmp_path))
+    artifacts.mkdir(parents=True, exist_ok=True)
+    shot = screenshot(tmp_path / "index.html", artifacts / "report-1280.png", width=1280, height=3000)
+    assert shot.stat().st_size > 20_000
+
+
+@needs_browser
+def test_the_layout_check_sees_what_a_person_would(tmp_path):
+    """The detector itself, on a page with each fault: a missing figure, text drawn over
+    text and over a figure, and a table wider than the window."""
+    (tmp_path / "fig.png").write_bytes(_png())
+    (tmp_path / "bad.html").write_text(
+        "<html><body><p>first line of text</p><p style='margin-top:-1.2em'>second line of text</p>"
+        "<img src='fig.png' width=200 height=100><p style='margin-top:-60px'>caption on the image</p>"
+        "<img src='missing.png' width=50 height=50>"
+        "<table><tr><td style='min-width:2000px'>wide</td></tr></table></body></html>")
+    seen = layout(tmp_path / "bad.html", width=1280)
+    assert [i["loaded"] for i in seen["images"]] == [True, False]
+    assert ["first line of text", "second line of text"] in seen["overlaps"]
+    assert ["fig.png", "caption on the image"] in seen["text_on_image"]
+    assert seen["scroll_width"] > 1280
+
+
+def _png() -> bytes:
+    import matplotlib
+    matplotlib.use("Agg")
+    import io
+
+    import matplotlib.pyplot as plt
+    fig, ax = plt.subplots(figsize=(2, 1))
+    ax.plot([0, 1], [0, 1])
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png")
+    plt.close(fig)
+    return buf.getvalue()
