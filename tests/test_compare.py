@@ -135,6 +135,11 @@ def test_compare_small_box_contract(tmp_path):
     again = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
                     equilibrate=d["equilibrate_used"], seed=2, out=tmp_path / "c")
     assert again.md["mode_amplitude"] == c.md["mode_amplitude"]
+    # the renamed ratio (a rescaling, not a fit): the old names still read, with a warning
+    assert "ratio_md_perturbative_rescaled" in d
+    assert d["ratio_md_perturbative_fitted"] == d["ratio_md_perturbative_rescaled"]
+    with pytest.warns(DeprecationWarning, match="ratio_md_perturbative_rescaled"):
+        assert c.ratio_md_perturbative_fitted_err == c.ratio_md_perturbative_rescaled_err
 
 
 @pytest.mark.parametrize("kwargs, word", [

@@ -7,7 +7,7 @@ import pytest
 from scipy.special import gamma as Gamma
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import SQ2PI, SQPI2, DeltaModel, ReferenceState, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
+from grainflow.kinetics import SQ2PI, SQPI2, DeltaModel, CallableGasModel, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
 from grainflow.theory.periodic import solve, two_mode_potential
 
 PAPER = dict(alpha=0.85, delta=0.1643, density=0.028)
@@ -243,7 +243,7 @@ def test_reference_state_feeds_the_periodic_solver():
 
 def test_generic_reference_state_from_callables():
     model = DeltaModel(**PAPER, approximation="maxwellian")
-    rs = ReferenceState(p=model.p, G=model.G, eta=lambda n, T: model.eta0 * math.sqrt(T / model.steady_temperature),
+    rs = CallableGasModel(p=model.p, G=model.G, eta=lambda n, T: model.eta0 * math.sqrt(T / model.steady_temperature),
                         kappa=lambda n, T: model.kappa0, mu=lambda n, T: 0.0, n0=PAPER["density"],
                         T_bracket=(0.1, 10.0))
     h = rs.homogeneous()
@@ -281,3 +281,12 @@ def test_enskog_pressure_option():
     assert 1.0 < paper.p_n / paper.steady_temperature < 1.2
     with pytest.raises(GrainflowInputError, match="pressure"):
         DeltaModel(**PAPER, pressure="virial")
+
+
+def test_reference_state_is_renamed_callable_gas_model():
+    import grainflow.kinetics as kinetics
+
+    with pytest.warns(DeprecationWarning, match="CallableGasModel"):
+        assert kinetics.ReferenceState is CallableGasModel
+    with pytest.raises(AttributeError):
+        kinetics.NoSuchThing  # noqa: B018

@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
+import warnings
 import tempfile
 import time
 from dataclasses import dataclass, field
@@ -95,11 +96,12 @@ class Comparison:
     #: (g_kx - g_ky) of the MD gas over the kinetic theory's: the measured baroclinic source
     response_ratio_md_kinetic: float | None = None
     response_ratio_md_kinetic_err: float | None = None
-    #: MD mode amplitude over the O(W0^2) flow predicted with the MD gas's own response
-    ratio_md_perturbative_fitted: float | None = None
-    ratio_md_perturbative_fitted_err: float | None = None
-    #: why ratio_md_perturbative_fitted is None (e.g. W0 beyond linear response), else None
-    ratio_md_perturbative_fitted_reason: str | None = None
+    #: MD mode amplitude over the O(W0^2) flow rescaled by the MD gas's own measured response
+    #: (a rescaling of the prediction, not a fit; was `ratio_md_perturbative_fitted`)
+    ratio_md_perturbative_rescaled: float | None = None
+    ratio_md_perturbative_rescaled_err: float | None = None
+    #: why ratio_md_perturbative_rescaled is None (e.g. W0 beyond linear response), else None
+    ratio_md_perturbative_rescaled_reason: str | None = None
     #: the hydrodynamics with the Enskog pressure (enskog_check=True)
     hydro_enskog: dict | None = None
     ratio_md_hydro_enskog: float | None = None
@@ -111,7 +113,19 @@ class Comparison:
     def to_dict(self) -> dict:
         d = {k: getattr(self, k) for k in self.__dataclass_fields__ if k != "fields"}
         d["lengths"] = list(self.lengths)
+        for old, new in _RENAMED.items():  # the old keys, for one release (CHANGELOG)
+            d[old] = d[new]
         return json_safe(d)
+
+    def __getattr__(self, name: str):
+        if name in _RENAMED:
+            warnings.warn(f"Comparison.{name} is now {_RENAMED[name]}", DeprecationWarning, stacklevel=2)
+            return getattr(self, _RENAMED[name])
+        raise AttributeError(name)
+
+
+#: renamed Comparison fields: old name -> new name (the old ones are read for one release)
+_RENAMED = {f"ratio_md_perturbative_fitted{s}": f"ratio_md_perturbative_rescaled{s}" for s in ("", "_err", "_reason")}
 
 
 # --- validation -------------------------------------------------------------------------
@@ -391,8 +405,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
         wall_seconds=time.perf_counter() - t_start, md=md, perturbative=pe, hydro=he, hydro_status=hydro_status,
         ratio_md_hydro=r_h, ratio_md_hydro_err=r_h_err, ratio_md_perturbative=r_p,
         ratio_md_perturbative_err=r_p_err, response_ratio_md_kinetic=response_ratio,
-        response_ratio_md_kinetic_err=response_ratio_err, ratio_md_perturbative_fitted=r_f,
-        ratio_md_perturbative_fitted_err=r_f_err, ratio_md_perturbative_fitted_reason=r_f_reason,
+        response_ratio_md_kinetic_err=response_ratio_err, ratio_md_perturbative_rescaled=r_f,
+        ratio_md_perturbative_rescaled_err=r_f_err, ratio_md_perturbative_rescaled_reason=r_f_reason,
         hydro_enskog=he_enskog, ratio_md_hydro_enskog=r_he,
         ratio_md_hydro_enskog_err=r_he_err, relaxation=relaxation.to_dict() if relaxation else None,
         mean_free_path=mfp, fields=fields)

@@ -519,8 +519,9 @@ class DeltaModel:
 
 
 @dataclass(frozen=True)
-class ReferenceState:
-    """Reference state of a user's own injection model from callables
+class CallableGasModel:
+    """A user's own gas (its injection model and transport) from callables, giving the
+    homogeneous reference state the theory needs (`homogeneous()`, a `HomogeneousState`):
     p(n, T), G(n, T), eta(n, T), kappa(n, T), mu(n, T); T0 solves G(n0, T0) = 0
     if not given; derivatives by central differences (relative step 1e-5)."""
 
@@ -575,3 +576,13 @@ def alpha_scan(alphas, delta: float, density: float, **options):
                       attrs={"delta": delta, "density": density, "dim": rows[0]["dim"],
                              "approximation": rows[0]["approximation"], "pressure": rows[0]["pressure"],
                              "grainflow_version": __version__})
+
+
+def __getattr__(name: str):
+    # `ReferenceState` was this class's name (renamed: it is a gas model, and the state it
+    # gives is a theory.state.HomogeneousState); the old name works for one release
+    if name == "ReferenceState":
+        import warnings
+        warnings.warn("kinetics.ReferenceState is now kinetics.CallableGasModel", DeprecationWarning, stacklevel=2)
+        return CallableGasModel
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

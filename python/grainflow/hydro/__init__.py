@@ -23,7 +23,7 @@ rate of change of any field, in units n0, sqrt(T0/m), T0 per unit time, is below
 
 Transport model: `DeltaModel` (first-Sonine coefficients evaluated at the local n, T,
 `DeltaTransport`), or any object with vectorised callables p, G, eta, kappa, mu of
-(n, T) and a `mass` (e.g. `kinetics.ReferenceState`).
+(n, T) and a `mass` (e.g. `kinetics.CallableGasModel`).
 
 Modules: `transport` (p, G, eta, kappa, mu at the local state), `spectral` (FFT derivatives
 and the 3/2-padded grid), `conservative` (the conservative form and its IMEX step),

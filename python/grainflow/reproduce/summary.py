@@ -60,7 +60,7 @@ def _figK_markdown(fk: dict) -> list[str]:
             f"{pm(m['g_difference_temperature'], m['g_difference_temperature_err'])} | "
             f"{pm(m['xi'], m['xi_err'])} | {p['xi']:.3g} | {pm(m['gamma'], m['gamma_err'])} | {p['gamma']:.3g} | "
             f"{pm(r['ratio_md_perturbative'], r['ratio_md_perturbative_err'])} | "
-            f"{pm(r.get('ratio_md_perturbative_fitted'), r.get('ratio_md_perturbative_fitted_err'))} |")
+            f"{pm(r.get('ratio_md_perturbative_rescaled'), r.get('ratio_md_perturbative_rescaled_err'))} |")
     for w0, fc in (fk.get("fitted_coefficients") or {}).items():
         lines += ["", f"xi and gamma of the MD gas from its sources in {fc['boxes']} boxes at W0 = {w0} "
                   f"({fc['fit']}): xi = {pm(fc['xi'], fc['xi_err'])} (first Sonine {fc['xi_kinetic']:.3g}), "
