@@ -129,7 +129,7 @@ def _fig1(s: dict) -> Entry:
     return Entry("Fig. 1: u_kin versus the aspect ratio, MD against the perturbative theory",
                  f"The kinetic flow speed u_kin (Eq. ukin, units sigma sqrt(T_init/m)) of the paper's gas (alpha 0.85, "
                  f"Delta 0.1643, n 0.028, W0 = 2) in Lx x 30 boxes: MD ensemble means with standard errors "
-                 f"({f['realizations']} realisations x {f['duration']:g} time units per box, {f['events']:.3g} events) "
+                 f"({f['realisations']} realisations x {f['duration']:g} time units per box, {f['events']:.3g} events) "
                  f"against the perturbative theory with the kinetic theory's coefficients. From {_preset_words(s)}.",
                  numbers, "\"The upper plot shows the growth of u_kin (in arbitrary units) with the aspect ratio "
                  "Lx/Ly extracted from Molecular Dynamics, consistently with the perturbative prediction\" (Fig. 1): "

@@ -91,7 +91,7 @@ def markdown(summary: dict) -> str:
     f1 = summary.get("fig1")
     if f1:
         lines += ["## Fig. 1: u_kin versus Lx/Ly, MD against theory (units sigma, sqrt(T_init/m))", "",
-                  f"{f1['realizations']} realisations x ({f1['equilibrate']:g} transient + {f1['duration']:g} "
+                  f"{f1['realisations']} realisations x ({f1['equilibrate']:g} transient + {f1['duration']:g} "
                   f"measured) per aspect ratio; {f1['events']:.3g} events in {f1['wall_seconds']:.0f} s.", "",
                   "| Lx/Ly | N | u_kin MD | +- | along theory mode | theory | MD/theory | Re | Ma | Kn | density contrast |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
