@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from grainflow.analysis import dimensionless_numbers, ensemble_fields, flow_estimates, reflection_symmetrize
+from grainflow.analysis import dimensionless_numbers
 from grainflow.errors import GrainflowInputError
+from grainflow.estimators import ensemble_fields, flow_estimates, reflection_symmetrize
 from grainflow.kinetics import DeltaModel
 
 LX, LY, H = 40.0, 20.0, 1.0

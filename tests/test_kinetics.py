@@ -7,7 +7,7 @@ import pytest
 from scipy.special import gamma as Gamma
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import SQ2PI, SQPI2, DeltaModel, CallableGasModel, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
+from grainflow.kinetics import SQ2PI, SQPI2, CallableGasModel, DeltaModel, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
 from grainflow.theory.periodic import solve, two_mode_potential
 
 PAPER = dict(alpha=0.85, delta=0.1643, density=0.028)

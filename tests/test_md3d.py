@@ -181,7 +181,7 @@ def test_a_header_and_state_of_different_dimensions_are_refused(tmp_path):
 
 
 def test_a_3d_ensemble_runs_and_its_fields_are_3d(tmp_path):
-    from grainflow.analysis import ensemble_fields, flow_estimates
+    from grainflow.estimators import ensemble_fields, flow_estimates
 
     res = run_ensemble(small_3d(), 3, seed=5, equilibrate=10.0, duration=20.0, store=tmp_path / "store",
                        workers=1, progress=False)

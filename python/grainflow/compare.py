@@ -31,9 +31,9 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import math
-import warnings
 import tempfile
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -42,7 +42,15 @@ import xarray as xr
 
 from . import __version__
 from .errors import GrainflowInputError
-from .estimators import default_block, flow_estimators, response_coefficients, theory_energy_density, two_mode_shape
+from .estimators import (
+    FEW_SAMPLES,
+    block_mode_amplitude,
+    default_block,
+    flow_estimators,
+    response_coefficients,
+    theory_energy_density,
+    two_mode_shape,
+)
 from .io import check_output_folder, json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
@@ -352,7 +360,8 @@ def compare(lengths, *, alpha: float, delta: float, density: float | None = None
                           block=default_block((nx, ny)), x=x, y=y, lengths=L, w0=w0,
                           state=model.reference_state(), mass=config.mass)
     if hyd is not None:  # the MD estimators again, now with the hydrodynamic flow's shape
-        md = {**md, **estimate.flow(md_arrays["n"], md_arrays["jx"], md_arrays["jy"], md_arrays["e"])}
+        md = estimate.with_blocks({**md, **estimate.flow(md_arrays["n"], md_arrays["jx"], md_arrays["jy"],
+                                                         md_arrays["e"])}, res.datasets)
 
     # 4. the same estimators on both theories; the perturbative flow is weighted by n0 (its order)
     pe = estimate.theory(pert, weight=np.full((nx, ny), model.density))
@@ -435,6 +444,25 @@ class _Estimator:
         return flow_estimators(n, jx, jy, e, mode_shape=self.mode, hydro_velocity=self.hydro_u if hydro else None,
                                mass=self.mass, block=self.block)
 
+    def with_blocks(self, md: dict, datasets) -> dict:
+        """`md` with the mode amplitude's error from the blocks inside the realisations as well
+        (`estimators.block_mode_amplitude`): `mode_amplitude_err` becomes that error, the
+        spread of the realisations alone stays as `mode_amplitude_err_realisations`, and
+        `mode_amplitude_effective_samples` / `_few_samples` say what the error rests on.
+        Datasets without blocks (stores of earlier versions) keep the realisations' error."""
+        out = dict(md)
+        out["mode_amplitude_err_realisations"] = md["mode_amplitude_err"]
+        blocks = block_mode_amplitude(datasets, self.mode, weight="density")
+        if blocks is None:
+            R = md["realisations"]
+            out.update(mode_amplitude_error_from="realisations", mode_amplitude_effective_samples=float(R),
+                       mode_amplitude_few_samples=R < FEW_SAMPLES)
+            return out
+        out.update(mode_amplitude_err=blocks["err"], mode_amplitude_error_from="blocks",
+                   mode_amplitude_effective_samples=blocks["effective_samples"],
+                   mode_amplitude_few_samples=blocks["few_samples"], mode_amplitude_blocks=blocks)
+        return out
+
     def response(self, n, jx, jy, e) -> dict:
         return response_coefficients(n, jx, jy, e, x=self.x, y=self.y, lengths=self.lengths, w0=self.w0,
                                      state=self.state, mass=self.mass)
@@ -514,6 +542,9 @@ def _md_to_target(config: MDConfig, estimate: _Estimator, *, realisations: int, 
     finally:
         if tmp is not None:
             tmp.cleanup()
+    # the stopping rule above uses the realisations' spread (so the run lengths do not depend
+    # on the block analysis); the error reported uses the blocks too
+    md = estimate.with_blocks(md, res.datasets)
     md["response"] = estimate.response(arrays["n"], arrays["jx"], arrays["jy"], arrays["e"])
     md["relative_error_target"] = target_error
     md["mode_amplitude_relative_err"] = rel

@@ -33,8 +33,8 @@ import numpy as np
 import xarray as xr
 
 from . import __version__
-from .analysis import flow_estimates
 from .errors import GrainflowInputError
+from .estimators import flow_estimates
 from .io import json_safe, prepare_output_folder, write_json, write_netcdf
 from .kinetics import DeltaModel
 from .md import MDConfig, run_ensemble
@@ -219,7 +219,7 @@ def _density_profile(n_md: np.ndarray, n_err: np.ndarray, law: dict, n_pert: np.
 
 
 def _fields(config: MDConfig, datasets, pert: dict, law: dict, model: DeltaModel) -> xr.Dataset:
-    from .analysis import ensemble_fields
+    from .estimators import ensemble_fields
 
     ens = ensemble_fields(datasets)
     dims = AXES

@@ -26,10 +26,13 @@ Estimators (sums over cells c, cell area h^2):
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
+import xarray as xr
 
 from .errors import GrainflowInputError
+from .md.simulation import dataset_config
 from .potentials import two_mode_shape  # noqa: F401  (re-exported: the estimators' projection direction)
 
 
@@ -42,13 +45,45 @@ def _stack(a, name: str) -> np.ndarray:
     return arr
 
 
-def _jackknife(values: np.ndarray, estimator) -> tuple[float, float]:
+def kinetic_sums(n: np.ndarray, j: np.ndarray, *, corrected: bool = True) -> tuple[float, float]:
+    """(sum_c |j_c|^2 / n_c, sum_c n_c) over cells of the ensemble means of n (R, cells...)
+    and j (R, D, cells...), the two sums of Eq. (ukin): u_kin^2 = first / second. With
+    `corrected` (and R > 1), |mean j|^2 is replaced by |mean j|^2 - var(mean j), the
+    square of a noisy mean being biased up by its variance. Every u_kin of grainflow
+    (MD and theory, 2D and 3D) is this function."""
+    R = n.shape[0]
+    nb, jb = n.mean(0), j.mean(0)
+    j2 = np.sum(jb**2, axis=0)
+    if corrected and R > 1:
+        j2 = j2 - np.sum(j.var(0, ddof=1), axis=0) / R
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return float(np.where(nb > 0, j2 / nb, 0.0).sum()), float(nb.sum())
+
+
+#: below this many effective samples an error is flagged as resting on too few
+FEW_SAMPLES = 8
+#: the fewest independent samples a jackknife error is given for (below: NaN)
+JACKKNIFE_MIN = 3
+
+
+def jackknife(values: np.ndarray, estimator):
+    """The estimate `estimator(values)` and its delete-one jackknife standard error over
+    axis 0 (independent realisations or blocks): sqrt((R-1)/R sum (e_(r) - mean e_())^2).
+    Scalar or array-valued estimators alike; the error is NaN below `JACKKNIFE_MIN` samples.
+    The one jackknife of grainflow (every estimator below and `response_coefficients`)."""
     R = values.shape[0]
-    full = float(estimator(values))
-    if R < 3:
-        return full, float("nan")
-    loo = np.array([estimator(np.delete(values, r, axis=0)) for r in range(R)])
-    return full, float(np.sqrt((R - 1) / R * np.sum((loo - loo.mean()) ** 2)))
+    full = np.asarray(estimator(values), dtype=float)
+    if R < JACKKNIFE_MIN:
+        err = np.full(full.shape, np.nan)
+    else:
+        loo = np.array([estimator(np.delete(values, r, axis=0)) for r in range(R)], dtype=float)
+        err = np.sqrt((R - 1) / R * np.sum((loo - loo.mean(axis=0)) ** 2, axis=0))
+    if full.ndim == 0:
+        return float(full), float(err)
+    return full, err
+
+
+_jackknife = jackknife
 
 
 def coarse_blocks(field: np.ndarray, block: tuple[int, int]) -> np.ndarray:
@@ -88,12 +123,7 @@ def flow_estimators(n, jx, jy, e, *, mode_shape, hydro_velocity=None, mass: floa
             raise GrainflowInputError(f"the {key} shape is {a.shape}, the fields are {n.shape[1:]}")
 
     def j2_over_n(s):
-        nb, jxb, jyb = s[:, 0].mean(0), s[:, 1].mean(0), s[:, 2].mean(0)
-        j2 = jxb**2 + jyb**2
-        if s.shape[0] > 1:
-            j2 = j2 - (s[:, 1].var(0, ddof=1) + s[:, 2].var(0, ddof=1)) / s.shape[0]
-        with np.errstate(invalid="ignore", divide="ignore"):
-            return float(np.where(nb > 0, j2 / nb, 0.0).sum()), float(nb.sum())
+        return kinetic_sums(s[:, 0], s[:, 1:3])
 
     def u_kin_sq(s):
         num, den = j2_over_n(s)
@@ -218,15 +248,316 @@ def response_coefficients(n, jx, jy, e, *, x, y, lengths, w0: float, state, mass
 
     names = ("n_kx", "n_ky", "T_kx", "T_ky", "g_kx", "g_ky", "xi", "gamma", "g_difference",
              "g_difference_temperature")
-    full = coeffs(stacked)
-    R = stacked.shape[0]
-    if R >= 3:
-        loo = np.array([coeffs(np.delete(stacked, r, axis=0)) for r in range(R)])
-        err = np.sqrt((R - 1) / R * np.sum((loo - loo.mean(0)) ** 2, axis=0))
-    else:
-        err = np.full(len(names), np.nan)
+    full, err = jackknife(stacked, coeffs)
     result = {}
     for k, v, s in zip(names, full, err, strict=False):
         result[k] = float(v)
         result[f"{k}_err"] = float(s)
     return result
+
+
+# --- ensembles of MD realisations (datasets of `Simulation.fields`), 2D and 3D ----------
+#
+# Every estimator below works on the per-realisation momentum density j = (time
+# integral of the momentum in the cell) / (measured time x cell area), which is exact
+# and defined in every cell (an empty cell has j = 0, not 0/0). Uncertainties come from
+# the spread between independent realisations (jackknife for the non-linear ones).
+
+
+def _realization_arrays(datasets) -> dict:
+    """Stack n, j per axis (jx, jy[, jz]), kinetic-energy density of R realisations:
+    arrays (R, nx, ny[, nz])."""
+    datasets = list(datasets)
+    if len(datasets) < 2:
+        raise GrainflowInputError("ensemble statistics need at least two realisations")
+    shapes = {ds["n"].shape for ds in datasets}
+    if len(shapes) != 1:
+        raise GrainflowInputError(f"realisations on different grids: {sorted(shapes)}")
+    first = datasets[0]
+    axes = tuple(first["n"].dims)
+    config = dataset_config(first)
+    h = float(config["cell_size"])
+    keys = ["n", *(f"j{ax}" for ax in axes), "e"]
+    sources = ["count_integral", *(f"p{ax}_integral" for ax in axes), "kinetic_integral"]
+    out: dict = {k: [] for k in keys}
+    for ds in datasets:
+        scale = 1.0 / (float(ds.attrs["measured_time"]) * h ** len(axes))
+        for k, src in zip(keys, sources, strict=True):
+            out[k].append(ds[src].values * scale)
+    arrays: dict[str, Any] = {k: np.asarray(v) for k, v in out.items()}
+    arrays.update({ax: first[ax].values for ax in axes})
+    arrays.update(h=h, mass=float(config["mass"]), axes=axes, lengths=tuple(config["lengths"]),
+                  R=len(datasets), first=first, datasets=datasets)
+    return arrays
+
+
+def ensemble_fields(datasets) -> xr.Dataset:
+    """Ensemble-mean fields per cell with standard errors from the spread between
+    realisations: n, momentum density jx, jy[, jz], flow ux = jx/n, ..., temperature T."""
+    a = _realization_arrays(datasets)
+    R, m, axes = a["R"], a["mass"], a["axes"]
+    D = len(axes)
+    keys = ["n", *(f"j{ax}" for ax in axes), "e"]
+    mean = {k: a[k].mean(axis=0) for k in keys}
+    se = {k: a[k].std(axis=0, ddof=1) / math.sqrt(R) for k in keys}
+    n = mean["n"]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        u = {ax: mean[f"j{ax}"] / n for ax in axes}
+        # T = (2/D) (<KE per particle> - m u^2/2)
+        T = 2 / D * (mean["e"] / n - 0.5 * m * sum(c**2 for c in u.values()))
+        u_err = {ax: se[f"j{ax}"] / n for ax in axes}
+    first = a["first"]
+    data = {
+        "n": (axes, n, {"long_name": "number density", "units": f"sigma^-{D}"}),
+        "n_err": (axes, se["n"], {"long_name": "standard error (spread between realisations)"}),
+    }
+    for ax in axes:
+        data[f"j{ax}"] = (axes, mean[f"j{ax}"], {"long_name": f"momentum density {ax} / m"})
+        data[f"j{ax}_err"] = (axes, se[f"j{ax}"], {})
+    for ax in axes:
+        data[f"u{ax}"] = (axes, u[ax], {"long_name": f"flow velocity {ax}"})
+        data[f"u{ax}_err"] = (axes, u_err[ax], {})
+    data["T"] = (axes, T, {"long_name": "granular temperature"})
+    data["W"] = first["W"].variable
+    attrs = {k: v for k, v in first.attrs.items()
+             if k.startswith("config_") or k in ("config", "grainflow_version")}
+    attrs.update(realisations=R, realizations=R, lengths=list(a["lengths"]),
+                 measured_time_per_realization=float(first.attrs["measured_time"]))
+    return xr.Dataset(data, coords={ax: first[ax].variable for ax in axes}, attrs=attrs)
+
+
+def _u_from_u2(u2: float, err: float) -> tuple[float, float]:
+    """u = sqrt(max(u2, 0)) and an error sqrt(u + err)-style: sigma/(2u) for a resolved
+    signal, sqrt(err) (the noise floor) for none."""
+    u = math.sqrt(max(u2, 0.0))
+    return u, math.sqrt(max(u2, 0.0) + err) - u
+
+
+def reflection_symmetrize(*fields: np.ndarray):
+    """`reflection_symmetrize(jx, jy[, jz], W)`: average a cell vector field (its last
+    D axes the box axes x, y[, z]) over the reflections x -> -x, y -> -y[, z -> -z] of
+    the periodic box, if the cell potential W has all of them (returns None otherwise).
+    A steady flow driven by W has the symmetries of W; the part of the noise that is
+    odd under them (all but 1/2^D of it) is removed. Component k is odd under the
+    reflection of axis k and even under the others."""
+    *components, W = fields
+    D = np.ndim(W)
+    if len(components) != D:
+        raise GrainflowInputError(f"reflection_symmetrize needs {D} components for a {D}D potential, "
+                                  f"got {len(components)}")
+    tol = 1e-12 * max(1.0, float(np.abs(W).max()))
+    if not all(np.allclose(W, np.flip(W, axis=k), rtol=0, atol=tol) for k in range(D)):
+        return None
+    out = []
+    for k, c in enumerate(components):
+        c = np.asarray(c, dtype=float)
+        total = np.zeros_like(c)
+        for mask in range(2**D):  # every combination of reflected axes
+            flipped, sign = c, 1.0
+            for axis in range(D):
+                if mask >> axis & 1:
+                    flipped = np.flip(flipped, axis=axis - D)
+                    sign = -sign if axis == k else sign
+            total += sign * flipped
+        out.append(total / 2**D)
+    return tuple(out)
+
+
+def flow_estimates(datasets, *, n0: float | None = None, kmax: int = 2, theory_shape=None,
+                   symmetrize: bool = True) -> dict:
+    """u_kin (Eq. ukin) of the measured flow with the noise bias removed, three ways.
+
+    - `u_kin_cells`: K = sum_c m n_c |u_c|^2 h^D / 2 over cells (the physical flow
+      kinetic energy), |j|^2 replaced by |mean j|^2 - var(mean j): the square of a
+      noisy mean overestimates |u|^2 by its variance. Jackknife error.
+    - `u_kin_modes`: the same on the Fourier modes |alpha|, |beta|, ... <= kmax of
+      v = j/n0 (Parseval), which keeps the flow's scales and drops most of the noise.
+    - `u_kin_mode` (with `theory_shape` = (sx, sy[, sz]) per cell): the projection of v
+      onto that shape, signed (positive = the theory's sense of circulation), times its rms.
+    Raw (uncorrected) values are reported for comparison. With `symmetrize` (and a
+    potential symmetric under every axis reflection) every realisation's field is first
+    averaged over those reflections (`reflection_symmetrize`). 2D and 3D alike.
+    """
+    a = _realization_arrays(datasets)
+    if a["R"] < 3:
+        raise GrainflowInputError("flow estimates need at least three realisations (the noise correction "
+                                  "and its jackknife error use the spread between them)")
+    axes = a["axes"]
+    D = len(axes)
+    jkeys = [f"j{ax}" for ax in axes]
+    symmetric = None
+    if symmetrize:
+        symmetric = reflection_symmetrize(*(a[k] for k in jkeys), a["first"]["W"].values)
+        if symmetric is not None:
+            a.update(zip(jkeys, symmetric, strict=True))
+    R, h = a["R"], a["h"]
+    volume = float(np.prod(a["lengths"]))
+    N = float(a["n"].mean(axis=0).sum() * h**D)
+    n0 = N / volume if n0 is None else float(n0)
+    stacked = np.stack([a["n"], *(a[k] for k in jkeys)], axis=1)  # (R, 1 + D, cells...)
+
+    def k_cells(s, corrected=True):
+        j2_over_n, _ = kinetic_sums(s[:, 0], s[:, 1:], corrected=corrected)
+        return j2_over_n * h**D / N  # 2K/(mN) = u_kin^2
+
+    u2c, u2c_err = _jackknife(stacked, k_cells)
+    u_cells, u_cells_err = _u_from_u2(u2c, u2c_err)
+    u_cells_raw = math.sqrt(max(k_cells(stacked, corrected=False), 0.0))
+
+    shape = a["n"].shape[1:]
+    v = np.stack([a[k] for k in jkeys], axis=1) / n0  # (R, D, cells...)
+    box_axes = tuple(range(-D, 0))
+    c = np.fft.fftn(v, axes=box_axes) / np.prod(shape)
+    keep = np.ones(shape, dtype=bool)
+    for k, nk in enumerate(shape):
+        wave = np.abs(np.fft.fftfreq(nk, 1.0 / nk)) <= kmax
+        keep &= wave.reshape([-1 if i == k else 1 for i in range(D)])
+    keep[(0,) * D] = False  # the mean flow (centre-of-mass drift) is not convection
+    ck = c[:, :, keep]  # (R, D, modes)
+
+    def k_modes(s, corrected=True):
+        mean = s.mean(0)
+        p = np.abs(mean) ** 2
+        if corrected:
+            p = p - (s.real.var(0, ddof=1) + s.imag.var(0, ddof=1)) / s.shape[0]
+        return float(p.sum())
+
+    u2m, u2m_err = _jackknife(ck, k_modes)
+    u_modes, u_modes_err = _u_from_u2(u2m, u2m_err)
+    out = {
+        "realisations": R, "realizations": R, "n0": n0, "N": N, "kmax": kmax, "symmetrized": symmetric is not None,
+        "u_kin_cells": u_cells, "u_kin_cells_err": u_cells_err, "u_kin_cells_raw": u_cells_raw,
+        "u_kin_cells_squared": u2c, "u_kin_cells_squared_err": u2c_err,
+        "u_kin_modes": u_modes, "u_kin_modes_err": u_modes_err,
+        "u_kin_modes_raw": math.sqrt(max(k_modes(ck, corrected=False), 0.0)),
+        "u_kin_modes_squared": u2m, "u_kin_modes_squared_err": u2m_err,
+    }
+    if theory_shape is not None:
+        sh = np.stack([np.asarray(s, dtype=float) for s in theory_shape])  # (D, cells...)
+        if sh.shape != (D, *shape):
+            raise GrainflowInputError(f"theory_shape must hold {D} arrays of shape {shape}, got {sh.shape}")
+        norm = float(np.sum(sh**2))
+        if norm <= 0:
+            raise GrainflowInputError("theory_shape is zero everywhere")
+        amp = np.sum(v * sh, axis=tuple(range(1, D + 2))) / norm
+        rms = math.sqrt(norm / np.prod(shape))
+        amp_err = float(amp.std(ddof=1) / math.sqrt(R))
+        out.update(mode_amplitude=float(amp.mean()), mode_amplitude_err=amp_err,
+                   mode_amplitude_err_realisations=amp_err, mode_amplitude_error_from="realisations",
+                   mode_amplitude_effective_samples=float(R), mode_amplitude_few_samples=R < FEW_SAMPLES)
+        # the blocks inside each realisation too (their fields are not symmetrised: the
+        # projection onto a shape with W's symmetries is the same either way)
+        blocks = block_mode_amplitude(a["datasets"], theory_shape, weight="uniform", n0=n0)
+        if blocks is not None:
+            out.update(mode_amplitude_err=blocks["err"], mode_amplitude_error_from="blocks",
+                       mode_amplitude_effective_samples=blocks["effective_samples"],
+                       mode_amplitude_few_samples=blocks["few_samples"], mode_amplitude_blocks=blocks)
+        out.update(u_kin_mode=float(amp.mean() * rms), u_kin_mode_err=out["mode_amplitude_err"] * rms,
+                   u_kin_mode_err_realisations=amp_err * rms)
+        vbar = v.mean(0)
+        num = float(np.sum(vbar * sh))
+        vv = float(np.sum(vbar**2))
+        noise = float(np.sum(v.var(0, ddof=1)) / R)
+        out["correlation"] = num / math.sqrt(vv * norm) if vv > 0 else float("nan")
+        out["correlation_noise_corrected"] = num / math.sqrt((vv - noise) * norm) if vv > noise else float("nan")
+    return out
+
+
+# --- errors from the blocks inside each realisation ---------------------------------------
+#
+# A realisation measured by `md.ensemble` keeps the low Fourier modes of each of its blocks'
+# fields (`block_modes_re`/`_im`: n, j, e per block). A projection of j onto a band-limited
+# shape is then known per block, so its error can use the R x B blocks, not only the R
+# realisations: a jackknife over 4 values is itself uncertain by ~40 %.
+
+
+
+def _window_spectrum(field: np.ndarray, K: int) -> tuple[np.ndarray, float]:
+    """The Fourier coefficients |m_i| <= K of a cell field (normalised as the blocks' modes)
+    and the fraction of its power outside that window."""
+    F = np.fft.fftn(field) / field.size
+    index = np.ix_(*[np.arange(-K, K + 1) % n for n in field.shape])
+    inside = F[index]
+    total = float(np.sum(np.abs(F) ** 2))
+    outside = total - float(np.sum(np.abs(inside) ** 2))
+    return inside, (outside / total if total > 0 else 0.0)
+
+
+def autocorrelation_time(series: np.ndarray) -> tuple[float, float]:
+    """(lag-1 autocorrelation, integrated autocorrelation time) of block series
+    (realisations, blocks), mean-subtracted per realisation: tau = 1 + 2 sum_k rho_k,
+    summed while rho_k > 0 (Sokal's window, the first non-positive lag ends it); tau = 1
+    for independent blocks, at least 1."""
+    x = np.asarray(series, dtype=float)
+    x = x - x.mean(axis=1, keepdims=True)
+    var = float(np.sum(x * x))
+    if var == 0 or x.shape[1] < 3:
+        return float("nan"), 1.0
+    rhos = []
+    for lag in range(1, x.shape[1] // 2 + 1):
+        rhos.append(float(np.sum(x[:, :-lag] * x[:, lag:])) / var)
+    tau = 1.0
+    for r in rhos:
+        if r <= 0:
+            break
+        tau += 2 * r
+    return rhos[0], max(tau, 1.0)
+
+
+def block_mode_amplitude(datasets, mode_shape, *, weight: str = "density", n0: float | None = None) -> dict | None:
+    """The amplitude of the measured flow along `mode_shape` (D arrays per cell), with an
+    error from all R x B blocks of the realisations (None when the datasets carry no
+    blocks, or the shape is not band-limited within their stored modes).
+
+    weight="density": A = sum(j . s) / sum(n |s|^2), `flow_estimators`' mode_amplitude;
+    weight="uniform": A = sum(j . s) / (n0 sum |s|^2), `flow_estimates`' (v = j/n0).
+    Sums by Parseval over the stored modes (exact for such a shape). The value pooled over
+    blocks (time-weighted) is the full-run value. Error: the delete-one-block jackknife of
+    the ratio of the pooled sums, times sqrt(tau) with tau the integrated autocorrelation
+    time of the blocks' numerators (1 when blocks are independent). `effective_samples` =
+    R B / tau; `few_samples` when that is below FEW_SAMPLES."""
+    datasets = list(datasets)
+    if not datasets or any("block_modes_re" not in ds for ds in datasets):
+        return None
+    first = datasets[0]
+    shape = first["n"].shape
+    D = len(shape)
+    s = np.stack([np.asarray(c, dtype=float) for c in mode_shape])
+    if s.shape != (D, *shape):
+        raise GrainflowInputError(f"mode_shape must hold {D} arrays of shape {shape}, got {s.shape}")
+    K = (first.sizes[f"m_{first['n'].dims[0]}"] - 1) // 2
+    s_hat, s_out = zip(*(_window_spectrum(c, K) for c in s), strict=True)
+    s2_hat, s2_out = _window_spectrum(np.sum(s * s, axis=0), K)
+    if max(*s_out, s2_out) > 1e-20:
+        return None  # not band-limited within the stored window: no exact block projection
+    cells = math.prod(shape)
+    nums, dens, taus = [], [], []
+    for ds in datasets:
+        modes = ds["block_modes_re"].values + 1j * ds["block_modes_im"].values  # (B, 2 + D, m...)
+        n_hat, j_hat = modes[:, 0], modes[:, 1:1 + D]
+        box_axes = tuple(range(1, D + 1))
+        num = cells * np.real(np.sum([np.sum(j_hat[:, k] * np.conj(s_hat[k]), axis=box_axes) for k in range(D)],
+                                     axis=0))
+        if weight == "density":
+            den = cells * np.real(np.sum(n_hat * np.conj(s2_hat), axis=tuple(range(1, D + 1))))
+        elif weight == "uniform":
+            if n0 is None:
+                raise GrainflowInputError("weight='uniform' needs n0")
+            den = np.full(num.shape, float(n0) * float(np.sum(s * s)))
+        else:
+            raise GrainflowInputError(f"weight must be 'density' or 'uniform', got {weight!r}")
+        nums.append(num)
+        dens.append(den)
+        taus.append(ds["block_time"].values)
+    if len({len(t) for t in taus}) != 1:
+        return None  # realisations of different block counts: pool them by realisation instead
+    tau_w = np.asarray(taus)
+    num_rb, den_rb = np.asarray(nums) * tau_w, np.asarray(dens) * tau_w  # (R, B), time-weighted
+    R, B = num_rb.shape
+    samples = np.stack([num_rb.ravel(), den_rb.ravel()], axis=1)
+    value, err = jackknife(samples, lambda x: x[:, 0].sum() / x[:, 1].sum())
+    lag1, tau = autocorrelation_time(num_rb / tau_w)
+    effective = R * B / tau
+    return {"value": value, "err": err * math.sqrt(tau), "err_independent_blocks": err, "realisations": R,
+            "blocks": B, "lag1_autocorrelation": lag1, "autocorrelation_time_blocks": tau,
+            "effective_samples": effective, "few_samples": bool(effective < FEW_SAMPLES)}

@@ -139,7 +139,7 @@ def md_ensemble(
 ):
     """Independent realisations in parallel (all local cores, or a Dask cluster), stored as
     they finish; report the ensemble's flow (u_kin with the noise bias removed)."""
-    from ..analysis import ensemble_fields, flow_estimates
+    from ..estimators import ensemble_fields, flow_estimates
     from ..md import MDConfig, run_ensemble
 
     if realizations is not None:

@@ -20,6 +20,7 @@ import contextlib
 import dataclasses
 import hashlib
 import json
+import math
 import multiprocessing
 import os
 import signal
@@ -29,6 +30,7 @@ import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -77,8 +79,7 @@ def run_realization(config: MDConfig, seed: int, equilibrate: float, duration: f
         sim.run(equilibrate, progress=False)
     sim.start_measuring()
     if config.obstacle is None:
-        sim.run(duration, progress=False)
-        ds = sim.fields()
+        ds = _measure_in_blocks(sim, duration)
     else:
         ds = _measure_around_obstacle(sim, duration)
     wall = time.perf_counter() - t0
@@ -86,6 +87,64 @@ def run_realization(config: MDConfig, seed: int, equilibrate: float, duration: f
                     duration=float(duration), events_per_second=sim.events / wall if wall > 0 else float("nan"),
                     energy_drift=sim.energy_drift())
     return ds
+
+
+#: Fourier modes |m_x|, |m_y|[, |m_z|] <= BLOCK_MODES of each block's fields are kept (the
+#: two-mode flow shape is m = +-1 and its density weight |s|^2 reaches m = +-2)
+BLOCK_MODES = 2
+#: at most this many blocks per realisation are read out (each is one pass over the cells)
+MAX_FIELD_BLOCKS = 40
+BLOCK_FIELDS = ("n", "j", "e")  # n, the momentum density components, the kinetic-energy density
+
+
+def block_count(duration: float, block: float) -> int:
+    """Blocks of one realisation: the configuration's block length, at most MAX_FIELD_BLOCKS."""
+    return max(1, min(MAX_FIELD_BLOCKS, int(round(duration / block))))
+
+
+def _measure_in_blocks(sim: Simulation, duration: float) -> xr.Dataset:
+    """Measure for `duration` as `block_count` consecutive blocks (one run, split: bit for
+    bit the trajectory and the integrals of an unsplit run) and keep, per block, the low
+    Fourier modes of its own fields n, j, e (exact: differences of the time integrals over
+    the block / (block time x cell volume)). The blocks let an estimator's error use the
+    noise inside each realisation as well as between realisations (`estimators.block_errors`)."""
+    cfg = sim.config
+    grid = cfg.grid
+    axes, shape, volume = grid.axes, grid.shape, grid.cell_volume
+    D = len(axes)
+    n_blocks = block_count(duration, cfg.block)
+    span = duration / n_blocks
+    keys = ["count", *(f"p{a}" for a in axes), "kinetic"]
+    K = BLOCK_MODES
+    index = np.ix_(*[np.arange(-K, K + 1) % n for n in shape])
+
+    def integrals():
+        m = sim.measured()
+        return np.stack([np.asarray(m[k], dtype=float).reshape(shape) for k in keys])
+
+    before = integrals()
+    modes, times = [], []
+    for _ in range(n_blocks):
+        t_start = sim.measured_time
+        sim.run(span, progress=False)
+        tau = sim.measured_time - t_start
+        after = integrals()
+        fields = (after - before) / (tau * volume)
+        spectrum = np.fft.fftn(fields, axes=tuple(range(1, D + 1))) / math.prod(shape)
+        modes.append(np.stack([f[index] for f in spectrum]))
+        times.append(tau)
+        before = after
+    ds = sim.fields()
+    block_modes = np.asarray(modes)  # (block, field, m_x, m_y[, m_z])
+    dims = ("block", "field", *(f"m_{a}" for a in axes))
+    names = ["n", *(f"j{a}" for a in axes), "e"]
+    ds["block_time"] = ("block", np.asarray(times), {"long_name": "measured time of the block"})
+    ds["block_modes_re"] = (dims, block_modes.real, {
+        "long_name": "Fourier coefficients of the block's fields (real part), sum_c f_c e^{-i k.r_c} / cells"})
+    ds["block_modes_im"] = (dims, block_modes.imag, {"long_name": "the same, imaginary part"})
+    coords: dict[str, Any] = {"field": ("field", names)}
+    coords.update({f"m_{a}": (f"m_{a}", np.arange(-K, K + 1)) for a in axes})
+    return ds.assign_coords(coords)
 
 
 def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:

@@ -13,7 +13,8 @@ import numpy as np
 import xarray as xr
 from scipy.ndimage import gaussian_filter
 
-from ..analysis import dimensionless_numbers, ensemble_fields, flow_estimates, reflection_symmetrize
+from ..analysis import dimensionless_numbers
+from ..estimators import ensemble_fields, flow_estimates, reflection_symmetrize
 from ..io import write_netcdf
 from ..kinetics import DeltaModel
 from ..md import MDConfig, run_ensemble
@@ -25,7 +26,7 @@ from .presets import ALPHA, ASPECT_RATIOS, DELTA, W0, Preset, md_config
 @dataclass
 class EnsembleRecord:
     """One box's ensemble: its configuration and gas, the ensemble-mean fields, the flow
-    estimates (`analysis.flow_estimates`), the theory's u_kin (Eq. ukinpart), Re/Ma/Kn, the
+    estimates (`estimators.flow_estimates`), the theory's u_kin (Eq. ukinpart), Re/Ma/Kn, the
     display flow (ux, uy: symmetrised and smoothed), cost and temperature."""
 
     aspect_ratio: float

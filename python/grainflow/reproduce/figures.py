@@ -81,6 +81,8 @@ class Reproduction:
             "aspect_ratios": ratios, "u_kin_md": u_md, "u_kin_md_err": u_err, "u_kin_theory": theory,
             "ratio_md_over_theory": ratio, "ratio_md_over_theory_err": ratio_err,
             "u_kin_md_mode": get("u_kin_mode"), "u_kin_md_mode_err": get("u_kin_mode_err"),
+            "u_kin_md_mode_err_realisations": get("u_kin_mode_err_realisations"),
+            "u_kin_md_mode_effective_samples": get("mode_amplitude_effective_samples"),
             "u_kin_md_modes_k2": get("u_kin_modes"), "u_kin_md_modes_k2_err": get("u_kin_modes_err"),
             "u_kin_md_raw": get("u_kin_cells_raw"),
             "correlation_md_theory": get("correlation"),
@@ -183,6 +185,7 @@ class Reproduction:
                                    + " without the noise power)")
         return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
                 "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"],
+                "u_kin_md_mode_effective_samples": est.get("mode_amplitude_effective_samples"),
                 "diagonal_mirror_correlation": diag, "diagonal_mirror_correlation_noise_corrected": diag_corrected,
                 "figures": figs}
 

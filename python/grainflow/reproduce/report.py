@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
+from ..estimators import FEW_SAMPLES
 from ..io import atomic_write_bytes
 
 STYLE = """
@@ -32,6 +33,7 @@ figcaption { font-size: 0.92em; color: #444; }
 table { border-collapse: collapse; margin: 0.6em 0; font-size: 0.92em; }
 td, th { border: 1px solid #ddd; padding: 0.25em 0.6em; text-align: left; }
 td.number { font-family: ui-monospace, monospace; text-align: right; }
+td.few { color: #c33; }
 .verdict { padding: 0.5em 0.8em; border-left: 4px solid #888; background: #f7f7f7; }
 .agrees { border-color: #2a7; } .disagrees { border-color: #c33; } .open { border-color: #c90; }
 nav a { margin-right: 0.8em; } .data a { margin-right: 0.8em; }
@@ -66,6 +68,8 @@ class Number:
     label: str
     key: str
     err: str | None = None
+    #: summary key of the effective number of independent samples the error rests on
+    samples: str | None = None
 
 
 @dataclass
@@ -91,6 +95,20 @@ def _cell(summary: dict, key: str | None) -> str:
         return "<td>-</td>"
     return (f'<td class="number" data-key="{html.escape(key)}" data-value="{html.escape(repr(value))}">'
             f"{_fmt(value)}</td>")
+
+
+def _samples_cell(summary: dict, key: str | None) -> str:
+    """The effective samples behind an error; fewer than FEW_SAMPLES is said in words."""
+    if key is None:
+        return "<td></td>"
+    try:
+        value = _lookup(summary, key)
+    except (KeyError, IndexError, TypeError):
+        return "<td>-</td>"
+    few = isinstance(value, int | float) and value < FEW_SAMPLES
+    note = f" (fewer than {FEW_SAMPLES}: the error itself is uncertain)" if few else ""
+    return (f'<td class="number{" few" if few else ""}" data-key="{html.escape(key)}" '
+            f'data-value="{html.escape(repr(value))}">{_fmt(value)}</td><td>{note}</td>')
 
 
 def _within(value, err, sigmas: float = 2.0) -> bool | None:
@@ -207,7 +225,8 @@ def _figC(s: dict) -> Entry:
                  f"The MD flow and density in the square box Lx = Ly = 30, where the O(W0^2) theory has no flow by "
                  f"symmetry. From {_preset_words(s)}.",
                  [Number("u_kin MD", "figC/u_kin_md", "figC/u_kin_md_err"),
-                  Number("along the rectangular-box mode", "figC/u_kin_md_mode", "figC/u_kin_md_mode_err"),
+                  Number("along the rectangular-box mode", "figC/u_kin_md_mode", "figC/u_kin_md_mode_err",
+                         "figC/u_kin_md_mode_effective_samples" if "u_kin_md_mode_effective_samples" in f else None),
                   Number("correlation with its diagonal mirror image", "figC/diagonal_mirror_correlation")],
                  "The paper: in the square box the O(W^2) flow vanishes.",
                  "The flow along the rectangular mode is zero within 2 errors." if quiet else
@@ -225,7 +244,9 @@ def _figK(s: dict) -> Entry:
                            f"figK/extrapolated_ratio_md_hydro/{w0}/value", f"figK/extrapolated_ratio_md_hydro/{w0}/err")]
     for i, r in enumerate(f["records"]):
         numbers.append(Number(f"MD / hydro, Ly = {r['lengths'][1]:g} (Kn {r['knudsen']:.3g}), W0 = {r['w0']:g}",
-                              f"figK/records/{i}/ratio_md_hydro", f"figK/records/{i}/ratio_md_hydro_err"))
+                              f"figK/records/{i}/ratio_md_hydro", f"figK/records/{i}/ratio_md_hydro_err",
+                              f"figK/records/{i}/md/mode_amplitude_effective_samples"
+                              if "mode_amplitude_effective_samples" in (r.get("md") or {}) else None))
     return Entry("Fig. K (no counterpart in the paper): where the theory holds, the box-size scan",
                  f"MD against both theories as the box grows (Knudsen number from 0.4 down), one estimator for all; "
                  f"the MD/theory ratios extrapolated to Kn -> 0. {sum(r['events'] for r in f['records']):.3g} events "
@@ -312,14 +333,16 @@ def write_report(out, summary: dict) -> Path:
         entry.images, entry.data = _files(out, key, summary[key])
         nav.append(f'<a href="#{key}">{html.escape(entry.title.split(":")[0])}</a>')
         rows = "\n".join(f"<tr><td>{html.escape(n.label)}</td>{_cell(summary, n.key)}"
-                         f"{_cell(summary, n.err) if n.err else '<td></td>'}</tr>" for n in entry.numbers)
+                         f"{_cell(summary, n.err) if n.err else '<td></td>'}"
+                         f"{_samples_cell(summary, n.samples) if n.samples else '<td></td><td></td>'}</tr>"
+                         for n in entry.numbers)
         images = "\n".join(f'<img src="{html.escape(p)}" alt="{html.escape(entry.title)}">' for p in entry.images)
         data = " ".join(f'<a href="{html.escape(p)}">{html.escape(p)}</a>' for p in entry.data)
         sections.append(f"""
 <section id="{key}">
 <h2>{html.escape(entry.title)}</h2>
 <figure>{images}<figcaption>{html.escape(entry.caption)}</figcaption></figure>
-<table><tr><th>quantity</th><th>value</th><th>standard error</th></tr>
+<table><tr><th>quantity</th><th>value</th><th>standard error</th><th>independent samples</th><th></th></tr>
 {rows}
 </table>
 <p><b>The paper:</b> {html.escape(entry.paper)}</p>
