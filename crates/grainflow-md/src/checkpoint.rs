@@ -16,7 +16,9 @@ use crate::grid::{CellGrid, CellPotential};
 use crate::measure::{Accumulators, Counts};
 use crate::obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 use crate::rng::Rng;
-use crate::sim::{check_obstacle, check_params, Params, Simulation, FACE_BASE, NONE, OBSTACLE};
+use crate::event_tree::{FACE_BASE, NONE, OBSTACLE};
+use crate::params::{check_obstacle, check_params, Params};
+use crate::sim::Simulation;
 
 fn corrupt(what: &str) -> SetupError {
     SetupError::CheckpointCorrupt(what.to_string())

@@ -5,7 +5,7 @@
 //! unit vector from disk i to disk j and g_n = (v_i - v_j) . s > 0 (approaching),
 //!     v_i' = v_i - b s,   v_j' = v_j + b s,   b = `normal_change(g_n)`.
 
-use crate::sim::Params;
+use crate::params::Params;
 
 /// What a collision does to the normal relative velocity.
 pub trait CollisionRule: Clone + std::fmt::Debug + PartialEq + Send + Sync + 'static {

@@ -1,6 +1,18 @@
 //! The event calendar: one scheduled event per particle in a complete binary tournament
 //! tree (O(log N) update, the root is the next event, no stale entries).
 
+// --- the scheduled-event codes: what a particle's partner field holds ---
+
+/// Scheduled-event codes FACE_BASE + `Face::code()` (0..2D) mean a face crossing;
+/// smaller values are collision partners.
+pub(crate) const FACE_BASE: u32 = u32::MAX - 7;
+
+/// End of a cell list.
+pub(crate) const NONE: u32 = u32::MAX;
+
+/// Scheduled-event code of a collision with the obstacle (above every face code).
+pub(crate) const OBSTACLE: u32 = FACE_BASE + 6;
+
 /// One node of the event tree: an event time (as the bits of a non-negative f64, whose
 /// integer order is the float order) and the particle it belongs to.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -9,7 +9,6 @@
 
 pub mod checkpoint;
 pub mod collision;
-pub mod engine;
 pub mod error;
 pub(crate) mod event_tree;
 pub mod grid;
@@ -17,6 +16,7 @@ pub mod isa;
 pub mod measure;
 pub(crate) mod memory;
 pub mod obstacle;
+pub mod params;
 pub mod rng;
 pub mod sim;
 
@@ -28,7 +28,8 @@ pub use isa::Isa;
 pub use measure::{Accumulators, Counts};
 pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use rng::Rng;
-pub use sim::{MeasuredTotals, MemoryUse, Params, Simulation, COLLAPSE_RATE};
+pub use params::Params;
+pub use sim::{MeasuredTotals, MemoryUse, Simulation, COLLAPSE_RATE, REBASE_INTERVAL};
 
 /// Version of the engine (the Cargo package version).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
