@@ -43,7 +43,10 @@ def fingerprint(config: dict, seed: int = 7, duration: float = 400.0) -> dict:
         h.update(np.ascontiguousarray(v, dtype=float).tobytes())
     for _, v in sorted(sim.measured().items()):
         h.update(np.ascontiguousarray(v, dtype=float).tobytes())
-    return {"sha256": h.hexdigest(), "events": int(sim.events), "counts": sim.counts()}
+    # the cell potential's own fingerprint: numpy's cos/exp may differ in the last bit on
+    # another CPU, and then so does every trajectory (a different input, not an engine change)
+    potential = hashlib.sha256(np.ascontiguousarray(sim.cell_values(), dtype=float).tobytes()).hexdigest()
+    return {"sha256": h.hexdigest(), "potential_sha256": potential, "events": int(sim.events), "counts": sim.counts()}
 
 
 def main() -> int:

@@ -326,3 +326,22 @@ def test_fixed_interval_sampling_agrees_with_exact_integrals():
     err = np.sqrt(coarse(exact.n_err.values ** 2) + coarse(sampled.n_err.values ** 2))
     assert np.all(np.abs(diff) < 5 * err + 1e-12)
     assert float(sampled.n.sum()) == pytest.approx(60.0)
+
+
+def test_trajectory_fingerprints_are_those_recorded():
+    """Issue 29: the engine's trajectories, bit for bit, as recorded before its split into
+    modules (benchmarks/trajectory_hashes.json; regenerate it only for an intended change)."""
+    import importlib.util
+    import json as json_lib
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    spec = importlib.util.spec_from_file_location("trajectory_hashes", root / "trajectory_hashes.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    wanted = json_lib.loads((root / "trajectory_hashes.json").read_text())
+    for name, config in module.CASES.items():
+        found = module.fingerprint(config)
+        if found["potential_sha256"] != wanted[name]["potential_sha256"]:
+            pytest.skip("this machine's libm gives another cell potential: fingerprints not comparable")
+        assert found == wanted[name], name
