@@ -431,3 +431,40 @@ def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, titl
     fig.suptitle(textwrap.fill(title, 140), fontsize=9)
     fig.tight_layout()
     return _save(fig, path)
+
+
+def plot_optimal(result, path, *, resolution: int = 64) -> Path:
+    """The optimal W (colour) with its O(W^2) flow (streamlines), beside the paper's
+    two-mode W of the same norm and its flow (2D `theory.optimal.OptimalPotential`)."""
+    from .theory.optimal import fourier_basis, reference_potential
+    from .theory.periodic import solve
+
+    if len(result.lengths) != 2:
+        raise ValueError("plot_optimal draws 2D potentials")
+    Lx, Ly = result.lengths
+    shape = (resolution, max(8, int(round(resolution * Ly / Lx))))
+    fine = fourier_basis(result.lengths, result.modes, shape=shape)
+    panels = [("optimal W", fine.field(result.coefficients), result.u_kin),
+              ("two-mode W (same norm)", reference_potential(result.lengths, result.norm, shape), result.u_kin_two_mode)]
+    fig, axes = plt.subplots(2, 1, figsize=(min(12.0, 3.0 + 7.0 * Lx / max(Lx, Ly)), 8.0), squeeze=False,
+                             layout="constrained")
+    x = np.arange(shape[0]) * Lx / shape[0]
+    y = np.arange(shape[1]) * Ly / shape[1]
+    for ax, (label, W, u_kin) in zip(axes[:, 0], panels, strict=True):
+        flow = solve(W, result.lengths, xi=result.xi, gamma=result.gamma, eta0=result.eta0)
+        limit = float(np.abs(W).max()) or 1.0
+        mesh_ = ax.pcolormesh(x, y, W.T, shading="nearest", cmap="RdBu_r", vmin=-limit, vmax=limit, rasterized=True)
+        ux, uy = flow["ux"].values, flow["uy"].values
+        if np.any(np.hypot(ux, uy) > 0):
+            ax.streamplot(x, y, ux.T, uy.T, color="k", density=1.0, linewidth=0.7, arrowsize=0.7)
+        ax.set_aspect("equal")
+        ax.set_xlim(0, x.max())
+        ax.set_ylim(0, y.max())
+        ax.set_title(f"{label}: u_kin = {u_kin:.3g}", fontsize=9)
+        ax.set_xlabel("x / sigma")
+        ax.set_ylabel("y / sigma")
+        fig.colorbar(mesh_, ax=ax, label="W", shrink=0.8)
+    gain = "no flow from the two-mode W" if not np.isfinite(result.gain) else f"gain {result.gain:.3g}"
+    fig.suptitle(_wrapped(f"Optimal W ({result.norm} norm, modes <= {result.modes}, objective {result.objective}), "
+                          f"Lx/Ly = {Lx / Ly:.3g}: {gain}", 80), fontsize=10)
+    return _save(fig, path)

@@ -11,7 +11,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import compare, hydro, md, periodic, phoresis, reproduce, theory
+from . import compare, hydro, md, optimal, periodic, phoresis, reproduce, theory
 
 app = typer.Typer(
     name="grainflow",
@@ -26,6 +26,7 @@ app.add_typer(periodic.periodic_app, name="periodic")
 app.add_typer(hydro.hydro_app, name="hydro")
 app.add_typer(md.md_app, name="md")
 app.add_typer(phoresis.phoresis_app, name="phoresis")
+app.add_typer(optimal.optimal_app, name="optimal")
 app.command()(theory.quiescent)
 app.command()(theory.kinetics)
 app.command()(compare.compare)

@@ -1,0 +1,72 @@
+"""`grainflow optimal convection`: the band-limited W that drives the strongest O(W^2) flow."""
+
+from __future__ import annotations
+
+from enum import Enum
+from typing import Annotated, Optional
+
+import typer
+
+from ..errors import GrainflowInputError
+from ._common import ETA0, FINITE, GAMMA, JSON, LZ, OUT, PLOT, POSITIVE, draw, emit, guarded, write_dataset
+
+optimal_app = typer.Typer(rich_markup_mode=None, no_args_is_help=True,
+                          help="Optimal potentials: the W of given strength that drives the most flow (O(W^2)).")
+
+
+class Norm(str, Enum):
+    l2 = "l2"
+    max = "max"
+
+
+class Target(str, Enum):
+    u_kin = "u_kin"
+    two_mode = "two-mode"
+
+
+@optimal_app.command("convection")
+def convection(
+    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 60.0,
+    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 30.0,
+    lz: LZ = None,
+    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| (, |m_z|) <= modes of W", min=1)] = 2,
+    norm: Annotated[Norm, typer.Option(help="l2: rms W = 1; max: max |W| = 1")] = Norm.l2,
+    target: Annotated[Target, typer.Option(help="maximise u_kin, or the amplitude along the two-mode flow")] = Target.u_kin,
+    xi: Annotated[float, typer.Option(help="screening length xi, Eq. (corr)", callback=POSITIVE)] = 3.0,
+    gamma: GAMMA = 1.0,
+    eta0: ETA0 = 1.0,
+    alpha: Annotated[Optional[float], typer.Option(help="restitution: xi, gamma, eta0 from the Delta model",
+                                                   callback=FINITE)] = None,
+    delta: Annotated[Optional[float], typer.Option(help="Delta-model kick (with --alpha, --density)", callback=FINITE)] = None,
+    density: Annotated[Optional[float], typer.Option(help="number density n0 (with --alpha, --delta)",
+                                                     callback=FINITE)] = None,
+    starts: Annotated[int, typer.Option(help="starting points of the u_kin ascent", min=1)] = 4,
+    seed: Annotated[int, typer.Option(help="seed of the random starting points", min=0)] = 0,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """The W of unit norm maximising u_kin (an ascent) or the amplitude along the two-mode
+    flow (the top eigenpair of the quadratic form); its gain over the two-mode W."""
+    from ..theory.optimal import optimal_convection
+
+    def work():
+        lengths = (lx, ly) if lz is None else (lx, ly, lz)
+        kinetic = [v is not None for v in (alpha, delta, density)]
+        coefficients: dict = {"xi": xi, "gamma": gamma, "eta0": eta0}
+        if any(kinetic):
+            if not all(kinetic):
+                raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
+            from ..kinetics import DeltaModel
+            coefficients = {"state": DeltaModel(alpha, delta, density, dim=len(lengths)).reference_state()}
+        result = optimal_convection(lengths, modes=modes, norm=norm.value, target=target.value, starts=starts,
+                                    seed=seed, **coefficients)
+        out_dict = result.to_dict()
+        write_dataset(out_dict, result.dataset(), out)
+        if plot is not None and len(lengths) != 2:
+            raise GrainflowInputError("--plot draws 2D potentials")
+        from ..plotting import plot_optimal
+        draw(out_dict, plot, lambda path: plot_optimal(result, path))
+        return out_dict
+
+    emit(guarded(work), as_json, "optimal potential")
