@@ -53,7 +53,7 @@ def check_page(out: Path) -> Page:
 @pytest.fixture(scope="module")
 def smoke_report(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
-    for fig in ("figA", "fig2", "kinetics"):
+    for fig in ("figA", "fig2", "kinetics", "figO"):
         reproduce(fig, preset="smoke", out=out, progress=False)
     return out
 
@@ -61,7 +61,7 @@ def smoke_report(tmp_path_factory):
 def test_the_report_of_the_theory_figures(smoke_report):
     tmp_path = smoke_report
     page = check_page(tmp_path)
-    assert page.sections == ["figA", "fig2", "kinetics"]
+    assert page.sections == ["figA", "fig2", "figO", "kinetics"]
     assert "fig2_phoresis_janus.png" in page.images and "fig2_phoresis_janus.nc" in page.links
     summary = json.loads((tmp_path / "summary.json").read_text())
     # the refined maximum and the asymptotic law with its flag (issue 18's numbers)
@@ -86,7 +86,7 @@ def test_the_report_renders_headless(smoke_report):
     text or on a figure, no horizontal scroll; the screenshot is kept."""
     tmp_path = smoke_report
     seen = layout(tmp_path / "index.html", width=1280)
-    assert len(seen["images"]) == 3
+    assert len(seen["images"]) == 5
     for img in seen["images"]:
         assert img["loaded"] and img["width"] > 300 and img["height"] > 200, img
     assert seen["overlaps"] == [] and seen["text_on_image"] == []

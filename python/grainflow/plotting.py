@@ -433,38 +433,86 @@ def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, titl
     return _save(fig, path)
 
 
-def plot_optimal(result, path, *, resolution: int = 64) -> Path:
-    """The optimal W (colour) with its O(W^2) flow (streamlines), beside the paper's
-    two-mode W of the same norm and its flow (2D `theory.optimal.OptimalPotential`)."""
-    from .theory.optimal import fourier_basis, reference_potential
+def _optimal_panel(ax, lengths, W, *, xi, gamma, eta0, title, resolution_x):
+    """W (colour) and its O(W^2) flow (streamlines) on `ax`."""
     from .theory.periodic import solve
 
-    if len(result.lengths) != 2:
-        raise ValueError("plot_optimal draws 2D potentials")
+    Lx, Ly = lengths
+    flow = solve(W, lengths, xi=xi, gamma=gamma, eta0=eta0)
+    x = np.arange(W.shape[0]) * Lx / W.shape[0]
+    y = np.arange(W.shape[1]) * Ly / W.shape[1]
+    limit = float(np.abs(W).max()) or 1.0
+    mesh_ = ax.pcolormesh(x, y, W.T, shading="nearest", cmap="RdBu_r", vmin=-limit, vmax=limit, rasterized=True)
+    ux, uy = flow["ux"].values, flow["uy"].values
+    if np.any(np.hypot(ux, uy) > 1e-12 * max(float(np.abs(W).max()), 1.0)):
+        ax.streamplot(x, y, ux.T, uy.T, color="k", density=1.0, linewidth=0.7, arrowsize=0.7)
+    ax.set_aspect("equal")
+    ax.set_xlim(0, x.max())
+    ax.set_ylim(0, y.max())
+    ax.set_title(_wrapped(title, 60), fontsize=8)
+    ax.set_xlabel("x / sigma")
+    ax.set_ylabel("y / sigma")
+    ax.figure.colorbar(mesh_, ax=ax, label="W", shrink=0.8)
+
+
+def _optimal_fields(result, resolution: int):
+    from .theory.optimal import fourier_basis, reference_potential
+
     Lx, Ly = result.lengths
     shape = (resolution, max(8, int(round(resolution * Ly / Lx))))
     fine = fourier_basis(result.lengths, result.modes, shape=shape)
-    panels = [("optimal W", fine.field(result.coefficients), result.u_kin),
-              ("two-mode W (same norm)", reference_potential(result.lengths, result.norm, shape), result.u_kin_two_mode)]
-    fig, axes = plt.subplots(2, 1, figsize=(min(12.0, 3.0 + 7.0 * Lx / max(Lx, Ly)), 8.0), squeeze=False,
-                             layout="constrained")
-    x = np.arange(shape[0]) * Lx / shape[0]
-    y = np.arange(shape[1]) * Ly / shape[1]
-    for ax, (label, W, u_kin) in zip(axes[:, 0], panels, strict=True):
-        flow = solve(W, result.lengths, xi=result.xi, gamma=result.gamma, eta0=result.eta0)
-        limit = float(np.abs(W).max()) or 1.0
-        mesh_ = ax.pcolormesh(x, y, W.T, shading="nearest", cmap="RdBu_r", vmin=-limit, vmax=limit, rasterized=True)
-        ux, uy = flow["ux"].values, flow["uy"].values
-        if np.any(np.hypot(ux, uy) > 0):
-            ax.streamplot(x, y, ux.T, uy.T, color="k", density=1.0, linewidth=0.7, arrowsize=0.7)
-        ax.set_aspect("equal")
-        ax.set_xlim(0, x.max())
-        ax.set_ylim(0, y.max())
-        ax.set_title(f"{label}: u_kin = {u_kin:.3g}", fontsize=9)
-        ax.set_xlabel("x / sigma")
-        ax.set_ylabel("y / sigma")
-        fig.colorbar(mesh_, ax=ax, label="W", shrink=0.8)
-    gain = "no flow from the two-mode W" if not np.isfinite(result.gain) else f"gain {result.gain:.3g}"
-    fig.suptitle(_wrapped(f"Optimal W ({result.norm} norm, modes <= {result.modes}, objective {result.objective}), "
-                          f"Lx/Ly = {Lx / Ly:.3g}: {gain}", 80), fontsize=10)
+    return fine.field(result.coefficients), reference_potential(result.lengths, result.norm, shape)
+
+
+def plot_optimal(result, path, *, resolution: int = 64) -> Path:
+    """The optimal W (colour) with its O(W^2) flow (streamlines), beside the paper's
+    two-mode W of the same norm and its flow (2D `theory.optimal.OptimalPotential`)."""
+    return plot_optimal_patterns([result], path, resolution=resolution)
+
+
+def plot_optimal_patterns(results, path, *, resolution: int = 64, suptitle: str = "") -> Path:
+    """One row per 2D `OptimalPotential`: the optimal W with its flow, then the two-mode W
+    of the same norm with its flow."""
+    rows = len(results)
+    widest = max(r.lengths[0] / r.lengths[1] for r in results)
+    fig, axes = plt.subplots(rows, 2, figsize=(min(14.0, 4.0 + 2.4 * widest * 2), 1.2 + 3.0 * rows / max(1.0, widest / 2)),
+                             squeeze=False, layout="constrained")
+    for (left, right), r in zip(axes, results, strict=True):
+        if len(r.lengths) != 2:
+            raise ValueError("plot_optimal draws 2D potentials")
+        W, W_ref = _optimal_fields(r, resolution)
+        kw = dict(xi=r.xi, gamma=r.gamma, eta0=r.eta0, resolution_x=resolution)
+        aspect = r.lengths[0] / r.lengths[1]
+        _optimal_panel(left, r.lengths, W, title=f"optimal W, Lx/Ly = {aspect:.3g}: u_kin = {r.u_kin:.3g}", **kw)
+        _optimal_panel(right, r.lengths, W_ref, title=f"two-mode W (same norm): u_kin = {r.u_kin_two_mode:.3g}", **kw)
+    if not suptitle:
+        r = results[0]
+        gain = "no flow from the two-mode W" if not np.isfinite(r.gain) else f"gain {r.gain:.3g}"
+        suptitle = (f"Optimal W ({r.norm} norm, modes <= {r.modes}, objective {r.objective}): {gain}"
+                    if rows == 1 else "Optimal W and the two-mode W of the same norm")
+    fig.suptitle(_wrapped(suptitle, 90), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_optimal_gains(scan: xr.Dataset, path, *, paper_gas: xr.Dataset | None = None, title: str = "") -> Path:
+    """The optimal W's u_kin gain over the two-mode W of the same l2 norm versus Lx/Ly and
+    versus xi (`theory.optimal.convection_gains`)."""
+    fig, (a, b) = plt.subplots(1, 2, figsize=(11, 4.2), layout="constrained")
+    for ds, label in ((scan, "xi = 3 (gamma = eta0 = 1)"), (paper_gas, "the paper's gas (kinetic xi = 69.9)")):
+        if ds is None:
+            continue
+        finite = np.isfinite(ds["gain"].values)
+        a.plot(ds["aspect_ratio"].values[finite], ds["gain"].values[finite], "o-", label=label)
+    a.axhline(1.0, color="0.6", lw=0.8)
+    a.set_xlabel("Lx / Ly")
+    a.set_ylabel("u_kin(optimal) / u_kin(two-mode)")
+    a.set_title("gain versus the aspect ratio (Lx/Ly = 1: the two-mode W drives no flow)", fontsize=8)
+    a.legend(fontsize=8)
+    b.semilogx(scan["xi"].values, scan["gain_xi"].values, "o-")
+    b.axhline(1.0, color="0.6", lw=0.8)
+    b.set_xlabel("xi / sigma")
+    b.set_ylabel("gain")
+    b.set_title(f"gain versus xi at Lx/Ly = {scan.attrs['xi_aspect']:g}, Ly = {scan.attrs['ly']:g}", fontsize=8)
+    if title:
+        fig.suptitle(_wrapped(title, 100), fontsize=10)
     return _save(fig, path)

@@ -26,6 +26,7 @@ class Figure(str, Enum):
     figC = "figC"
     figE = "figE"
     kinetics = "kinetics"
+    figO = "figO"
     figK = "figK"
     fig2md = "fig2md"
     all = "all"

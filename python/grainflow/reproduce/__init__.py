@@ -33,7 +33,7 @@ from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, Preset, md_co
 from .report import write_report
 from .summary import markdown
 
-FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figK", "fig2md")
+FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figO", "figK", "fig2md")
 #: what "all" makes: every figure but fig2md, whose MD (~8 min of the quick preset here) would
 #: take `make demo` past 20 minutes; `reproduce fig2md` adds it to the same summary
 ALL = tuple(f for f in FIGURES if f != "fig2md")

@@ -200,6 +200,43 @@ class Reproduction:
         return {**{k: v for k, v in scan.attrs.items() if k not in ("grainflow_version", "lengths", "shape")},
                 "figures": figs}
 
+    def figO(self) -> dict:
+        """No counterpart in the paper: the optimal band-limited W (theory.optimal), its gain
+        over the two-mode W of the same l2 norm versus Lx/Ly (xi = 3 and the paper's gas) and
+        versus xi, and the optimal patterns at Lx/Ly = 1, 2, 4."""
+        from ..plotting import plot_optimal_gains, plot_optimal_patterns
+        from ..theory.optimal import convection_gains, optimal_convection
+
+        modes = {"paper": 3, "smoke": 1}.get(self.preset_name, 2)
+        smoke = self.preset_name == "smoke"
+        ratios = (1.0, 2.0) if smoke else (1.0, 1.6, 2.0, 3.0, 4.0)
+        xis = (1.0, 10.0) if smoke else (0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0)
+        gas = DeltaModel(ALPHA, DELTA, 0.028).reference_state()
+        generic = convection_gains(ly=LY, modes=modes, aspect_ratios=ratios, xis=xis)
+        paper = convection_gains(ly=LY, modes=modes, state=gas, aspect_ratios=ratios, xis=())
+        write_netcdf(generic, self.out / "figO_gains.nc")
+        write_netcdf(paper, self.out / "figO_gains_paper_gas.nc")
+        figs = _save_both(plot_optimal_gains, generic, paper_gas=paper, stem=self.out / "figO_gains",
+                          title=f"Fig. O (no counterpart in the paper): the optimal W (rms W = 1, Fourier modes <= "
+                                f"{modes}) against the two-mode W of the same rms, O(W^2) theory")
+        patterns = [optimal_convection((r * LY, LY), modes=modes, xi=3.0, gamma=1.0, eta0=1.0)
+                    for r in ((1.0, 2.0) if smoke else (1.0, 2.0, 4.0))]
+        figs += _save_both(plot_optimal_patterns, patterns, stem=self.out / "figO_patterns",
+                           suptitle=f"Fig. O: the optimal W (left) and the two-mode W of the same rms (right) with "
+                                    f"their O(W^2) flows, xi = 3, Ly = {LY:g}, modes <= {modes}")
+        def finite(values):
+            return [float(v) if math.isfinite(v) else None for v in values]
+        return {"modes": modes, "aspect_ratios": generic["aspect_ratio"].values.tolist(),
+                "gain_xi3": finite(generic["gain"].values), "u_kin_optimal_xi3": generic["u_kin_optimal"].values.tolist(),
+                "u_kin_two_mode_xi3": generic["u_kin_two_mode"].values.tolist(),
+                "gain_paper_gas": finite(paper["gain"].values),
+                "u_kin_optimal_paper_gas": paper["u_kin_optimal"].values.tolist(),
+                "xis": generic["xi"].values.tolist(), "gain_vs_xi": finite(generic["gain_xi"].values),
+                "xi_aspect": generic.attrs["xi_aspect"],
+                "seconds_per_optimisation": float(np.median(np.concatenate([generic["seconds"].values,
+                                                                             generic["seconds_xi"].values]))),
+                "figures": figs}
+
     def figK(self) -> dict:
         from ..knudsen_scan import run_scan
         from ..plotting import plot_figK

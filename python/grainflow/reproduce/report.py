@@ -256,6 +256,25 @@ def _figK(s: dict) -> Entry:
                  "limit.", "open")
 
 
+def _figO(s: dict) -> Entry:
+    f = s["figO"]
+    numbers = []
+    for i, r in enumerate(f["aspect_ratios"]):
+        numbers.append(Number(f"gain, xi = 3, Lx/Ly = {r:g}", f"figO/gain_xi3/{i}"))
+        numbers.append(Number(f"gain, the paper's gas, Lx/Ly = {r:g}", f"figO/gain_paper_gas/{i}"))
+    numbers.append(Number("u_kin of the optimum, square box, xi = 3 (the two-mode W gives 0)", "figO/u_kin_optimal_xi3/0"))
+    numbers.append(Number("seconds per optimisation (median)", "figO/seconds_per_optimisation"))
+    return Entry("Fig. O (no counterpart in the paper): the potential that drives the most flow",
+                 f"Over band-limited W (Fourier modes <= {f['modes']}) of unit rms, the W with the largest O(W^2) u_kin "
+                 "(theory.optimal: the flow's quadratic form from the solver's bilinear map, an ascent from several "
+                 "starts, each result checked against the forward solver to 1e-10), against the paper's two-mode W "
+                 "of the same rms. Theory only; the MD check is still to come.",
+                 numbers, "The paper works two examples (the two-mode W, the Janus intruder); it does not ask which "
+                 "W flows most.",
+                 "Gains above 1 everywhere; in the square box, where the two-mode W drives no O(W^2) flow, the "
+                 "optimum does.", "open")
+
+
 def _kinetics(s: dict) -> Entry:
     g = "kinetics/paper_gas"
     return Entry("The kinetic theory of the simulated gas (no counterpart figure)",
@@ -300,7 +319,7 @@ def _fig2md(s: dict) -> Entry:
 
 
 ENTRIES: dict[str, Callable[[dict], Entry]] = {
-    "fig1": _fig1, "figB": _figB, "figC": _figC, "figA": _figA, "fig2": _fig2, "figE": _figE,
+    "fig1": _fig1, "figB": _figB, "figC": _figC, "figA": _figA, "fig2": _fig2, "figE": _figE, "figO": _figO,
     "fig2md": _fig2md, "figK": _figK, "kinetics": _kinetics,
 }
 

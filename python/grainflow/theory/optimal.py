@@ -420,3 +420,38 @@ def _max_norm_ascent(basis: Basis, c: np.ndarray, value_grad, *, degree: int) ->
                             options={"maxiter": 300, "gtol": 1e-12})
         c = res.x / np.linalg.norm(res.x)
     return c
+
+
+def convection_gains(*, aspect_ratios=(1.0, 1.6, 2.0, 3.0, 4.0), xis=(0.3, 1.0, 3.0, 10.0, 30.0, 100.0, 300.0),
+                     ly: float = 30.0, modes: int = 2, state=None, xi_aspect: float = 2.0,
+                     progress=None) -> xr.Dataset:
+    """The u_kin gain of the optimal W (l2 norm) over the two-mode W of the same norm,
+    versus Lx/Ly (at the state's xi, or xi = 3 without a state; gamma = eta0 = 1 then) and
+    versus xi at Lx/Ly = `xi_aspect` (gamma = eta0 = 1), with the time per optimisation.
+    At Lx/Ly = 1 the two-mode W drives no O(W^2) flow: its gain is inf, u_kin is reported."""
+    if state is not None:
+        coeff: dict = {"state": state}
+    else:
+        coeff = dict(xi=3.0, gamma=1.0, eta0=1.0)
+    rows = []
+    for r in aspect_ratios:
+        res = optimal_convection((positive("aspect ratio", r) * ly, ly), modes=modes, **coeff)
+        rows.append((res.u_kin, res.u_kin_two_mode, res.gain, res.seconds))
+        if progress:
+            progress()
+    xi_rows = []
+    for x in xis:
+        res = optimal_convection((xi_aspect * ly, ly), modes=modes, xi=positive("xi", x), gamma=1.0, eta0=1.0)
+        xi_rows.append((res.u_kin, res.u_kin_two_mode, res.gain, res.seconds))
+        if progress:
+            progress()
+    a, x = np.asarray(rows).reshape(-1, 4), np.asarray(xi_rows).reshape(-1, 4)
+    return xr.Dataset(
+        {"u_kin_optimal": ("aspect_ratio", a[:, 0]), "u_kin_two_mode": ("aspect_ratio", a[:, 1]),
+         "gain": ("aspect_ratio", a[:, 2]), "seconds": ("aspect_ratio", a[:, 3]),
+         "u_kin_optimal_xi": ("xi", x[:, 0]), "u_kin_two_mode_xi": ("xi", x[:, 1]), "gain_xi": ("xi", x[:, 2]),
+         "seconds_xi": ("xi", x[:, 3])},
+        coords={"aspect_ratio": ("aspect_ratio", np.asarray(aspect_ratios, dtype=float)),
+                "xi": ("xi", np.asarray(xis, dtype=float))},
+        attrs={"ly": ly, "modes": modes, "xi_aspect": xi_aspect, "norm": "l2", "grainflow_version": __version__,
+               "coefficients": "the state's" if state is not None else "xi = 3, gamma = eta0 = 1"})
