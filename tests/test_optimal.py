@@ -136,3 +136,46 @@ def test_cli_json_and_netcdf(tmp_path):
     assert d["objective"] == "target" and d["amplitude_gain"] == pytest.approx(1.0, rel=1e-9) and out.exists()
     bad = CliRunner().invoke(app, ["optimal", "convection", "--modes", "0"])
     assert bad.exit_code != 0 and "modes" in bad.output
+
+
+def test_the_intruder_form_is_the_forward_solver_and_no_w_beats_its_eigenvalue():
+    from grainflow.theory.optimal import _radial_gram, optimal_intruder
+    from grainflow.theory.phoresis import Multipoles, velocities
+
+    opt = optimal_intruder(xi=0.85, lmax=1, radial_scales=(0.5, 1.0))
+    assert opt.check_relative_error < 1e-10 and opt.quadrature_error < 1e-6
+    # the Janus W of the same norm is Fig. 2's value at xi/R = 0.85 (7.97e-4 W0^2 gamma/eta) over its norm^2
+    assert opt.speed_janus * math.exp(-2) * (16 * math.pi / 3) * 1.25 == pytest.approx(7.968e-4, rel=2e-3)
+    assert opt.gain > 1
+    scales = np.array(opt.radial_scales)
+    gram = np.kron(np.eye(2), _radial_gram(scales, 1.0))
+    rng = np.random.default_rng(5)
+    for _ in range(4):  # random unit-norm W never swims faster than the optimum
+        c = rng.normal(size=4)
+        c /= math.sqrt(c @ gram @ c)
+        mp = Multipoles.from_mapping({(l, 0): (lambda r, row=c[2 * l:2 * l + 2]: sum(
+            a * np.exp(-(r - 1.0) / s) for a, s in zip(row, scales, strict=True))) for l in range(2)})
+        v = velocities(mp, radius=1.0, xi=0.85, gamma=1.0, eta=1.0, r_max=1.0 + 40.0, estimate_error=False)
+        assert abs(v.V[2]) <= opt.speed * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("kwargs, word", [
+    (dict(xi=0.0), "xi"), (dict(xi=1.0, lmax=0), "lmax"), (dict(xi=1.0, radial_scales=(-1.0,)), "radial_scales"),
+    (dict(xi=1.0, radial_scales=(1.0, 1.0)), "radial_scales"), (dict(xi=1.0, radial_scales=(100.0,)), "radial_scales"),
+    (dict(xi=1.0, radial_scales="1"), "radial_scales"), (dict(xi=1.0, boundary="rough"), "boundary"),
+    (dict(xi=1.0, norm="max"), "norm"), (dict(xi=1.0, radius=-1.0), "radius"),
+])
+def test_the_intruder_refuses_bad_input_by_name(kwargs, word):
+    from grainflow.theory.optimal import optimal_intruder
+
+    with pytest.raises(GrainflowInputError, match=word):
+        optimal_intruder(**kwargs)
+
+
+def test_cli_intruder_json():
+    result = CliRunner().invoke(app, ["optimal", "intruder", "--xi", "2", "--lmax", "1", "--radial-scales", "1",
+                                      "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.output)
+    # with the Janus profile alone (s = 1, l <= 1) the optimum cannot be slower than the Janus W
+    assert d["gain"] >= 1 - 1e-9 and d["xi_over_R"] == 2.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import os
 import textwrap
 from pathlib import Path
@@ -10,6 +11,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
@@ -195,20 +197,25 @@ def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", clo
     else:
         ax.legend(fontsize=8, loc="best")
     if surface is not None and grid is not None:
-        inset = fig.add_subplot(grid[0, 1])
-        u = np.linspace(-1, 1, 201)
-        X, Z = np.meshgrid(u, u)
-        inside = X**2 + Z**2 <= 1
-        Yv = -np.sqrt(np.clip(1 - X**2 - Z**2, 0, None))  # front hemisphere, seen from -y
-        theta = np.arccos(np.clip(Z, -1, 1))
-        phi = np.arctan2(Yv, X)
-        values = np.where(inside, surface(theta, phi), np.nan)
-        im = inset.imshow(values, origin="lower", extent=(-1, 1, -1, 1), cmap="coolwarm")
-        inset.set_axis_off()
-        inset.set_title("W on the surface (z up)", fontsize=7)
-        bar = fig.colorbar(im, ax=inset, orientation="horizontal", fraction=0.06, pad=0.04)
-        bar.ax.tick_params(labelsize=6)
+        sphere_panel(fig.add_subplot(grid[0, 1]), surface)
     return _save(fig, path)
+
+
+def sphere_panel(ax, surface, *, title: str = "W on the surface (z up)", cmap: str = "coolwarm"):
+    """W(theta, phi) on the sphere, orthographic side view from -y, z up (Figs. 2, E, O)."""
+    u = np.linspace(-1, 1, 201)
+    X, Z = np.meshgrid(u, u)
+    inside = X**2 + Z**2 <= 1
+    Yv = -np.sqrt(np.clip(1 - X**2 - Z**2, 0, None))  # front hemisphere, seen from -y
+    theta = np.arccos(np.clip(Z, -1, 1))
+    phi = np.arctan2(Yv, X)
+    values = np.where(inside, surface(theta, phi), np.nan)
+    im = ax.imshow(values, origin="lower", extent=(-1, 1, -1, 1), cmap=cmap)
+    ax.set_axis_off()
+    ax.set_title(title, fontsize=7)
+    bar = ax.figure.colorbar(im, ax=ax, orientation="horizontal", fraction=0.06, pad=0.04)
+    bar.ax.tick_params(labelsize=6)
+    return im
 
 
 def plot_aspect_scan(ds: xr.Dataset, path) -> Path:
@@ -513,6 +520,32 @@ def plot_optimal_gains(scan: xr.Dataset, path, *, paper_gas: xr.Dataset | None =
     b.set_xlabel("xi / sigma")
     b.set_ylabel("gain")
     b.set_title(f"gain versus xi at Lx/Ly = {scan.attrs['xi_aspect']:g}, Ly = {scan.attrs['ly']:g}", fontsize=8)
+    if title:
+        fig.suptitle(_wrapped(title, 100), fontsize=10)
+    return _save(fig, path)
+
+
+def plot_optimal_intruder(results, path, *, title: str = "") -> Path:
+    """The optimal intruder (`theory.optimal.optimal_intruder`, one per xi/R): its speed's
+    gain over the Janus W of the same l2 norm versus xi/R, and the surface pattern
+    W(R, theta) of the optimum at the xi/R nearest 0.85 (Fig. 2's maximum)."""
+    fig = plt.figure(figsize=(10, 4.2), layout="constrained")
+    grid = fig.add_gridspec(1, 3, width_ratios=(2.2, 1.0, 1.0))
+    a = fig.add_subplot(grid[0, 0])
+    x = [r.xi / r.radius for r in results]
+    a.semilogx(x, [r.gain for r in results], "o-", label="optimal axisymmetric W / Janus W (same norm)")
+    a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # minor labels of a short decade collide
+    a.axhline(1.0, color="0.6", lw=0.8)
+    a.set_xlabel("xi / R")
+    a.set_ylabel("|V| gain")
+    a.set_title("speed gain of the optimal W over the Janus W", fontsize=8)
+    a.legend(fontsize=7)
+    pick = min(results, key=lambda r: abs(math.log(r.xi / r.radius / 0.85)))
+    theta = pick.theta
+    sphere_panel(fig.add_subplot(grid[0, 1]), lambda t, p: np.interp(t, theta, pick.surface_W),
+                 title=f"optimal W on the surface, xi/R = {pick.xi / pick.radius:.3g}")
+    janus = lambda t, p: np.exp(-1.0) * (1 + np.cos(t))  # noqa: E731
+    sphere_panel(fig.add_subplot(grid[0, 2]), janus, title="Janus W on the surface")
     if title:
         fig.suptitle(_wrapped(title, 100), fontsize=10)
     return _save(fig, path)

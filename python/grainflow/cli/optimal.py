@@ -70,3 +70,30 @@ def convection(
         return out_dict
 
     emit(guarded(work), as_json, "optimal potential")
+
+
+@optimal_app.command("intruder")
+def intruder(
+    xi: Annotated[float, typer.Option(help="screening length xi (units of R when --radius 1)", callback=POSITIVE)] = 0.85,
+    radius: Annotated[float, typer.Option(help="intruder radius R", callback=POSITIVE)] = 1.0,
+    lmax: Annotated[int, typer.Option(help="harmonics l <= lmax of W (axisymmetric)", min=1)] = 2,
+    radial_scales: Annotated[str, typer.Option(help="decay lengths s_k of the radial basis exp(-(r-R)/(s_k R)), "
+                                                    "comma-separated (units of R)")] = "0.5,1,2",
+    boundary: Annotated[str, typer.Option(help="no-slip or slip")] = "no-slip",
+    gamma: GAMMA = 1.0,
+    eta: Annotated[float, typer.Option(help="shear viscosity eta of the bath", callback=POSITIVE)] = 1.0,
+    as_json: JSON = False,
+):
+    """The axisymmetric W of unit l2 norm (over r > R) with the fastest intruder, and its
+    gain over the Janus W of the same norm (the generalised eigenproblem of V_z's quadratic form)."""
+    from ..theory.optimal import optimal_intruder
+
+    def work():
+        try:
+            scales = [float(v) for v in radial_scales.split(",")]
+        except ValueError:
+            raise GrainflowInputError(f"--radial-scales must be comma-separated numbers, got {radial_scales!r}") from None
+        return optimal_intruder(radius=radius, xi=xi, lmax=lmax, radial_scales=scales, boundary=boundary,
+                                gamma=gamma, eta=eta).to_dict()
+
+    emit(guarded(work), as_json, "optimal intruder")

@@ -224,9 +224,21 @@ class Reproduction:
         figs += _save_both(plot_optimal_patterns, patterns, stem=self.out / "figO_patterns",
                            suptitle=f"Fig. O: the optimal W (left) and the two-mode W of the same rms (right) with "
                                     f"their O(W^2) flows, xi = 3, Ly = {LY:g}, modes <= {modes}")
+        from ..plotting import plot_optimal_intruder
+        from ..theory.optimal import optimal_intruder
+        intruder_xis = (0.5, 2.0) if smoke else (0.25, 0.5, 0.85, 2.0, 4.0)
+        intruders = [optimal_intruder(xi=x, lmax=1 if smoke else 2) for x in intruder_xis]
+        figs += _save_both(plot_optimal_intruder, intruders, stem=self.out / "figO_intruder",
+                           title="Fig. O: the axisymmetric W of unit l2 norm (over r > R) with the fastest intruder, "
+                                 "against the Janus W of the same norm (no slip, O(W^2) theory)")
+
         def finite(values):
             return [float(v) if math.isfinite(v) else None for v in values]
-        return {"modes": modes, "aspect_ratios": generic["aspect_ratio"].values.tolist(),
+        return {"intruder_xi_over_R": list(intruder_xis), "intruder_gain": [r.gain for r in intruders],
+                "intruder_speed": [r.speed for r in intruders],
+                "intruder_speed_janus": [r.speed_janus for r in intruders],
+                "intruder_seconds": [r.seconds for r in intruders],
+                "modes": modes, "aspect_ratios": generic["aspect_ratio"].values.tolist(),
                 "gain_xi3": finite(generic["gain"].values), "u_kin_optimal_xi3": generic["u_kin_optimal"].values.tolist(),
                 "u_kin_two_mode_xi3": generic["u_kin_two_mode"].values.tolist(),
                 "gain_paper_gas": finite(paper["gain"].values),

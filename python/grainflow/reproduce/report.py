@@ -264,11 +264,14 @@ def _figO(s: dict) -> Entry:
         numbers.append(Number(f"gain, the paper's gas, Lx/Ly = {r:g}", f"figO/gain_paper_gas/{i}"))
     numbers.append(Number("u_kin of the optimum, square box, xi = 3 (the two-mode W gives 0)", "figO/u_kin_optimal_xi3/0"))
     numbers.append(Number("seconds per optimisation (median)", "figO/seconds_per_optimisation"))
+    for i, x in enumerate(f.get("intruder_xi_over_R", [])):
+        numbers.append(Number(f"intruder: |V| gain over the Janus W, xi/R = {x:g}", f"figO/intruder_gain/{i}"))
     return Entry("Fig. O (no counterpart in the paper): the potential that drives the most flow",
                  f"Over band-limited W (Fourier modes <= {f['modes']}) of unit rms, the W with the largest O(W^2) u_kin "
                  "(theory.optimal: the flow's quadratic form from the solver's bilinear map, an ascent from several "
                  "starts, each result checked against the forward solver to 1e-10), against the paper's two-mode W "
-                 "of the same rms. Theory only; the MD check is still to come.",
+                 "of the same rms; and the axisymmetric W of unit l2 norm over r > R with the fastest intruder against the "
+                 "Janus W of the same norm. Theory only; the MD check is still to come.",
                  numbers, "The paper works two examples (the two-mode W, the Janus intruder); it does not ask which "
                  "W flows most.",
                  "Gains above 1 everywhere; in the square box, where the two-mode W drives no O(W^2) flow, the "

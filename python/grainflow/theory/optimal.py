@@ -455,3 +455,136 @@ def convection_gains(*, aspect_ratios=(1.0, 1.6, 2.0, 3.0, 4.0), xis=(0.3, 1.0, 
                 "xi": ("xi", np.asarray(xis, dtype=float))},
         attrs={"ly": ly, "modes": modes, "xi_aspect": xi_aspect, "norm": "l2", "grainflow_version": __version__,
                "coefficients": "the state's" if state is not None else "xi = 3, gamma = eta0 = 1"})
+
+
+# --- the intruder: which W(r, theta) swims fastest --------------------------------------
+#
+# The phoretic velocity (Eqs. Vspher3, hV) is bilinear in W through rho[W] (Eq. rholm), so
+# V_z is a quadratic form in the coefficients of W = sum_{l,k} c_lk f_k(r) Y_l0(theta) with
+# the radial basis f_k(r) = exp(-(r - R)/(s_k R)) (decaying exponentials; the Janus profile
+# e^{-r/R} is s = 1). The form is built by polarisation of the forward solver
+# (`phoresis.velocities` on one fixed radial grid, so that the quadrature, and hence the
+# bilinearity, is the same for every W): Q_ii = V_z(f_i), Q_ij = [V_z(f_i + f_j) - V_z(f_i) -
+# V_z(f_j)]/2. The norm is the l2 norm over the fluid, int_{r>R} W^2 d^3r = c^T N c, with the
+# Gram matrix N of the basis (closed form). The largest |V_z| over W of unit norm is the
+# largest |eigenvalue| of Q c = lambda N c. Axisymmetric W only (m = 0): then V is along z
+# and Omega = 0; a W with m != 0 couples (l, m) with (l +- 1, m) in blocks of its own that
+# this first version does not search.
+
+#: the default radial scales s_k of the intruder's basis (units of R)
+RADIAL_SCALES = (0.5, 1.0, 2.0)
+INTRUDER_LMAX_LIMIT = 6
+
+
+@dataclass
+class OptimalIntruder:
+    """The axisymmetric W of unit l2 norm (over r > R) with the fastest intruder."""
+
+    radius: float
+    xi: float
+    lmax: int
+    radial_scales: tuple[float, ...]
+    boundary: str
+    coefficients: np.ndarray = field(repr=False)   # (lmax + 1, scales): c_lk
+    V: np.ndarray = field(repr=False)
+    Omega: np.ndarray = field(repr=False)
+    speed: float
+    speed_janus: float                            # the Janus W e^{-r/R}(1 + cos theta) of the same norm
+    gain: float
+    eigenvalues: np.ndarray = field(repr=False)
+    check_relative_error: float
+    quadrature_error: float | None
+    seconds: float
+    theta: np.ndarray = field(repr=False)
+    surface_W: np.ndarray = field(repr=False)     # W(R, theta) of the optimum
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"radius": self.radius, "xi": self.xi, "xi_over_R": self.xi / self.radius, "lmax": self.lmax,
+                "radial_scales": list(self.radial_scales), "boundary": self.boundary,
+                "coefficients": self.coefficients.tolist(), "V": self.V.tolist(),
+                "Omega": [float(v) if math.isfinite(v) else None for v in self.Omega],
+                "speed": self.speed, "speed_janus": self.speed_janus, "gain": self.gain,
+                "check_relative_error": self.check_relative_error, "quadrature_error": self.quadrature_error,
+                "seconds": self.seconds, "norm": "l2 over r > R",
+                "basis": "exp(-(r - R)/(s_k R)) Y_l0(theta), l <= lmax"}
+
+
+def _radial_gram(scales: np.ndarray, R: float) -> np.ndarray:
+    """int_R^inf f_k f_k' r^2 dr for f_k = exp(-(r - R)/(s_k R)): 2/a^3 + 2R/a^2 + R^2/a, a = (1/s_k + 1/s_k')/R."""
+    a = (1.0 / scales[:, None] + 1.0 / scales[None, :]) / R
+    return 2 / a**3 + 2 * R / a**2 + R**2 / a
+
+
+def optimal_intruder(*, radius: float = 1.0, xi: float, lmax: int = 2, radial_scales=RADIAL_SCALES,
+                     boundary: str = "no-slip", norm: str = "l2", gamma: float = 1.0, eta: float = 1.0,
+                     ) -> OptimalIntruder:
+    """The axisymmetric W (radial basis `radial_scales` x l <= `lmax`, block comment above)
+    of unit l2 norm over the fluid that makes the intruder swim fastest, its speed, and its
+    gain over the Janus W of the same norm. Eqs. (rholm), (Vspher3), (hV)."""
+    from .phoresis import BOUNDARIES, Multipoles, velocities
+
+    t0 = time.perf_counter()
+    R = positive("radius", radius)
+    xi = positive("xi", xi)
+    lmax = integer("lmax", lmax, minimum=1, maximum=INTRUDER_LMAX_LIMIT,
+                   why=f" (V couples l with l +- 1: lmax >= 1; at most {INTRUDER_LMAX_LIMIT} here)")
+    boundary = choice("boundary", boundary, BOUNDARIES)
+    if norm != "l2":
+        raise GrainflowInputError(f"norm: only 'l2' (over r > R) is implemented for the intruder, got {norm!r}")
+    if isinstance(radial_scales, str) or not hasattr(radial_scales, "__len__") or len(radial_scales) == 0:
+        raise GrainflowInputError(f"radial_scales must be a non-empty list of decay lengths (units of R), "
+                                  f"got {radial_scales!r}")
+    scales = np.asarray([positive(f"radial_scales[{k}]", s) for k, s in enumerate(radial_scales)])
+    if scales.max() > 20 or len(set(scales.tolist())) != len(scales):
+        raise GrainflowInputError(f"radial_scales must be distinct decay lengths in (0, 20] R (a W that does not "
+                                  f"decay within the radial grid is not represented), got {list(radial_scales)}")
+    K = len(scales)
+    r_max = R * (1.0 + 40.0 * float(scales.max()))  # one radial grid for every W: exact bilinearity
+    ls = [(l, k) for l in range(lmax + 1) for k in range(K)]
+    n = len(ls)
+
+    def field_of(c: np.ndarray) -> Multipoles:
+        mapping = {}
+        for l in range(lmax + 1):
+            row = c[l * K:(l + 1) * K]
+            mapping[(l, 0)] = (lambda r, row=row: sum(ck * np.exp(-(r - R) / (s * R)) for ck, s in zip(row, scales,
+                                                                                                   strict=True)))
+        return Multipoles.from_mapping(mapping)
+
+    def vz(c: np.ndarray, estimate: bool = False):
+        return velocities(field_of(c), radius=R, xi=xi, gamma=gamma, eta=eta, boundary=boundary, r_max=r_max,
+                          estimate_error=estimate, quadrature_tol=None)
+
+    e = np.eye(n)
+    single = np.array([vz(e[i]).V[2] for i in range(n)])
+    Q = np.diag(single)
+    for i in range(n):
+        for j in range(i + 1, n):
+            if abs(ls[i][0] - ls[j][0]) == 1:  # V_z couples l with l +- 1 only (Eq. Gpar)
+                Q[i, j] = Q[j, i] = 0.5 * (vz(e[i] + e[j]).V[2] - single[i] - single[j])
+    gram = _radial_gram(scales, R)
+    N = np.kron(np.eye(lmax + 1), gram)
+    import scipy.linalg
+
+    lam, vecs = scipy.linalg.eigh(Q, N)
+    k = int(np.argmax(np.abs(lam)))
+    c = vecs[:, k] / math.sqrt(float(vecs[:, k] @ N @ vecs[:, k]))
+    forward = vz(c, estimate=True)
+    check = abs(forward.V[2] - lam[k]) / max(abs(lam).max(), 1e-300)
+    if check > CHECK_TOLERANCE:
+        raise GrainflowInputError(f"internal check failed: the quadratic form and the forward solver differ by "
+                                  f"{check:.2e} (relative)")
+    # the Janus W = e^{-r/R}(1 + cos theta) = e^{-1} f_{s=1}(r) [sqrt(4 pi) Y00 + sqrt(4 pi / 3) Y10]
+    janus = Multipoles.from_mapping({(0, 0): lambda r: math.sqrt(4 * math.pi) * np.exp(-r / R),
+                                     (1, 0): lambda r: math.sqrt(4 * math.pi / 3) * np.exp(-r / R)})
+    v_janus = velocities(janus, radius=R, xi=xi, gamma=gamma, eta=eta, boundary=boundary, r_max=r_max,
+                         estimate_error=False, quadrature_tol=None).V[2]
+    norm_janus2 = math.exp(-2) * (4 * math.pi + 4 * math.pi / 3) * float(_radial_gram(np.array([1.0]), R)[0, 0])
+    speed_janus = abs(v_janus) / norm_janus2
+    theta = np.linspace(0, np.pi, 181)
+    from scipy.special import sph_harm_y
+    surface = sum(c[l * K:(l + 1) * K].sum() * sph_harm_y(l, 0, theta, 0.0).real for l in range(lmax + 1))
+    return OptimalIntruder(R, xi, lmax, tuple(float(s) for s in scales), boundary, c.reshape(lmax + 1, K),
+                           forward.V, forward.Omega, float(abs(forward.V[2])), float(speed_janus),
+                           float(abs(forward.V[2]) / speed_janus), lam, float(check), forward.quadrature_error,
+                           time.perf_counter() - t0, theta, np.asarray(surface))
