@@ -260,3 +260,14 @@ def draw(result: dict, plot: Path | None, drawer) -> None:
     if plot is not None:
         drawer(plot)
         result["plot"] = str(plot)
+
+
+def kinetic_state(alpha, delta, density, dim: int = 2):
+    """--alpha --delta --density: the Delta model's reference state (all three or none)."""
+    given = [v is not None for v in (alpha, delta, density)]
+    if not any(given):
+        return None
+    if not all(given):
+        raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
+    from ..kinetics import DeltaModel
+    return DeltaModel(alpha, delta, density, dim=dim).reference_state()

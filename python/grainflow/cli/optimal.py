@@ -8,7 +8,21 @@ from typing import Annotated, Optional
 import typer
 
 from ..errors import GrainflowInputError
-from ._common import ETA0, FINITE, GAMMA, JSON, LZ, OUT, PLOT, POSITIVE, draw, emit, guarded, write_dataset
+from ._common import (
+    ETA0,
+    FINITE,
+    GAMMA,
+    JSON,
+    LZ,
+    OUT,
+    PLOT,
+    POSITIVE,
+    draw,
+    emit,
+    guarded,
+    kinetic_state,
+    write_dataset,
+)
 
 optimal_app = typer.Typer(rich_markup_mode=None, no_args_is_help=True,
                           help="Optimal potentials: the W of given strength that drives the most flow (O(W^2)).")
@@ -52,13 +66,8 @@ def convection(
 
     def work():
         lengths = (lx, ly) if lz is None else (lx, ly, lz)
-        kinetic = [v is not None for v in (alpha, delta, density)]
-        coefficients: dict = {"xi": xi, "gamma": gamma, "eta0": eta0}
-        if any(kinetic):
-            if not all(kinetic):
-                raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
-            from ..kinetics import DeltaModel
-            coefficients = {"state": DeltaModel(alpha, delta, density, dim=len(lengths)).reference_state()}
+        state = kinetic_state(alpha, delta, density, len(lengths))
+        coefficients: dict = {"state": state} if state is not None else {"xi": xi, "gamma": gamma, "eta0": eta0}
         result = optimal_convection(lengths, modes=modes, norm=norm.value, target=target.value, starts=starts,
                                     seed=seed, **coefficients)
         out_dict = result.to_dict()

@@ -32,6 +32,7 @@ from ._common import (
     draw,
     emit,
     guarded,
+    kinetic_state,
     potential_values,
     write_dataset,
 )
@@ -88,16 +89,11 @@ def periodic(
         if lengths is None and potential_file is None:
             lengths = (120.0, 30.0)
         W, L, two_mode = potential_values(potential, potential_file, lengths, (nx, ny), w0)
-        kinetic = [v is not None for v in (alpha, delta, density)]
-        if any(kinetic):
-            if not all(kinetic):
-                raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
-            from ..kinetics import DeltaModel
-            state = DeltaModel(alpha, delta, density).reference_state()
+        state = kinetic_state(alpha, delta, density)
+        if state is not None:
             ds = solve(W, L, state=state, dealias=not no_dealias)
             c_xi, c_gamma, c_eta0 = state.xi, state.gamma, state.eta0
         else:
-            state = None
             ds = solve(W, L, xi=xi, gamma=gamma, eta0=eta0, dealias=not no_dealias)
             c_xi, c_gamma, c_eta0 = xi, gamma, eta0
         result = {"u_kin": ds.attrs["u_kin"], "K_over_m_n0": ds.attrs["K_over_m_n0"]}

@@ -86,29 +86,32 @@ class Entry:
     data: list[str] = field(default_factory=list)
 
 
-def _cell(summary: dict, key: str | None) -> str:
+_MISSING = object()
+
+
+def _value(summary: dict, key: str) -> Any:
+    try:
+        return _lookup(summary, key)
+    except (KeyError, IndexError, TypeError):
+        return _MISSING
+
+
+def _cell(summary: dict, key: str | None, css: str = "number") -> str:
     if key is None:
         return "<td></td>"
-    try:
-        value = _lookup(summary, key)
-    except (KeyError, IndexError, TypeError):
+    value = _value(summary, key)
+    if value is _MISSING:
         return "<td>-</td>"
-    return (f'<td class="number" data-key="{html.escape(key)}" data-value="{html.escape(repr(value))}">'
+    return (f'<td class="{css}" data-key="{html.escape(key)}" data-value="{html.escape(repr(value))}">'
             f"{_fmt(value)}</td>")
 
 
 def _samples_cell(summary: dict, key: str | None) -> str:
     """The effective samples behind an error; fewer than FEW_SAMPLES is said in words."""
-    if key is None:
-        return "<td></td>"
-    try:
-        value = _lookup(summary, key)
-    except (KeyError, IndexError, TypeError):
-        return "<td>-</td>"
+    value = _value(summary, key) if key is not None else _MISSING
     few = isinstance(value, int | float) and value < FEW_SAMPLES
     note = f" (fewer than {FEW_SAMPLES}: the error itself is uncertain)" if few else ""
-    return (f'<td class="number{" few" if few else ""}" data-key="{html.escape(key)}" '
-            f'data-value="{html.escape(repr(value))}">{_fmt(value)}</td><td>{note}</td>')
+    return _cell(summary, key, "number few" if few else "number") + f"<td>{note}</td>"
 
 
 def _within(value, err, sigmas: float = 2.0) -> bool | None:
