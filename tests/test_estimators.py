@@ -99,3 +99,17 @@ def test_u_kin_is_one_function_for_both_entry_points(ensemble):
                            _arrays(ds, "kinetic_integral"), mode_shape=_shape(ds[0]))
     assert est["u_kin_cells_squared"] == pytest.approx(full["u_kin_squared"], rel=1e-12)
     assert est["u_kin_cells_squared_err"] == pytest.approx(full["u_kin_squared_err"], rel=1e-9)
+
+
+@pytest.mark.parametrize("lengths, shape", [((480.0, 120.0), (480, 120)), ((90.0, 30.0), (90, 30)),
+                                            ((120.0, 30.0), (120, 30)), ((960.0, 240.0), (960, 240))])
+def test_the_two_mode_shape_is_band_limited_on_every_box_of_the_figures(lengths, shape):
+    # the window test must not mistake round-off for power outside the stored modes (it did
+    # at 480 x 120 and 90 x 30, where those boxes then fell back to the realisations' error)
+    from grainflow.estimators import _window_spectrum
+
+    x = (np.arange(shape[0]) + 0.5) * lengths[0] / shape[0]
+    y = (np.arange(shape[1]) + 0.5) * lengths[1] / shape[1]
+    s = two_mode_shape(x, y, lengths)
+    for field in (*s, s[0] ** 2 + s[1] ** 2):
+        assert _window_spectrum(field, 2)[1] < 1e-24

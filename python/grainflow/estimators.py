@@ -478,8 +478,11 @@ def _window_spectrum(field: np.ndarray, K: int) -> tuple[np.ndarray, float]:
     F = np.fft.fftn(field) / field.size
     index = np.ix_(*[np.arange(-K, K + 1) % n for n in field.shape])
     inside = F[index]
+    window = np.zeros(field.shape, dtype=bool)
+    window[index] = True
+    # the power outside summed directly (total - inside would leave round-off of 1e-16)
+    outside = float(np.sum(np.abs(F[~window]) ** 2))
     total = float(np.sum(np.abs(F) ** 2))
-    outside = total - float(np.sum(np.abs(inside) ** 2))
     return inside, (outside / total if total > 0 else 0.0)
 
 
