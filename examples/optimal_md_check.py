@@ -1,0 +1,97 @@
+"""Issue 30's MD check: does the optimal W flow more than the two-mode W of the same rms, by the
+gain the O(W^2) theory predicts?
+
+The box is Fig. K's 960 x 240 at W0 = 0.5, where MD/O(W0^2) = 0.94 +- 0.18 for the two-mode W.
+The gas is the paper's (alpha 0.85, Delta 0.1643, n = 0.028). Both W have rms 0.5. The optimal W
+is `optimal_convection(..., modes=2, state=the gas)`. Both runs go through one estimator,
+`estimators.flow_estimates`: the noise-corrected u_kin, and the amplitude A of the MD flow
+along each W's own predicted flow, so that A = 1 means MD = theory. Both use the same
+equilibration (6600, measured for this box by Fig. K's pilots) and the same realisations x duration.
+
+    python examples/optimal_md_check.py --realisations 16 --duration 6e4 --out /tmp/optimal_md
+
+Resumable (one store per W). It prints one JSON object.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from grainflow.estimators import flow_estimates
+from grainflow.kinetics import DeltaModel
+from grainflow.md import MDConfig
+from grainflow.md.ensemble import run_ensemble
+from grainflow.theory.optimal import fourier_basis, optimal_convection
+from grainflow.theory.periodic import solve, two_mode_potential
+
+LENGTHS = (960.0, 240.0)
+DENSITY = 0.028
+RMS = 0.5            # the two-mode W0 = 0.5 has rms 0.5
+EQUILIBRATE = 6600.0
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--realisations", type=int, default=16)
+    parser.add_argument("--duration", type=float, default=6e4)
+    parser.add_argument("--modes", type=int, default=2)
+    parser.add_argument("--seed", type=int, default=31)
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--out", type=Path, default=Path("optimal_md"))
+    args = parser.parse_args()
+    gas = DeltaModel(0.85, 0.1643, DENSITY)
+    state = gas.reference_state()
+    opt = optimal_convection(LENGTHS, modes=args.modes, state=state)
+    basis = fourier_basis(LENGTHS, args.modes)
+    c = RMS * opt.coefficients
+
+    def optimal_W(x, y):
+        k = 2 * np.pi * basis.m / np.asarray(LENGTHS)
+        phase = [k[j, 0] * x + k[j, 1] * y for j in range(basis.size)]
+        return sum(cj * math.sqrt(2) * (np.cos(p) if kind == 0 else np.sin(p))
+                   for cj, p, kind in zip(c, phase, basis.kind, strict=True))
+
+    potentials = {"two-mode": two_mode_potential(LENGTHS, RMS), "optimal": optimal_W}
+    n_particles = int(round(DENSITY * LENGTHS[0] * LENGTHS[1]))
+    result: dict = {"lengths": list(LENGTHS), "density": DENSITY, "rms_W": RMS, "modes": args.modes,
+                    "predicted_gain": opt.gain, "realisations": args.realisations, "duration": args.duration,
+                    "equilibrate": EQUILIBRATE}
+    for k, (name, W) in enumerate(potentials.items()):
+        t0 = time.perf_counter()
+        config = MDConfig(n_particles=n_particles, lengths=LENGTHS, potential=W, block=args.duration / 20)
+        # the theory at the MD's cell centres (W is band-limited: sampling it there is exact)
+        x, y = config.grid.centres()
+        X, Y = np.meshgrid(x, y, indexing="ij")
+        theory = solve(W(X, Y), LENGTHS, state=state)
+        shape = (theory["ux"].values, theory["uy"].values)
+        res = run_ensemble(config, args.realisations, seed=args.seed + k, equilibrate=EQUILIBRATE,
+                           duration=args.duration, store=args.out / name, workers=args.workers, progress=False)
+        est = flow_estimates(res.datasets, n0=DENSITY, theory_shape=shape)
+        result[name] = {"u_kin_theory": float(theory.attrs["u_kin"]), "u_kin_md": est["u_kin_cells"],
+                        "u_kin_md_err": est["u_kin_cells_err"], "amplitude_md_over_theory": est["mode_amplitude"],
+                        "amplitude_md_over_theory_err": est["mode_amplitude_err"],
+                        "amplitude_err_realisations": est["mode_amplitude_err_realisations"],
+                        "effective_samples": est["mode_amplitude_effective_samples"],
+                        "u_kin_md_along_theory": est["u_kin_mode"], "u_kin_md_along_theory_err": est["u_kin_mode_err"],
+                        "events": res.events, "wall_seconds": time.perf_counter() - t0,
+                        "max_abs_W": float(np.abs(W(X, Y)).max())}
+    a, b = result["optimal"], result["two-mode"]
+    gain = a["u_kin_md_along_theory"] / b["u_kin_md_along_theory"]
+    rel = math.hypot(a["u_kin_md_along_theory_err"] / a["u_kin_md_along_theory"],
+                     b["u_kin_md_along_theory_err"] / b["u_kin_md_along_theory"])
+    result.update(measured_gain_along_theory=gain, measured_gain_along_theory_err=abs(gain) * rel)
+    if a["u_kin_md"] > 0 and b["u_kin_md"] > 0:  # both resolved above their noise
+        g = a["u_kin_md"] / b["u_kin_md"]
+        result.update(measured_gain_u_kin=g, measured_gain_u_kin_err=g * math.hypot(
+            a["u_kin_md_err"] / a["u_kin_md"], b["u_kin_md_err"] / b["u_kin_md"]))
+    print(json.dumps(result, indent=1))
+
+
+if __name__ == "__main__":
+    main()
