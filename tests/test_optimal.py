@@ -159,6 +159,33 @@ def test_the_intruder_form_is_the_forward_solver_and_no_w_beats_its_eigenvalue()
         assert abs(v.V[2]) <= opt.speed * (1 + 1e-9)
 
 
+def test_no_non_axisymmetric_w_beats_the_intruder_optimum():
+    # l <= 2 is closed under rotations: the best |V| over it is the best V_z over the m blocks;
+    # a random W with m = -2 .. 2 (rotated at random by its coefficients) never beats it
+    from grainflow.theory.optimal import _radial_gram, optimal_intruder
+    from grainflow.theory.phoresis import Multipoles, velocities
+
+    opt = optimal_intruder(xi=0.85, lmax=2, radial_scales=(1.0,))
+    assert [b["m"] for b in opt.speed_by_m] == [0, 1] and opt.speed == pytest.approx(max(
+        b["speed"] for b in opt.speed_by_m), rel=1e-9)
+    norm2 = float(_radial_gram(np.array([1.0]), 1.0)[0, 0])
+    rng = np.random.default_rng(8)
+    for _ in range(3):
+        mapping, total = {}, 0.0
+        for l in range(3):
+            for m in range(-l, l + 1):
+                if m < 0:
+                    continue
+                a = complex(rng.normal(), rng.normal() if m > 0 else 0.0)
+                mapping[(l, m)] = (lambda r, a=a: a * np.exp(-(r - 1.0)))
+                if m > 0:  # real W: w_l,-m = (-1)^m conj(w_lm)
+                    mapping[(l, -m)] = (lambda r, a=a, m=m: (-1) ** m * np.conj(a) * np.exp(-(r - 1.0)))
+                total += abs(a) ** 2 * (2 if m > 0 else 1)
+        v = velocities(Multipoles.from_mapping(mapping), radius=1.0, xi=0.85, gamma=1.0, eta=1.0, r_max=41.0,
+                       estimate_error=False)
+        assert np.linalg.norm(v.V) / (total * norm2) <= opt.speed * (1 + 1e-9)
+
+
 @pytest.mark.parametrize("kwargs, word", [
     (dict(xi=0.0), "xi"), (dict(xi=1.0, lmax=0), "lmax"), (dict(xi=1.0, radial_scales=(-1.0,)), "radial_scales"),
     (dict(xi=1.0, radial_scales=(1.0, 1.0)), "radial_scales"), (dict(xi=1.0, radial_scales=(100.0,)), "radial_scales"),

@@ -533,7 +533,7 @@ def plot_optimal_intruder(results, path, *, title: str = "") -> Path:
     grid = fig.add_gridspec(1, 3, width_ratios=(2.2, 1.0, 1.0))
     a = fig.add_subplot(grid[0, 0])
     x = [r.xi / r.radius for r in results]
-    a.semilogx(x, [r.gain for r in results], "o-", label="optimal axisymmetric W / Janus W (same norm)")
+    a.semilogx(x, [r.gain for r in results], "o-", label="optimal W / Janus W (same norm)")
     a.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())  # minor labels of a short decade collide
     a.axhline(1.0, color="0.6", lw=0.8)
     a.set_xlabel("xi / R")
@@ -541,9 +541,8 @@ def plot_optimal_intruder(results, path, *, title: str = "") -> Path:
     a.set_title("speed gain of the optimal W over the Janus W", fontsize=8)
     a.legend(fontsize=7)
     pick = min(results, key=lambda r: abs(math.log(r.xi / r.radius / 0.85)))
-    theta = pick.theta
-    sphere_panel(fig.add_subplot(grid[0, 1]), lambda t, p: np.interp(t, theta, pick.surface_W),
-                 title=f"optimal W on the surface, xi/R = {pick.xi / pick.radius:.3g}")
+    sphere_panel(fig.add_subplot(grid[0, 1]), pick.surface,
+                 title=f"optimal W on the surface, xi/R = {pick.xi / pick.radius:.3g} (m = {pick.m})")
     janus = lambda t, p: np.exp(-1.0) * (1 + np.cos(t))  # noqa: E731
     sphere_panel(fig.add_subplot(grid[0, 2]), janus, title="Janus W on the surface")
     if title:

@@ -85,7 +85,7 @@ def convection(
 def intruder(
     xi: Annotated[float, typer.Option(help="screening length xi (units of R when --radius 1)", callback=POSITIVE)] = 0.85,
     radius: Annotated[float, typer.Option(help="intruder radius R", callback=POSITIVE)] = 1.0,
-    lmax: Annotated[int, typer.Option(help="harmonics l <= lmax of W (axisymmetric)", min=1)] = 2,
+    lmax: Annotated[int, typer.Option(help="harmonics l <= lmax of W (every m)", min=1)] = 2,
     radial_scales: Annotated[str, typer.Option(help="decay lengths s_k of the radial basis exp(-(r-R)/(s_k R)), "
                                                     "comma-separated (units of R)")] = "0.5,1,2",
     boundary: Annotated[str, typer.Option(help="no-slip or slip")] = "no-slip",
@@ -93,8 +93,8 @@ def intruder(
     eta: Annotated[float, typer.Option(help="shear viscosity eta of the bath", callback=POSITIVE)] = 1.0,
     as_json: JSON = False,
 ):
-    """The axisymmetric W of unit l2 norm (over r > R) with the fastest intruder, and its
-    gain over the Janus W of the same norm (the generalised eigenproblem of V_z's quadratic form)."""
+    """The W of unit l2 norm (over r > R) with the fastest intruder, and its gain over the
+    Janus W of the same norm (the generalised eigenproblems of V_z's quadratic form, one per m)."""
     from ..theory.optimal import optimal_intruder
 
     def work():

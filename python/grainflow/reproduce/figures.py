@@ -229,7 +229,7 @@ class Reproduction:
         intruder_xis = (0.5, 2.0) if smoke else (0.25, 0.5, 0.85, 2.0, 4.0)
         intruders = [optimal_intruder(xi=x, lmax=1 if smoke else 2) for x in intruder_xis]
         figs += _save_both(plot_optimal_intruder, intruders, stem=self.out / "figO_intruder",
-                           title="Fig. O: the axisymmetric W of unit l2 norm (over r > R) with the fastest intruder, "
+                           title="Fig. O: the W of unit l2 norm (over r > R, l <= 2, every m) with the fastest intruder, "
                                  "against the Janus W of the same norm (no slip, O(W^2) theory)")
 
         def finite(values):

@@ -273,7 +273,7 @@ def _figO(s: dict) -> Entry:
                  f"Over band-limited W (Fourier modes <= {f['modes']}) of unit rms, the W with the largest O(W^2) u_kin "
                  "(theory.optimal: the flow's quadratic form from the solver's bilinear map, an ascent from several "
                  "starts, each result checked against the forward solver to 1e-10), against the paper's two-mode W "
-                 "of the same rms; and the axisymmetric W of unit l2 norm over r > R with the fastest intruder against the "
+                 "of the same rms; and the W of unit l2 norm over r > R (l <= 2, every m) with the fastest intruder against the "
                  "Janus W of the same norm. Theory only; the MD check is still to come.",
                  numbers, "The paper works two examples (the two-mode W, the Janus intruder); it does not ask which "
                  "W flows most.",
