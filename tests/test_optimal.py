@@ -206,3 +206,28 @@ def test_cli_intruder_json():
     d = json.loads(result.output)
     # with the Janus profile alone (s = 1, l <= 1) the optimum cannot be slower than the Janus W
     assert d["gain"] >= 1 - 1e-9 and d["xi_over_R"] == 2.0
+
+
+def test_the_active_particle_optimum_with_l_le_1_is_the_analytic_one():
+    # V_z = h a00 a10 over a00^2 + a10^2 = 1: the optimum is a00 = +-a10 = 1/sqrt(2), and Fig. E's
+    # A0 (1 + cos theta) (a00 = sqrt(4 pi), a10 = sqrt(4 pi / 3)) reaches 3/(4 sqrt 3) of it:
+    # the gain is 2/sqrt(3) exactly
+    from grainflow.theory.optimal import optimal_active_particle
+
+    opt = optimal_active_particle(xi=0.85, lmax=1)
+    assert abs(opt.coefficients[0]) == pytest.approx(abs(opt.coefficients[1]), rel=1e-9)
+    assert opt.gain == pytest.approx(2 / math.sqrt(3), rel=1e-9) and opt.check_relative_error < 1e-10
+    more = optimal_active_particle(xi=0.85, lmax=3)
+    assert more.gain >= opt.gain * (1 - 1e-12)
+    with pytest.raises(GrainflowInputError, match="lmax"):
+        optimal_active_particle(xi=0.85, lmax=0)
+
+
+def test_active_particle_velocity_takes_any_axisymmetric_activity():
+    from grainflow.theory.phoresis import active_particle_velocity
+
+    fig_e = active_particle_velocity(0.85)
+    same = active_particle_velocity(0.85, activity={0: math.sqrt(4 * math.pi), 1: math.sqrt(4 * math.pi / 3)})
+    assert np.allclose(fig_e.V, same.V, rtol=1e-12, atol=0)
+    with pytest.raises(GrainflowInputError, match="activity"):
+        active_particle_velocity(0.85, activity={0: 1.0}, a00=1.0)

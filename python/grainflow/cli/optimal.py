@@ -106,3 +106,18 @@ def intruder(
                                 gamma=gamma, eta=eta).to_dict()
 
     emit(guarded(work), as_json, "optimal intruder")
+
+
+@optimal_app.command("active")
+def active(
+    xi: Annotated[float, typer.Option(help="screening length xi (units of R when --radius 1)", callback=POSITIVE)] = 0.85,
+    radius: Annotated[float, typer.Option(help="particle radius R", callback=POSITIVE)] = 1.0,
+    lmax: Annotated[int, typer.Option(help="harmonics l <= lmax of the surface activity", min=1)] = 3,
+    as_json: JSON = False,
+):
+    """The axisymmetric surface activity of unit l2 norm with the fastest active particle
+    (Fig. E's model), and its gain over Fig. E's A0 (1 + cos theta) of the same norm."""
+    from ..theory.optimal import optimal_active_particle
+
+    emit(guarded(lambda: optimal_active_particle(xi=xi, radius=radius, lmax=lmax).to_dict()), as_json,
+         "optimal active particle")

@@ -234,7 +234,10 @@ class Reproduction:
 
         def finite(values):
             return [float(v) if math.isfinite(v) else None for v in values]
-        return {"intruder_xi_over_R": list(intruder_xis), "intruder_gain": [r.gain for r in intruders],
+        from ..theory.optimal import optimal_active_particle
+        actives = [optimal_active_particle(xi=x, lmax=3) for x in intruder_xis]
+        return {"active_gain": [r.gain for r in actives], "intruder_xi_over_R": list(intruder_xis),
+                "intruder_gain": [r.gain for r in intruders],
                 "intruder_speed": [r.speed for r in intruders],
                 "intruder_speed_janus": [r.speed_janus for r in intruders],
                 "intruder_seconds": [r.seconds for r in intruders],

@@ -269,6 +269,8 @@ def _figO(s: dict) -> Entry:
     numbers.append(Number("seconds per optimisation (median)", "figO/seconds_per_optimisation"))
     for i, x in enumerate(f.get("intruder_xi_over_R", [])):
         numbers.append(Number(f"intruder: |V| gain over the Janus W, xi/R = {x:g}", f"figO/intruder_gain/{i}"))
+        numbers.append(Number(f"active particle: |V| gain over Fig. E's activity, xi/R = {x:g}",
+                              f"figO/active_gain/{i}"))
     return Entry("Fig. O (no counterpart in the paper): the potential that drives the most flow",
                  f"Over band-limited W (Fourier modes <= {f['modes']}) of unit rms, the W with the largest O(W^2) u_kin "
                  "(theory.optimal: the flow's quadratic form from the solver's bilinear map, an ascent from several "

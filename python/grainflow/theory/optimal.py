@@ -625,3 +625,71 @@ def optimal_intruder(*, radius: float = 1.0, xi: float, lmax: int = 2, radial_sc
     result.theta = np.linspace(0, np.pi, 181)
     result.surface_W = result.surface(result.theta, 0.0)
     return result
+
+
+@dataclass
+class OptimalActivity:
+    """The axisymmetric surface activity A(theta) = sum_l a_l Y_l0 of unit surface l2 norm
+    (sum_l a_l^2 = int A^2 dOmega = 1) with the fastest active particle (Fig. E's model)."""
+
+    radius: float
+    xi: float
+    lmax: int
+    coefficients: np.ndarray = field(repr=False)   # a_l, l = 0 .. lmax
+    V: np.ndarray = field(repr=False)
+    speed: float
+    speed_fig_e: float     # Fig. E's A0 (1 + cos theta) of the same norm
+    gain: float
+    check_relative_error: float
+    seconds: float
+
+    def surface(self, theta, phi=0.0):
+        from scipy.special import sph_harm_y
+        return np.asarray(sum(a * sph_harm_y(l, 0, theta, phi).real for l, a in enumerate(self.coefficients)))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"radius": self.radius, "xi": self.xi, "xi_over_R": self.xi / self.radius, "lmax": self.lmax,
+                "coefficients": self.coefficients.tolist(), "V": self.V.tolist(), "speed": self.speed,
+                "speed_fig_e": self.speed_fig_e, "gain": self.gain,
+                "check_relative_error": self.check_relative_error, "seconds": self.seconds,
+                "norm": "surface l2: sum_l a_l^2 = int A^2 dOmega = 1"}
+
+
+def optimal_active_particle(*, xi: float, lmax: int = 3, radius: float = 1.0, Gamma: float = 1.0, c0: float = 1.0,
+                            kT: float = 1.0, eta: float = 1.0) -> OptimalActivity:
+    """The axisymmetric surface activity of unit l2 norm with the fastest active particle
+    (`phoresis.active_particle_velocity`, Eqs. partA, hVact, mulm, mubvp, cbvp). V_z is a
+    quadratic form in the a_l (bilinear through delta mu and delta c), built by polarisation
+    of the forward solver; the optimum is its eigenvector of largest |eigenvalue| (the norm
+    is the identity here). Compared with Fig. E's A0 (1 + cos theta) of the same norm."""
+    from .phoresis import active_particle_velocity
+
+    t0 = time.perf_counter()
+    xi = positive("xi", xi)
+    radius = positive("radius", radius)
+    lmax = integer("lmax", lmax, minimum=1, maximum=INTRUDER_LMAX_LIMIT,
+                   why=f" (V couples l with l +- 1: lmax >= 1; at most {INTRUDER_LMAX_LIMIT} here)")
+    kw = dict(radius=radius, Gamma=Gamma, c0=c0, kT=kT, eta=eta)
+
+    def vz(a):
+        return active_particle_velocity(xi, activity={l: float(v) for l, v in enumerate(a)}, **kw)
+
+    n = lmax + 1
+    e = np.eye(n)
+    single = np.array([vz(e[i]).V[2] for i in range(n)])
+    Q = np.diag(single)
+    for i in range(n - 1):  # only l, l + 1 couple
+        Q[i, i + 1] = Q[i + 1, i] = 0.5 * (vz(e[i] + e[i + 1]).V[2] - single[i] - single[i + 1])
+    lam, vecs = np.linalg.eigh(Q)
+    k = int(np.argmax(np.abs(lam)))
+    a = vecs[:, k]
+    forward = vz(a)
+    check = abs(forward.V[2] - lam[k]) / max(float(np.abs(lam).max()), 1e-300)
+    if check > CHECK_TOLERANCE:
+        raise GrainflowInputError(f"internal check failed: the quadratic form and the forward solver differ by "
+                                  f"{check:.2e} (relative)")
+    ref = active_particle_velocity(xi, **kw)  # A0 = 1, p = 1: a00 = sqrt(4 pi), a10 = sqrt(4 pi / 3)
+    speed_ref = float(np.linalg.norm(ref.V)) / (4 * math.pi + 4 * math.pi / 3)
+    speed = float(np.linalg.norm(forward.V))
+    return OptimalActivity(radius, xi, lmax, a, forward.V, speed, speed_ref, speed / speed_ref, float(check),
+                           time.perf_counter() - t0)

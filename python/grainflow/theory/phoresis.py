@@ -795,18 +795,32 @@ def janus_velocity(xi, *, radius=1.0, W0=1.0, p=1.0, gamma=1.0, eta=1.0, boundar
 
 
 def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.0, Gamma=1.0, c0=1.0,
-                             kT=1.0, eta=1.0) -> PhoreticResult:
+                             kT=1.0, eta=1.0, activity=None) -> PhoreticResult:
     """Correlation-induced self-phoresis of an active particle (Fig. E), Eqs. (partA), (hVact),
     (mulm), (mubvp), (cbvp): delta mu_lm = a_lm R^{l+2}/((l+1) Gamma c0 r^{l+1}) (harmonic),
     delta c from xi^2 lap c - c = -delta mu/kT with a no-flux surface, i.e. the granular
-    machinery with W -> delta mu, rho -> delta c, gamma -> -1/kT."""
+    machinery with W -> delta mu, rho -> delta c, gamma -> -1/kT.
+
+    The surface activity is A(theta) = A0 (1 + p cos theta) (a00, a10 override its two
+    coefficients), or `activity` = {l: a_l0}: any axisymmetric A = sum_l a_l0 Y_l0."""
     R = positive("radius", radius)
     xi, eta = positive("xi", xi), positive("eta", eta)
     A0, p = finite("A0", A0), finite("p", p)
     Gamma, c0, kT = positive("Gamma", Gamma), positive("c0", c0), positive("kT", kT)
-    a00 = math.sqrt(4 * math.pi) * A0 if a00 is None else finite("a00", a00)
-    a10 = math.sqrt(4 * math.pi / 3) * p * A0 if a10 is None else finite("a10", a10)
-    mu = {0: a00 * R**2 / (Gamma * c0), 1: a10 * R**3 / (2 * Gamma * c0)}  # delta mu_l0 = C_l / r^{l+1}
+    if activity is None:
+        a00 = math.sqrt(4 * math.pi) * A0 if a00 is None else finite("a00", a00)
+        a10 = math.sqrt(4 * math.pi / 3) * p * A0 if a10 is None else finite("a10", a10)
+        coefficients = {0: a00, 1: a10}
+    else:
+        if a00 is not None or a10 is not None:
+            raise GrainflowInputError("give activity={l: a_l0} or a00/a10, not both")
+        if not isinstance(activity, Mapping) or not activity:
+            raise GrainflowInputError(f"activity must be a non-empty mapping {{l: a_l0}}, got {activity!r}")
+        coefficients = {integer("activity degree l", l, minimum=0, maximum=LMAX_LIMIT): finite(f"activity[{l}]", a)
+                        for l, a in activity.items()}
+    degrees = sorted(coefficients)
+    # delta mu_l0 = C_l / r^{l+1}
+    mu = {l: coefficients[l] * R ** (l + 2) / ((l + 1) * Gamma * c0) for l in degrees}
     # delta c = delta mu/kT + c_hat with xi^2 lap c_hat - c_hat = 0 (delta mu is harmonic) and
     # d c_hat/dr = -d(delta mu)/dr /kT at R: c_hat_l = -(mu_l'(R)/kT) k_l(r/xi) / (k_l'(R/xi)/xi).
     # The flow source grad(delta mu) x grad(delta c) only sees c_hat, which is screened: the
@@ -814,10 +828,10 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
     rmax = R + 60.0 * xi
     grid = RadialGrid(R, rmax, xi, relative_width=0.2)
     r = grid.nodes
-    w = np.zeros((2, r.size), dtype=complex)
+    w = np.zeros((len(degrees), r.size), dtype=complex)
     rho = np.zeros_like(w)
     drho = np.zeros_like(w)
-    for row, l in enumerate((0, 1)):
+    for row, l in enumerate(degrees):
         C = mu[l]
         w[row] = C / r ** (l + 1)
         dmu_R = -(l + 1) * C / R ** (l + 2)
@@ -827,7 +841,7 @@ def active_particle_velocity(xi, *, radius=1.0, a00=None, a10=None, A0=1.0, p=1.
         c_hat = -(dmu_R / kT) * xi * k * decay / dkR[0]
         dc_hat = -(dmu_R / kT) * dk * decay / dkR[0]
         rho[row], drho[row] = c_hat, dc_hat  # only c_hat enters the source (see above)
-    return _assemble([(0, 0), (1, 0)], w, rho, drho, grid, R, eta, 0.0, rmax)
+    return _assemble([(l, 0) for l in degrees], w, rho, drho, grid, R, eta, 0.0, rmax)
 
 
 SCAN_EXAMPLES: dict[str, Callable[..., PhoreticResult]] = {"janus": janus_velocity,
