@@ -142,7 +142,7 @@ def test_the_intruder_form_is_the_forward_solver_and_no_w_beats_its_eigenvalue()
     from grainflow.theory.optimal import _radial_gram, optimal_intruder
     from grainflow.theory.phoresis import Multipoles, velocities
 
-    opt = optimal_intruder(xi=0.85, lmax=1, radial_scales=(0.5, 1.0))
+    opt = optimal_intruder(xi=0.85, lmax=1, radial_basis=(0.5, 1.0))
     assert opt.check_relative_error < 1e-10 and opt.quadrature_error < 1e-6
     # the Janus W of the same norm is Fig. 2's value at xi/R = 0.85 (7.97e-4 W0^2 gamma/eta) over its norm^2
     assert opt.speed_janus * math.exp(-2) * (16 * math.pi / 3) * 1.25 == pytest.approx(7.968e-4, rel=2e-3)
@@ -165,7 +165,7 @@ def test_no_non_axisymmetric_w_beats_the_intruder_optimum():
     from grainflow.theory.optimal import _radial_gram, optimal_intruder
     from grainflow.theory.phoresis import Multipoles, velocities
 
-    opt = optimal_intruder(xi=0.85, lmax=2, radial_scales=(1.0,))
+    opt = optimal_intruder(xi=0.85, lmax=2, radial_basis=(1.0,))
     assert [b["m"] for b in opt.speed_by_m] == [0, 1] and opt.speed == pytest.approx(max(
         b["speed"] for b in opt.speed_by_m), rel=1e-9)
     norm2 = float(_radial_gram(np.array([1.0]), 1.0)[0, 0])
@@ -187,9 +187,9 @@ def test_no_non_axisymmetric_w_beats_the_intruder_optimum():
 
 
 @pytest.mark.parametrize("kwargs, word", [
-    (dict(xi=0.0), "xi"), (dict(xi=1.0, lmax=0), "lmax"), (dict(xi=1.0, radial_scales=(-1.0,)), "radial_scales"),
-    (dict(xi=1.0, radial_scales=(1.0, 1.0)), "radial_scales"), (dict(xi=1.0, radial_scales=(100.0,)), "radial_scales"),
-    (dict(xi=1.0, radial_scales="1"), "radial_scales"), (dict(xi=1.0, boundary="rough"), "boundary"),
+    (dict(xi=0.0), "xi"), (dict(xi=1.0, lmax=0), "lmax"), (dict(xi=1.0, radial_basis=(-1.0,)), "radial_basis"),
+    (dict(xi=1.0, radial_basis=(1.0, 1.0)), "radial_basis"), (dict(xi=1.0, radial_basis=(100.0,)), "radial_basis"),
+    (dict(xi=1.0, radial_basis="1"), "radial_basis"), (dict(xi=1.0, boundary="rough"), "boundary"),
     (dict(xi=1.0, norm="max"), "norm"), (dict(xi=1.0, radius=-1.0), "radius"),
 ])
 def test_the_intruder_refuses_bad_input_by_name(kwargs, word):
@@ -200,7 +200,7 @@ def test_the_intruder_refuses_bad_input_by_name(kwargs, word):
 
 
 def test_cli_intruder_json():
-    result = CliRunner().invoke(app, ["optimal", "intruder", "--xi", "2", "--lmax", "1", "--radial-scales", "1",
+    result = CliRunner().invoke(app, ["optimal", "intruder", "--xi", "2", "--lmax", "1", "--radial-basis", "1",
                                       "--json"])
     assert result.exit_code == 0, result.output
     d = json.loads(result.output)

@@ -86,7 +86,7 @@ def intruder(
     xi: Annotated[float, typer.Option(help="screening length xi (units of R when --radius 1)", callback=POSITIVE)] = 0.85,
     radius: Annotated[float, typer.Option(help="intruder radius R", callback=POSITIVE)] = 1.0,
     lmax: Annotated[int, typer.Option(help="harmonics l <= lmax of W (every m)", min=1)] = 2,
-    radial_scales: Annotated[str, typer.Option(help="decay lengths s_k of the radial basis exp(-(r-R)/(s_k R)), "
+    radial_basis: Annotated[str, typer.Option(help="decay lengths s_k of the radial basis exp(-(r-R)/(s_k R)), "
                                                     "comma-separated (units of R)")] = "0.5,1,2",
     boundary: Annotated[str, typer.Option(help="no-slip or slip")] = "no-slip",
     gamma: GAMMA = 1.0,
@@ -99,10 +99,10 @@ def intruder(
 
     def work():
         try:
-            scales = [float(v) for v in radial_scales.split(",")]
+            scales = [float(v) for v in radial_basis.split(",")]
         except ValueError:
-            raise GrainflowInputError(f"--radial-scales must be comma-separated numbers, got {radial_scales!r}") from None
-        return optimal_intruder(radius=radius, xi=xi, lmax=lmax, radial_scales=scales, boundary=boundary,
+            raise GrainflowInputError(f"--radial-basis must be comma-separated numbers, got {radial_basis!r}") from None
+        return optimal_intruder(radius=radius, xi=xi, lmax=lmax, radial_basis=scales, boundary=boundary,
                                 gamma=gamma, eta=eta).to_dict()
 
     emit(guarded(work), as_json, "optimal intruder")

@@ -530,10 +530,11 @@ def _radial_gram(scales: np.ndarray, R: float) -> np.ndarray:
     return 2 / a**3 + 2 * R / a**2 + R**2 / a
 
 
-def optimal_intruder(*, radius: float = 1.0, xi: float, lmax: int = 2, radial_scales=RADIAL_SCALES,
+def optimal_intruder(*, radius: float = 1.0, xi: float, lmax: int = 2, radial_basis=RADIAL_SCALES,
                      boundary: str = "no-slip", norm: str = "l2", gamma: float = 1.0, eta: float = 1.0,
                      ) -> OptimalIntruder:
-    """The W (radial basis `radial_scales` x real harmonics l <= `lmax`, block comment above)
+    """The W (radial basis `radial_basis`: the decay lengths s_k, units of R, of the exponentials
+    exp(-(r - R)/(s_k R)), x real harmonics l <= `lmax`, block comment above)
     of unit l2 norm over the fluid that makes the intruder swim fastest, its speed, and its
     gain over the Janus W of the same norm. Eqs. (rholm), (Vspher3), (hV)."""
     import scipy.linalg
@@ -548,13 +549,13 @@ def optimal_intruder(*, radius: float = 1.0, xi: float, lmax: int = 2, radial_sc
     boundary = choice("boundary", boundary, BOUNDARIES)
     if norm != "l2":
         raise GrainflowInputError(f"norm: only 'l2' (over r > R) is implemented for the intruder, got {norm!r}")
-    if isinstance(radial_scales, str) or not hasattr(radial_scales, "__len__") or len(radial_scales) == 0:
-        raise GrainflowInputError(f"radial_scales must be a non-empty list of decay lengths (units of R), "
-                                  f"got {radial_scales!r}")
-    scales = np.asarray([positive(f"radial_scales[{k}]", s) for k, s in enumerate(radial_scales)])
+    if isinstance(radial_basis, str) or not hasattr(radial_basis, "__len__") or len(radial_basis) == 0:
+        raise GrainflowInputError(f"radial_basis must be a non-empty list of decay lengths (units of R) of the "
+                                  f"exponentials exp(-(r - R)/(s R)), got {radial_basis!r}")
+    scales = np.asarray([positive(f"radial_basis[{k}]", s) for k, s in enumerate(radial_basis)])
     if scales.max() > 20 or len(set(scales.tolist())) != len(scales):
-        raise GrainflowInputError(f"radial_scales must be distinct decay lengths in (0, 20] R (a W that does not "
-                                  f"decay within the radial grid is not represented), got {list(radial_scales)}")
+        raise GrainflowInputError(f"radial_basis must be distinct decay lengths in (0, 20] R (a W that does not "
+                                  f"decay within the radial grid is not represented), got {list(radial_basis)}")
     K = len(scales)
     r_max = R * (1.0 + 40.0 * float(scales.max()))  # one radial grid for every W: exact bilinearity
     gram = _radial_gram(scales, R)
