@@ -452,7 +452,8 @@ class _Estimator:
         Datasets without blocks (stores of earlier versions) keep the realisations' error."""
         out = dict(md)
         out["mode_amplitude_err_realisations"] = md["mode_amplitude_err"]
-        blocks = block_mode_amplitude(datasets, self.mode, weight="density")
+        # the second call (after the hydrodynamics) reuses the first call's block analysis
+        blocks = md.get("mode_amplitude_blocks") or block_mode_amplitude(datasets, self.mode, weight="density")
         if blocks is None:
             R = md["realisations"]
             out.update(mode_amplitude_error_from="realisations", mode_amplitude_effective_samples=float(R),

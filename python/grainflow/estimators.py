@@ -83,8 +83,6 @@ def jackknife(values: np.ndarray, estimator):
     return full, err
 
 
-_jackknife = jackknife
-
 
 def coarse_blocks(field: np.ndarray, block: tuple[int, int]) -> np.ndarray:
     """Sum of a (..., nx, ny) field over blocks of bx x by cells (edge cells dropped if
@@ -143,7 +141,7 @@ def flow_estimators(n, jx, jy, e, *, mode_shape, hydro_velocity=None, mass: floa
         return num / math.sqrt(jj * ss) if jj > 0 and ss > 0 else float("nan")
 
     out: dict = {"realisations": R}
-    u2, u2_err = _jackknife(stacked, u_kin_sq)
+    u2, u2_err = jackknife(stacked, u_kin_sq)
     u = math.sqrt(max(u2, 0.0))
     out["u_kin"] = u
     # a resolved signal: sigma(u^2)/(2u); none: the noise floor sqrt(sigma(u^2))
@@ -151,8 +149,8 @@ def flow_estimators(n, jx, jy, e, *, mode_shape, hydro_velocity=None, mass: floa
     out["u_kin_squared"], out["u_kin_squared_err"] = u2, u2_err
     for key, shape in shapes.items():
         name = "mode_amplitude" if key == "mode" else "hydro_field_amplitude"
-        out[name], out[f"{name}_err"] = _jackknife(stacked, lambda s, sh=shape: amplitude(s, sh))
-        out[f"correlation_{key}"], out[f"correlation_{key}_err"] = _jackknife(
+        out[name], out[f"{name}_err"] = jackknife(stacked, lambda s, sh=shape: amplitude(s, sh))
+        out[f"correlation_{key}"], out[f"correlation_{key}_err"] = jackknife(
             stacked, lambda s, sh=shape: correlation(s, sh))
     if "hydro" not in shapes:
         out.update(hydro_field_amplitude=None, hydro_field_amplitude_err=None,
@@ -400,7 +398,7 @@ def flow_estimates(datasets, *, n0: float | None = None, kmax: int = 2, theory_s
         j2_over_n, _ = kinetic_sums(s[:, 0], s[:, 1:], corrected=corrected)
         return j2_over_n * h**D / N  # 2K/(mN) = u_kin^2
 
-    u2c, u2c_err = _jackknife(stacked, k_cells)
+    u2c, u2c_err = jackknife(stacked, k_cells)
     u_cells, u_cells_err = _u_from_u2(u2c, u2c_err)
     u_cells_raw = math.sqrt(max(k_cells(stacked, corrected=False), 0.0))
 
@@ -422,7 +420,7 @@ def flow_estimates(datasets, *, n0: float | None = None, kmax: int = 2, theory_s
             p = p - (s.real.var(0, ddof=1) + s.imag.var(0, ddof=1)) / s.shape[0]
         return float(p.sum())
 
-    u2m, u2m_err = _jackknife(ck, k_modes)
+    u2m, u2m_err = jackknife(ck, k_modes)
     u_modes, u_modes_err = _u_from_u2(u2m, u2m_err)
     out = {
         "realisations": R, "realizations": R, "n0": n0, "N": N, "kmax": kmax, "symmetrized": symmetric is not None,

@@ -440,7 +440,7 @@ def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, titl
     return _save(fig, path)
 
 
-def _optimal_panel(ax, lengths, W, *, xi, gamma, eta0, title, resolution_x):
+def _optimal_panel(ax, lengths, W, *, xi, gamma, eta0, title):
     """W (colour) and its O(W^2) flow (streamlines) on `ax`."""
     from .theory.periodic import solve
 
@@ -488,7 +488,7 @@ def plot_optimal_patterns(results, path, *, resolution: int = 64, suptitle: str 
         if len(r.lengths) != 2:
             raise ValueError("plot_optimal draws 2D potentials")
         W, W_ref = _optimal_fields(r, resolution)
-        kw = dict(xi=r.xi, gamma=r.gamma, eta0=r.eta0, resolution_x=resolution)
+        kw = dict(xi=r.xi, gamma=r.gamma, eta0=r.eta0)
         aspect = r.lengths[0] / r.lengths[1]
         _optimal_panel(left, r.lengths, W, title=f"optimal W, Lx/Ly = {aspect:.3g}: u_kin = {r.u_kin:.3g}", **kw)
         _optimal_panel(right, r.lengths, W_ref, title=f"two-mode W (same norm): u_kin = {r.u_kin_two_mode:.3g}", **kw)

@@ -179,8 +179,12 @@ def _dot(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def _oversampled_max(basis: Basis, c: np.ndarray) -> float:
-    """max |W| of the band-limited W on a 4x finer grid (within ~1e-3 of the true maximum)."""
-    fine = fourier_basis(basis.lengths, basis.modes, shape=tuple(4 * n for n in basis.shape))
+    """max |W| of the band-limited W on a 4x finer grid (within ~1e-3 of the true maximum);
+    the fine basis is built once per basis (the max-norm ascent asks many times)."""
+    fine = basis.__dict__.get("_fine")
+    if fine is None:
+        fine = basis.__dict__["_fine"] = fourier_basis(basis.lengths, basis.modes,
+                                                       shape=tuple(4 * n for n in basis.shape))
     return float(np.abs(fine.field(c)).max())
 
 
@@ -319,10 +323,8 @@ def optimal_convection(lengths, *, modes: int = 2, state=None, xi: float | None 
     else:
         c = _ukin_ascent(basis, coeff, norm, starts, seed, runs)
         objective = "u_kin"
-    if norm == "max":
-        c = c / _oversampled_max(basis, c)
-    else:
-        c = c / np.linalg.norm(c)
+    c = c / (_oversampled_max(basis, c) if norm == "max" else np.linalg.norm(c))
+    max_abs = _oversampled_max(basis, c)
     flow = _flow(basis, c, **coeff)
     u = _velocity(flow, dim)
     u_kin = float(flow.attrs["u_kin"])
@@ -348,7 +350,7 @@ def optimal_convection(lengths, *, modes: int = 2, state=None, xi: float | None 
     W = basis.field(c)
     return OptimalPotential(L, basis.modes, norm, objective, W, c, basis.m, basis.kind, u_kin, amplitude, ref_u, gain,
                             ref_amp, amp_gain, eig, check, runs, time.perf_counter() - t0,
-                            _oversampled_max(basis, c), float(np.sqrt(np.mean(W * W))), xi, gamma, eta0, flow)
+                            max_abs, float(np.sqrt(np.mean(W * W))), xi, gamma, eta0, flow)
 
 
 def _ukin_ascent(basis: Basis, coeff: dict, norm: str, starts: int, seed: int, runs: list) -> np.ndarray:
