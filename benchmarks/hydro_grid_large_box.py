@@ -8,10 +8,11 @@ import time
 
 import numpy as np
 
-from grainflow.compare import _spectral_sample, default_hydro_shape
-from grainflow.estimators import two_mode_shape
+from grainflow.experiments.convection import default_hydro_shape
+from grainflow.grids import spectral_sample as _spectral_sample
 from grainflow.hydro import steady_state
-from grainflow.kinetics import DeltaModel
+from grainflow.potentials import two_mode_shape
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import two_mode_potential
 
 if __name__ == "__main__":

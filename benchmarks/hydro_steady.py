@@ -11,7 +11,7 @@ import argparse
 import time
 
 from grainflow.hydro import SolverError, steady_state
-from grainflow.kinetics import DeltaModel
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import two_mode_potential, two_mode_ukin
 
 if __name__ == "__main__":

@@ -13,9 +13,9 @@ import concurrent.futures as cf
 
 import numpy as np
 
-from grainflow.estimators import two_mode_shape
 from grainflow.md import MDConfig
 from grainflow.md.relaxation import relaxation_series
+from grainflow.potentials import two_mode_shape
 
 if __name__ == "__main__":
     ap = argparse.ArgumentParser()

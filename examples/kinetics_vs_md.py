@@ -3,7 +3,7 @@
     .venv/bin/python examples/kinetics_vs_md.py          # 4 seeds x 5e4 time units, ~10 s
 """
 
-from grainflow.analysis import homogeneous_comparison
+from grainflow.experiments.homogeneous import homogeneous_comparison
 
 r = homogeneous_comparison()
 print(f"area fraction {r['area_fraction']:.4f}, {r['seeds']} seeds")

@@ -3,10 +3,11 @@ gain the O(W^2) theory predicts?
 
 The box is Fig. K's 960 x 240 at W0 = 0.5, where MD/O(W0^2) = 0.94 +- 0.18 for the two-mode W.
 The gas is the paper's (alpha 0.85, Delta 0.1643, n = 0.028). Both W have rms 0.5. The optimal W
-is `optimal_convection(..., modes=2, state=the gas)`. Both runs go through one estimator,
-`estimators.flow_estimates`: the noise-corrected u_kin, and the amplitude A of the MD flow
-along each W's own predicted flow, so that A = 1 means MD = theory. Both use the same
-equilibration (6600, measured for this box by Fig. K's pilots) and the same realisations x duration.
+is `optimal_convection(..., modes=2, state=the gas)`. Each W is one `compare(W, lengths, ...)`
+call (issue 34): MD projected on that W's own predicted flow through the one estimator, so that
+`ratio_md_perturbative` = 1 means MD = theory, beside the nonlinear hydrodynamics of the same W.
+Both use the same equilibration (6600, measured for this box by Fig. K's pilots) and the same
+realisations x duration.
 
     python examples/optimal_md_check.py --realisations 16 --duration 6e4 --out /tmp/optimal_md
 
@@ -18,17 +19,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import time
 from pathlib import Path
 
 import numpy as np
 
-from grainflow.estimators import flow_estimates
-from grainflow.kinetics import DeltaModel
-from grainflow.md import MDConfig
-from grainflow.md.ensemble import run_ensemble
+from grainflow.experiments.convection import compare
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.optimal import fourier_basis, optimal_convection
-from grainflow.theory.periodic import solve, two_mode_potential
+from grainflow.theory.periodic import two_mode_potential
 
 LENGTHS = (960.0, 240.0)
 DENSITY = 0.028
@@ -58,29 +56,20 @@ def main() -> None:
                    for cj, p, kind in zip(c, phase, basis.kind, strict=True))
 
     potentials = {"two-mode": two_mode_potential(LENGTHS, RMS), "optimal": optimal_W}
-    n_particles = int(round(DENSITY * LENGTHS[0] * LENGTHS[1]))
     result: dict = {"lengths": list(LENGTHS), "density": DENSITY, "rms_W": RMS, "modes": args.modes,
                     "predicted_gain": opt.gain, "realisations": args.realisations, "duration": args.duration,
                     "equilibrate": EQUILIBRATE}
     for k, (name, W) in enumerate(potentials.items()):
-        t0 = time.perf_counter()
-        config = MDConfig(n_particles=n_particles, lengths=LENGTHS, potential=W, block=args.duration / 20)
-        # the theory at the MD's cell centres (W is band-limited: sampling it there is exact)
-        x, y = config.grid.centres()
-        X, Y = np.meshgrid(x, y, indexing="ij")
-        theory = solve(W(X, Y), LENGTHS, state=state)
-        shape = (theory["ux"].values, theory["uy"].values)
-        res = run_ensemble(config, args.realisations, seed=args.seed + k, equilibrate=EQUILIBRATE,
-                           duration=args.duration, store=args.out / name, workers=args.workers, progress=False)
-        est = flow_estimates(res.datasets, n0=DENSITY, theory_shape=shape)
-        result[name] = {"u_kin_theory": float(theory.attrs["u_kin"]), "u_kin_md": est["u_kin_cells"],
-                        "u_kin_md_err": est["u_kin_cells_err"], "amplitude_md_over_theory": est["mode_amplitude"],
-                        "amplitude_md_over_theory_err": est["mode_amplitude_err"],
-                        "amplitude_err_realisations": est["mode_amplitude_err_realisations"],
-                        "effective_samples": est["mode_amplitude_effective_samples"],
-                        "u_kin_md_along_theory": est["u_kin_mode"], "u_kin_md_along_theory_err": est["u_kin_mode_err"],
-                        "events": res.events, "wall_seconds": time.perf_counter() - t0,
-                        "max_abs_W": float(np.abs(W(X, Y)).max())}
+        c = compare(W, LENGTHS, density=DENSITY, realisations=args.realisations, duration=args.duration,
+                    equilibrate=EQUILIBRATE, seed=args.seed + k, out=args.out / name, workers=args.workers)
+        md = c.md
+        result[name] = {"u_kin_theory": c.u_kin_perturbative, "u_kin_md": md["u_kin"], "u_kin_md_err": md["u_kin_err"],
+                        "amplitude_md_over_theory": c.ratio_md_perturbative,
+                        "amplitude_md_over_theory_err": c.ratio_md_perturbative_err,
+                        "amplitude_md_over_hydro": c.ratio_md_hydro, "amplitude_md_over_hydro_err": c.ratio_md_hydro_err,
+                        "effective_samples": md["mode_amplitude_effective_samples"],
+                        "u_kin_md_along_theory": md["u_kin_mode"], "u_kin_md_along_theory_err": md["u_kin_mode_err"],
+                        "events": c.events, "wall_seconds": c.wall_seconds, "max_abs_W": c.potential["max_abs"]}
     a, b = result["optimal"], result["two-mode"]
     gain = a["u_kin_md_along_theory"] / b["u_kin_md_along_theory"]
     rel = math.hypot(a["u_kin_md_along_theory_err"] / a["u_kin_md_along_theory"],

@@ -7,7 +7,7 @@ spectral solver versus the closed forms Eqs. (ukinpart), (upart).
 import numpy as np
 
 from grainflow.grids import mesh
-from grainflow.plotting import plot_flow
+from grainflow.reproduce.plotting import plot_flow
 from grainflow.theory.periodic import solve, two_mode_flow, two_mode_potential, two_mode_ukin
 
 Lx, Ly, xi, gamma, eta0, W0 = 120.0, 30.0, 3.0, 1.0, 1.0, 1.0

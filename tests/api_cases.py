@@ -244,7 +244,7 @@ def _specs() -> list[Spec]:
              {0: "lengths2", "W0": "finite"}),
         Spec("potentials.named_potential", potentials.named_potential, ("two-mode", (40.0, 20.0), 1.0), {},
              {0: ["bogus", 3, None], 1: "lengths2", 2: "finite"}),
-        Spec("phoresis_md.predict", phoresis_md.predict, (phoresis_md.dipole_potential(3.0, 6.0),),
+        Spec("phoresis_md.predict", phoresis_md.predict, (potentials.dipole(3.0, 6.0),),
              dict(radius=6.0, box=24.0, alpha=0.85, delta=0.1643, density=0.2),
              {"radius": "positive", "box": [0.0, -24.0, NAN, True, "24", (24.0, 24.0)], "alpha": "fraction",
               "delta": "nonnegative", "density": "positive", "boundary": "enum", "gas": "enum",
@@ -254,10 +254,10 @@ def _specs() -> list[Spec]:
         Spec("phoresis.creep_velocity", getattr(phoresis, "creep_velocity", _missing), ([0.0, 0.0, 0.02],),
              dict(radius=6.0, eta=0.2, mass_density=0.2, temperature=1.0),
              {"radius": "positive", "eta": "positive", "mass_density": "positive", "temperature": "positive",
-              "wall": "enum", "coefficient": [NAN, INF, True, "2"], 0: [[0.0, 0.02], [NAN, 0.0, 0.0], "T1"]}),
-        Spec("phoresis_md.dipole_potential", phoresis_md.dipole_potential, (3.0, 6.0), {},
+              "boundary": "enum", "coefficient": [NAN, INF, True, "2"], 0: [[0.0, 0.02], [NAN, 0.0, 0.0], "T1"]}),
+        Spec("potentials.dipole", potentials.dipole, (3.0, 6.0), {},
              {0: "finite", 1: "positive"}),
-        Spec("phoresis_md.janus_potential", phoresis_md.janus_potential, (3.0, 1.0, 6.0), {},
+        Spec("potentials.janus", potentials.janus, (3.0, 1.0, 6.0), {},
              {0: "finite", 1: "finite", 2: "positive"}),
     ]
 
@@ -298,10 +298,10 @@ def _no_new(folder: str) -> Callable[[Path], bool]:
 
 def _hand() -> list[Case]:
     from grainflow import hydro, io
-    from grainflow.compare import compare
-    from grainflow.kinetics import DeltaModel
+    from grainflow.experiments.convection import compare
     from grainflow.md import MDConfig, Simulation, run_ensemble
     from grainflow.theory import periodic, phoresis, quiescent
+    from grainflow.theory.kinetics import DeltaModel
 
     model = DeltaModel(0.85, 0.1643, 0.028)
     W2 = _W2()
@@ -369,9 +369,9 @@ def _hand() -> list[Case]:
             return run_ensemble(_small_config(), 1, **args)
         cases.append(Case(f"run_ensemble {label} writes nothing", ensemble, "error",
                           (label.split("=")[0],), after=_no_new("ens")))
-    cases.append(Case("run_ensemble realizations=0", lambda d: run_ensemble(
+    cases.append(Case("run_ensemble realisations=0", lambda d: run_ensemble(
         _small_config(), 0, seed=1, equilibrate=1.0, duration=2.0, store=d / "ens0", progress=False), "error",
-        ("realizations", "realisations"), after=_no_new("ens0")))
+        ("realisations",), after=_no_new("ens0")))
     for label, text in [("not JSON", '{"format": '), ("a list", "[1, 2]"), ("no identity", '{"format": 1}'),
                         ("identity a string", '{"format": 1, "identity": "x", "finished": {}}')]:
         def damaged_store(d, label=label, text=text):
@@ -404,12 +404,12 @@ def _hand() -> list[Case]:
             args = dict(alpha=0.85, delta=0.1643, density=0.028, w0=1.0, realisations=3, duration=5.0,
                         equilibrate=1.0, out=d / "cmp")
             args.update(kwargs)
-            return compare((40.0, 20.0), **args)
+            return compare("two-mode", (40.0, 20.0), **args)
         cases.append(Case(f"compare {label} creates nothing", comp, "error",
                           tuple(k for k in kwargs) + (("alpha", "delta", "equilibrium") if "alpha" in kwargs
                                                       else ()), after=_no_new("cmp")))
     cases.append(Case("compare out under a file", lambda d: compare(
-        (40.0, 20.0), alpha=0.85, delta=0.1643, density=0.028, w0=1.0, realisations=3, duration=5.0,
+        "two-mode", (40.0, 20.0), alpha=0.85, delta=0.1643, density=0.028, w0=1.0, realisations=3, duration=5.0,
         out=d / "afile" / "x"), "error", ("afile", "out")))
 
     # hydro: NaN is failure, nonsense parameters are refused, hopeless solves stop

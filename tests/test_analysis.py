@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 import xarray as xr
 
-from grainflow.analysis import dimensionless_numbers
 from grainflow.errors import GrainflowInputError
 from grainflow.estimators import ensemble_fields, flow_estimates, reflection_symmetrize
-from grainflow.kinetics import DeltaModel
+from grainflow.experiments.homogeneous import dimensionless_numbers
+from grainflow.theory.kinetics import DeltaModel
 
 LX, LY, H = 40.0, 20.0, 1.0
 NX, NY = 40, 20
@@ -51,30 +51,30 @@ def test_noise_bias_is_removed_and_the_error_is_honest():
     truth = true_ukin(amp)
     pulls = []
     for seed in range(6):
-        est = flow_estimates(synthetic(12, amp, noise, n0, seed), n0=n0, theory_shape=SHAPE)
+        est = flow_estimates(synthetic(12, amp, noise, n0, seed), n0=n0, shape=SHAPE, symmetrize=True)
         # the raw estimate is biased high by the variance of the mean: per component
         # (noise/n0)^2 / R, divided by 4 by the average over the two reflections
         raw_expected = math.sqrt(truth**2 + 2 * (noise / n0) ** 2 / (12 * 4))
-        assert est["u_kin_cells_raw"] == pytest.approx(raw_expected, rel=0.05)
-        assert est["u_kin_cells_raw"] > 1.5 * truth
-        pulls.append((est["u_kin_cells"] - truth) / est["u_kin_cells_err"])
+        assert est["u_kin_raw"] == pytest.approx(raw_expected, rel=0.05)
+        assert est["u_kin_raw"] > 1.5 * truth
+        pulls.append((est["u_kin"] - truth) / est["u_kin_err"])
         assert est["u_kin_mode"] == pytest.approx(truth, abs=4 * est["u_kin_mode_err"])
         assert est["u_kin_modes"] == pytest.approx(truth, abs=4 * est["u_kin_modes_err"] + 0.02 * truth)
     assert abs(np.mean(pulls)) < 1.5 and np.all(np.abs(pulls) < 4)
 
 
 def test_no_flow_gives_zero_within_the_noise_floor():
-    est = flow_estimates(synthetic(10, 0.0, 2e-4, seed=3), n0=0.03, theory_shape=SHAPE)
-    assert est["u_kin_cells"] <= 3 * est["u_kin_cells_err"]
+    est = flow_estimates(synthetic(10, 0.0, 2e-4, seed=3), n0=0.03, shape=SHAPE, symmetrize=True)
+    assert est["u_kin"] <= 3 * est["u_kin_err"]
     assert abs(est["u_kin_mode"]) <= 4 * est["u_kin_mode_err"]
-    assert est["u_kin_cells_raw"] > 5 * est["u_kin_cells"]
+    assert est["u_kin_raw"] > 5 * est["u_kin"]
 
 
 def test_the_sign_of_the_mode_amplitude_is_the_sense_of_circulation():
-    est = flow_estimates(synthetic(5, -2e-3, 1e-5), n0=0.03, theory_shape=SHAPE)
+    est = flow_estimates(synthetic(5, -2e-3, 1e-5), n0=0.03, shape=SHAPE, symmetrize=True)
     assert est["u_kin_mode"] == pytest.approx(-true_ukin(2e-3), rel=1e-2)
-    assert est["correlation"] == pytest.approx(-1.0, abs=1e-3)
-    assert est["correlation_noise_corrected"] == pytest.approx(-1.0, abs=1e-3)
+    assert est["correlation_mode_raw"] == pytest.approx(-1.0, abs=1e-3)
+    assert est["correlation_mode"] == pytest.approx(-1.0, abs=1e-3)
 
 
 def test_reflection_symmetrisation():

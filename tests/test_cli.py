@@ -117,7 +117,7 @@ def test_kinetics_cli_and_alpha_scan(tmp_path):
 
 
 def test_periodic_with_kinetic_coefficients():
-    from grainflow.kinetics import DeltaModel
+    from grainflow.theory.kinetics import DeltaModel
     d = run_json("periodic", "--alpha", "0.85", "--delta", "0.1643", "--density", "0.028", "--w0", "2",
                  "--nx", "32", "--ny", "16")
     model = DeltaModel(0.85, 0.1643, 0.028)
@@ -172,7 +172,7 @@ def test_md_run_cli(tmp_path):
 
 
 def test_the_scans_behind_the_cli_are_library_functions():
-    from grainflow.kinetics import DeltaModel, alpha_scan
+    from grainflow.theory.kinetics import DeltaModel, alpha_scan
     from grainflow.theory.phoresis import janus_velocity, speed_scan
 
     ds = alpha_scan([0.8, 0.9], 0.1643, 0.028)

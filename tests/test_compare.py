@@ -10,12 +10,15 @@ import pytest
 from typer.testing import CliRunner
 
 from grainflow.cli import app
-from grainflow.compare import compare, spectral_sample
 from grainflow.errors import GrainflowInputError
-from grainflow.estimators import flow_estimators, theory_energy_density, two_mode_shape
-from grainflow.kinetics import DeltaModel
-from grainflow.knudsen_scan import extrapolate
+from grainflow.estimators import flow_estimates
+from grainflow.experiments.convection import compare
+from grainflow.experiments.knudsen import extrapolate
+from grainflow.grids import spectral_sample
+from grainflow.md.fields import CellFields
 from grainflow.md.relaxation import relaxation_time
+from grainflow.potentials import two_mode_shape
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import two_mode_flow, two_mode_ukin
 
 LX, LY = 40.0, 10.0
@@ -35,12 +38,17 @@ def test_mode_amplitude_of_the_closed_form_flow_is_its_prefactor():
     shape = two_mode_shape(x, y, (120, 30))
     rng = np.random.default_rng(0)
     n = 0.5 + rng.random(X.shape)
-    est = flow_estimators(n, n * ux, n * uy, n * 1.0, mode_shape=shape, hydro_velocity=(ux, uy))
+    cells = CellFields.from_theory(n, (ux, uy), np.ones_like(n), lengths=(120, 30))
+    est = flow_estimates(cells, shape=shape, weight="density", hydro_shape=(ux, uy))
     assert est["mode_amplitude"] == pytest.approx(pref, rel=1e-12)
     assert est["hydro_field_amplitude"] == pytest.approx(1.0, rel=1e-12)
     assert est["correlation_mode"] == pytest.approx(1.0, rel=1e-12)
     one = np.ones_like(n)
-    uniform = flow_estimators(one, ux, uy, theory_energy_density(one, ux, uy, one), mode_shape=shape)
+    uniform = flow_estimates(CellFields.from_theory(one, (ux, uy), one, lengths=(120, 30)), shape=shape, weight="density")
+    # the uniform weight with n0 = 1 gives the same numbers for a uniform density
+    same = flow_estimates(CellFields.from_theory(one, (ux, uy), one, lengths=(120, 30)), shape=shape, n0=1.0)
+    assert same["u_kin"] == pytest.approx(uniform["u_kin"], rel=1e-12)
+    assert same["mode_amplitude"] == pytest.approx(uniform["mode_amplitude"], rel=1e-12)
     assert uniform["u_kin"] == pytest.approx(two_mode_ukin(120, 30, 3.0, 1.0, 1.0, 1.0), rel=1e-3)  # cell sums
     # T of a block = its e/n - (block-mean u)^2/2: the flow inside a block (3 x 3 cells
     # here) counts as heat, a small fraction of the flow's kinetic energy
@@ -59,7 +67,8 @@ def test_noise_correction_removes_the_bias_of_u_kin():
     n = np.ones((R, *ux.shape))
     jx = ux + sigma * rng.standard_normal(n.shape)
     jy = uy + sigma * rng.standard_normal(n.shape)
-    est = flow_estimators(n, jx, jy, n, mode_shape=shape)
+    est = flow_estimates(CellFields.from_densities(n, np.stack([jx, jy], axis=1), n, lengths=(LX, LY)), shape=shape,
+                         weight="density")
     raw = math.sqrt(np.mean(jx.mean(0) ** 2 + jy.mean(0) ** 2))
     assert raw > true * 1.2  # the bias is real
     assert abs(est["u_kin"] - true) < 3 * est["u_kin_err"]
@@ -108,7 +117,7 @@ def test_extrapolation_is_exact_on_a_line_and_states_its_form():
 
 
 def test_compare_small_box_contract(tmp_path):
-    c = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
+    c = compare("two-mode", (LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
                 equilibrate=None, seed=2, out=tmp_path / "c")
     d = c.to_dict()
     for key in ("lengths", "n_particles", "knudsen", "w0", "alpha", "delta", "density", "equilibrate_used",
@@ -127,19 +136,20 @@ def test_compare_small_box_contract(tmp_path):
     model = DeltaModel(0.85, 0.1643, 0.1)
     pref = 2 * two_mode_ukin(LX, LY, model.xi, model.gamma, model.eta0, 1.0) / math.hypot(LX, LY)
     assert d["perturbative"]["mode_amplitude"] == pytest.approx(pref, rel=1e-9)
-    assert d["relaxation_time"] > 0 and d["equilibrate_used"] >= d["relaxation_time"]
+    # the equilibration used is the pilots' settling time, rounded up (md.relaxation)
+    from grainflow.md.relaxation import rounded_up
+
+    assert d["relaxation_time"] > 0 and d["equilibrate_used"] == rounded_up(d["relaxation"]["settled"])
     assert d["knudsen"] == pytest.approx(model.mean_free_path / LY)
     json.dumps(d, allow_nan=False)  # standard JSON
     assert (tmp_path / "c" / "comparison.json").exists() and (tmp_path / "c" / "fields.nc").exists()
     # resumable: the same call reads the store, the hydro state and reruns nothing
-    again = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
+    again = compare("two-mode", (LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=300.0,
                     equilibrate=d["equilibrate_used"], seed=2, out=tmp_path / "c")
-    assert again.md["mode_amplitude"] == c.md["mode_amplitude"]
-    # the renamed ratio (a rescaling, not a fit): the old names still read, with a warning
-    assert "ratio_md_perturbative_rescaled" in d
-    assert d["ratio_md_perturbative_fitted"] == d["ratio_md_perturbative_rescaled"]
-    with pytest.warns(DeprecationWarning, match="ratio_md_perturbative_rescaled"):
-        assert c.ratio_md_perturbative_fitted_err == c.ratio_md_perturbative_rescaled_err
+    assert again.md["mode_amplitude"] == c.md["mode_amplitude"] and again.events == c.events
+    # no old names (version 0.1.0 was never released: no aliases)
+    assert "ratio_md_perturbative_rescaled" in d and "ratio_md_perturbative_fitted" not in d
+    assert not hasattr(c, "ratio_md_perturbative_fitted")
 
 
 @pytest.mark.parametrize("kwargs, word", [
@@ -148,7 +158,10 @@ def test_compare_small_box_contract(tmp_path):
     (dict(realisations=2), "realisations"),
     (dict(equilibrate=-1.0), "equilibrate"),
     (dict(density=None), "density"),
-    (dict(potential="gaussian"), "potential"),
+    (dict(W="gaussian"), "potential"),
+    (dict(W="two-mode", w0=None), "w0"),
+    (dict(W=np.zeros((4, 4)), w0=None), "no flow"),
+    (dict(W=lambda x, y: x, w0=1.0), "w0"),
     (dict(out="FILE"), "out"),
 ])
 def test_compare_refuses_bad_input_before_running(kwargs, word, tmp_path):
@@ -158,7 +171,7 @@ def test_compare_refuses_bad_input_before_running(kwargs, word, tmp_path):
         (tmp_path / "taken").write_text("x")
         args["out"] = tmp_path / "taken"
     with pytest.raises(GrainflowInputError, match=word):
-        compare(args.pop("lengths"), **args)
+        compare(args.pop("W", "two-mode"), args.pop("lengths"), **args)
 
 
 def test_compare_cli_json(tmp_path):
@@ -200,18 +213,25 @@ def test_reproduce_figK_smoke(tmp_path):
     json.dumps(json.loads((out / "summary.json").read_text()), allow_nan=False)
 
 
+def _theory_response(model, lengths, w0, negative=False):
+    from grainflow.experiments.convection import _response, perturbative_fields, resolve_potential
+    from grainflow.md import MDConfig
+
+    config = MDConfig(n_particles=100, lengths=lengths, potential="two-mode", w0=w0)
+    pert = perturbative_fields(model, resolve_potential("two-mode", lengths, w0=w0), config)
+    if negative:
+        assert pert["n"].min() < 0  # n0 + n1 at W0 = 2
+    cells = CellFields.from_theory(pert["n"], pert["u"], pert["T"], lengths=lengths)
+    return _response(cells, w0, model.reference_state())
+
+
 def test_response_of_the_perturbative_fields_returns_the_kinetic_xi_and_gamma():
     # Eqs. (rhodef), (hydrostatic1), (heatlin) inverted: the linear fields of the theory
     # must give back the coefficients they were made with
-    from grainflow.compare import perturbative_fields
-    from grainflow.estimators import response_coefficients
 
     model = DeltaModel(0.85, 0.1643, 0.028)
     x, y = _cells(480, 120)
-    pert = perturbative_fields(model, (480.0, 120.0), 0.5, x, y)
-    e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
-    r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,
-                              lengths=(480, 120), w0=0.5, state=model.reference_state())
+    r = _theory_response(model, (480.0, 120.0), 0.5)
     assert r["xi"] == pytest.approx(model.xi, rel=1e-6)
     assert r["gamma"] == pytest.approx(model.gamma, rel=1e-6)
     kx, ky = 2 * np.pi / 480, 2 * np.pi / 120
@@ -230,16 +250,10 @@ def test_extrapolation_with_four_points_is_quadratic():
 
 
 def test_response_is_exact_for_the_theory_even_where_its_linear_density_is_negative():
-    from grainflow.compare import perturbative_fields
-    from grainflow.estimators import response_coefficients
 
     model = DeltaModel(0.85, 0.1643, 0.028)
     x, y = _cells(120, 30)
-    pert = perturbative_fields(model, (120.0, 30.0), 2.0, x, y)
-    assert pert["n"].min() < 0  # n0 + n1 at W0 = 2
-    e = theory_energy_density(pert["n"], pert["ux"], pert["uy"], pert["T"])
-    r = response_coefficients(pert["n"], pert["n"] * pert["ux"], pert["n"] * pert["uy"], e, x=x, y=y,
-                              lengths=(120, 30), w0=2.0, state=model.reference_state())
+    r = _theory_response(model, (120.0, 30.0), 2.0, negative=True)
     assert r["xi"] == pytest.approx(model.xi, rel=1e-6) and r["gamma"] == pytest.approx(model.gamma, rel=1e-6)
 
 
@@ -250,7 +264,7 @@ def test_a_hydro_failure_keeps_the_md_results(tmp_path, monkeypatch):
         raise hydro.SolverError("no convergence within newton_maxiter (test)")
 
     monkeypatch.setattr(hydro, "steady_state", fail)
-    c = compare((LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=200.0,
+    c = compare("two-mode", (LX, LY), alpha=0.85, delta=0.1643, density=0.1, w0=1.0, realisations=3, duration=200.0,
                 equilibrate=100.0, seed=1, workers=1)
     d = c.to_dict()
     assert d["hydro"] is None and "no convergence" in d["hydro_status"]
@@ -259,7 +273,7 @@ def test_a_hydro_failure_keeps_the_md_results(tmp_path, monkeypatch):
 
 
 def test_xi_and_gamma_from_the_sources_of_two_boxes():
-    from grainflow.knudsen_scan import fit_coefficients
+    from grainflow.experiments.knudsen import fit_coefficients
 
     xi, gamma = 55.0, 1.4e-3
 
@@ -274,3 +288,58 @@ def test_xi_and_gamma_from_the_sources_of_two_boxes():
     assert fc["xi"] == pytest.approx(xi, rel=1e-4) and fc["gamma"] == pytest.approx(gamma, rel=1e-4)
     assert fc["xi_err"] > 0 and fc["boxes"] == 3
     assert fit_coefficients([record(120, 0.1)]) is None
+
+
+def test_compare_takes_a_users_potential_file_in_2d_and_3d(tmp_path):
+    # issue 34: one code path for any W. The two-mode W written to a NetCDF file on the grid
+    # x_i = i L/n is the same potential (its trigonometric interpolant is exact): the same
+    # theory, to round-off, as the named W, and MD projected on the theory's own flow
+    import xarray as xr
+
+    from grainflow.potentials import three_mode_potential, two_mode_potential
+
+    x, y = np.arange(16) * LX / 16, np.arange(8) * LY / 8
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    path = tmp_path / "W.nc"
+    xr.Dataset({"W": (("x", "y"), two_mode_potential((LX, LY), 1.0)(X, Y))}, coords={"x": x, "y": y}).to_netcdf(path)
+    args = dict(density=0.1, realisations=3, duration=150.0, equilibrate=50.0, seed=4, workers=1)
+    named = compare("two-mode", (LX, LY), w0=1.0, **args)
+    user = compare(str(path), (LX, LY), **args)
+    assert user.potential["kind"] == "file" and user.potential["label"] == str(path)
+    assert user.u_kin_perturbative == pytest.approx(named.u_kin_perturbative, rel=1e-9)
+    assert user.potential["max_abs"] == pytest.approx(named.potential["max_abs"], rel=1e-12)
+    # the theory projected on its own flow: the perturbative amplitude times the flow's
+    # n0-weighted norm is the theory's u_kin along itself
+    assert user.perturbative["correlation_mode"] == pytest.approx(1.0, rel=1e-9)
+    assert math.isfinite(user.ratio_md_perturbative) and user.ratio_md_perturbative_err > 0
+    assert user.hydro is not None and user.hydro["hydro_field_amplitude"] == pytest.approx(1.0, rel=1e-9)
+    assert named.md["response"] and "response" not in user.md  # the response is the two-mode W's
+    with pytest.raises(GrainflowInputError, match="not lengths"):
+        compare(str(path), (2 * LX, LY), **args)
+    # 3D: an .npy file of the three-mode W on a coarser grid than the MD cells
+    L3 = (12.0, 8.0, 8.0)
+    g = [np.arange(n) * L / n for n, L in zip((6, 4, 4), L3, strict=True)]
+    np.save(tmp_path / "W3.npy", three_mode_potential(L3, 1.0)(*np.meshgrid(*g, indexing="ij")))
+    c3 = compare(str(tmp_path / "W3.npy"), L3, density=0.05, realisations=3, duration=60.0, equilibrate=20.0, seed=1,
+                 workers=1)
+    named3 = compare("three-mode", L3, w0=1.0, density=0.05, realisations=3, duration=60.0, equilibrate=20.0,
+                     seed=1, workers=1)
+    assert c3.dim == 3 and c3.hydro is None and c3.u_kin_perturbative == pytest.approx(named3.u_kin_perturbative,
+                                                                                       rel=1e-9)
+    # the 3D pattern is the theory's own flow for both: the same ratio definition
+    assert c3.perturbative["mode_amplitude"] == pytest.approx(named3.perturbative["mode_amplitude"], rel=1e-6)
+
+
+def test_compare_cli_takes_a_potential_file(tmp_path):
+    from grainflow.potentials import two_mode_potential
+
+    x, y = np.arange(8) * LX / 8, np.arange(4) * LY / 4
+    np.save(tmp_path / "W.npy", two_mode_potential((LX, LY), 1.0)(*np.meshgrid(x, y, indexing="ij")))
+    result = CliRunner().invoke(app, ["compare", "--potential", str(tmp_path / "W.npy"), "--lx", "40", "--ly", "10",
+                                      "--density", "0.1", "--realisations", "3", "--duration", "100",
+                                      "--equilibrate", "50", "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.stdout.strip().splitlines()[-1])
+    assert d["potential"]["kind"] == "file" and d["w0"] is None and math.isfinite(d["ratio_md_perturbative"])
+    bad = CliRunner().invoke(app, ["compare", "--potential", str(tmp_path / "missing.npy"), "--json"])
+    assert bad.exit_code == 2 and "missing.npy" in bad.output

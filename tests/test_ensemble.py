@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from grainflow.errors import GrainflowInputError
-from grainflow.md import MDConfig, realization_seed, run_ensemble
+from grainflow.md import MDConfig, realisation_seed, run_ensemble
 from grainflow.md.ensemble import connect
 
 CFG = MDConfig(n_particles=20, lengths=(24.0, 12.0), w0=1.0, block=50.0)
@@ -24,8 +24,8 @@ def same(a, b):
 def test_seeds_are_seedsequence_children():
     children = np.random.SeedSequence(7).spawn(5)
     for k, child in enumerate(children):
-        assert realization_seed(7, k) == int(child.generate_state(1, dtype=np.uint64)[0])
-    assert len({realization_seed(7, k) for k in range(100)}) == 100
+        assert realisation_seed(7, k) == int(child.generate_state(1, dtype=np.uint64)[0])
+    assert len({realisation_seed(7, k) for k in range(100)}) == 100
 
 
 def test_store_resumes_extends_and_refuses_to_mix(tmp_path):
@@ -113,10 +113,10 @@ def test_md_ensemble_cli(tmp_path):
     r = runner.invoke(app, args)
     assert r.exit_code == 0, r.output
     d = json.loads(r.stdout)
-    assert d["computed"] == 3 and d["realizations"] == 3 and "u_kin_cells" in d and d["u_kin_cells_err"] > 0
+    assert d["computed"] == 3 and d["realisations"] == 3 and "u_kin" in d and d["u_kin_err"] > 0
     r = runner.invoke(app, args + ["--add", "1"])
     d = json.loads(r.stdout)
-    assert d["computed"] == 1 and d["realizations"] == 4
+    assert d["computed"] == 1 and d["realisations"] == 4
     r = runner.invoke(app, ["md", "ensemble", str(toml), "--store", str(store), "--seed", "8", "--duration", "300",
                             "--equilibrate", "50"])
     assert r.exit_code == 2 and "differs: seed" in r.output
@@ -163,11 +163,9 @@ def test_background_task_runs_beside_the_caller_and_stops_on_cancel():
     assert not process.is_alive() and time.perf_counter() - t0 < 5.0
 
 
-def test_the_old_spelling_realizations_still_works_with_a_deprecation_warning(tmp_path):
-    with pytest.warns(DeprecationWarning, match="realisations"):
-        res = run_ensemble(CFG, realizations=1, seed=2, equilibrate=1.0, duration=2.0, progress=False, workers=1)
-    assert res.realisations == 1
-    with pytest.warns(DeprecationWarning, match="realisations"):
-        assert res.realizations == 1
-    with pytest.raises(GrainflowInputError, match="realisations"):
-        run_ensemble(CFG, 1, realizations=1, seed=2, equilibrate=1.0, duration=2.0, progress=False)
+def test_the_old_spelling_is_gone():
+    # version 0.1.0 was never released: no alias keeps the renamed keyword alive (issue 34)
+    with pytest.raises(TypeError, match="realizations"):
+        run_ensemble(CFG, realizations=1, seed=2, equilibrate=1.0, duration=2.0, progress=False, workers=1)
+    assert not hasattr(run_ensemble(CFG, 1, seed=2, equilibrate=1.0, duration=2.0, progress=False, workers=1),
+                       "realizations")

@@ -9,16 +9,11 @@ import math
 import numpy as np
 import pytest
 
-from grainflow.estimators import (
-    autocorrelation_time,
-    block_mode_amplitude,
-    flow_estimates,
-    flow_estimators,
-    jackknife,
-    two_mode_shape,
-)
+from grainflow.estimators import autocorrelation_time, block_mode_amplitude, flow_estimates, jackknife
 from grainflow.md import MDConfig
 from grainflow.md.ensemble import block_count, run_ensemble
+from grainflow.md.fields import CellFields
+from grainflow.potentials import two_mode_shape
 
 L = (120.0, 30.0)
 
@@ -48,11 +43,11 @@ def test_blocks_pool_to_the_full_run_in_both_weights(ensemble):
     ds = ensemble.datasets
     assert all(d.sizes["block"] == block_count(5e3, 250.0) == 20 for d in ds)
     s = _shape(ds[0])
-    full = flow_estimators(_arrays(ds, "count_integral"), _arrays(ds, "px_integral"), _arrays(ds, "py_integral"),
-                           _arrays(ds, "kinetic_integral"), mode_shape=s)
+    full = flow_estimates(_synthetic_copy(ds), shape=s, weight="density")  # densities only: no blocks
+    assert full["mode_amplitude_error_from"] == "realisations"
     dens = block_mode_amplitude(ds, s, weight="density")
     assert dens["value"] == pytest.approx(full["mode_amplitude"], rel=1e-10)
-    est = flow_estimates(ds, theory_shape=s)
+    est = flow_estimates(ds, shape=s)
     unif = block_mode_amplitude(ds, s, weight="uniform", n0=est["n0"])
     assert unif["value"] == pytest.approx(est["mode_amplitude"], rel=1e-10)
     assert est["mode_amplitude_error_from"] == "blocks" and est["mode_amplitude_err"] == unif["err"]
@@ -92,13 +87,30 @@ def test_autocorrelation_time_of_independent_and_correlated_blocks():
     assert tau == pytest.approx((1 + rho) / (1 - rho), rel=0.25)
 
 
-def test_u_kin_is_one_function_for_both_entry_points(ensemble):
+def test_u_kin_is_one_function_for_both_weights_and_both_inputs(ensemble):
+    # the datasets and the same densities given directly make the same numbers; the two
+    # weights differ only in what normalises u_kin (N fixed, or sum n inside each jackknife
+    # subsample), and MD conserves N in every realisation, so both agree, errors included
     ds = ensemble.datasets[:4]
-    est = flow_estimates(ds, symmetrize=False)
-    full = flow_estimators(_arrays(ds, "count_integral"), _arrays(ds, "px_integral"), _arrays(ds, "py_integral"),
-                           _arrays(ds, "kinetic_integral"), mode_shape=_shape(ds[0]))
-    assert est["u_kin_cells_squared"] == pytest.approx(full["u_kin_squared"], rel=1e-12)
-    assert est["u_kin_cells_squared_err"] == pytest.approx(full["u_kin_squared_err"], rel=1e-9)
+    est = flow_estimates(ds)
+    direct = flow_estimates(_synthetic_copy(ds))
+    dens = flow_estimates(ds, weight="density")
+    assert est["u_kin_squared"] == direct["u_kin_squared"] == pytest.approx(dens["u_kin_squared"], rel=1e-12)
+    assert est["u_kin_squared_err"] == pytest.approx(dens["u_kin_squared_err"], rel=1e-9)
+    # a density that changes between realisations (not MD's) makes them differ
+    n, j, e = CellFields.from_datasets(ds).densities()
+    scaled = CellFields.from_densities(n * np.arange(1, 5)[:, None, None], j, e, lengths=L)
+    assert flow_estimates(scaled)["u_kin_squared_err"] != flow_estimates(scaled, weight="density")["u_kin_squared_err"]
+    # and the reflection symmetrisation removes noise: the raw u_kin falls
+    sym = flow_estimates(ds, symmetrize=True)
+    assert sym["symmetrized"] and sym["u_kin_raw"] < est["u_kin_raw"]
+
+
+def _synthetic_copy(ds):
+    """The densities of the datasets as CellFields without their datasets (no blocks)."""
+    cells = CellFields.from_datasets(ds)
+    n, j, e = cells.densities()
+    return CellFields.from_densities(n, j, e, lengths=cells.lengths, W=cells.W)
 
 
 @pytest.mark.parametrize("lengths, shape", [((480.0, 120.0), (480, 120)), ((90.0, 30.0), (90, 30)),
@@ -106,7 +118,7 @@ def test_u_kin_is_one_function_for_both_entry_points(ensemble):
 def test_the_two_mode_shape_is_band_limited_on_every_box_of_the_figures(lengths, shape):
     # the window test must not mistake round-off for power outside the stored modes (it did
     # at 480 x 120 and 90 x 30, where those boxes then fell back to the realisations' error)
-    from grainflow.estimators import _window_spectrum
+    from grainflow.estimators.blocks import _window_spectrum
 
     x = (np.arange(shape[0]) + 0.5) * lengths[0] / shape[0]
     y = (np.arange(shape[1]) + 0.5) * lengths[1] / shape[1]

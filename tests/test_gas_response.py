@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from grainflow.errors import GrainflowInputError
-from grainflow.gas_response import _fit, measure_gas_response, response_theory
-from grainflow.kinetics import DeltaModel
+from grainflow.experiments.response import _fit, measure_gas_response, response_theory
+from grainflow.theory.kinetics import DeltaModel
 
 
 def test_the_theory_is_eq_rhobvp_with_the_hydrostatic_temperature():

@@ -11,7 +11,7 @@ import xarray as xr
 from grainflow.errors import GrainflowInputError
 from grainflow.grids import sample_potential
 from grainflow.hydro import ConservativeForm, DeltaTransport, SolverError, State, initial_state, steady_state
-from grainflow.kinetics import DeltaModel
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import two_mode_potential, two_mode_ukin
 
 MODEL = DeltaModel(0.85, 0.1643, 0.028)

@@ -25,12 +25,13 @@ def test_a_package_importing_its_submodule_is_not_a_cycle():
 
 def test_graph_sees_in_function_imports():
     edges = graph()
-    assert "grainflow.md.relaxation" in edges["grainflow.compare3d"]
-    assert "grainflow.compare" not in edges["grainflow.compare3d"]
+    # md.ensemble's BackgroundTask is imported inside _HydroJob only
+    assert "grainflow.md.ensemble" in edges["grainflow.experiments.convection"]
+    assert "grainflow.compare" not in edges["grainflow.experiments.convection"]  # a home never imports its face
 
 
 def test_measure_relaxation_lives_in_md_relaxation():
-    from grainflow import compare
+    from grainflow.experiments import convection as compare
     from grainflow.md import relaxation
 
     assert relaxation.measure_relaxation.__module__ == "grainflow.md.relaxation"
@@ -44,3 +45,27 @@ def test_cli_periodic_scan_calls_the_library():
     names = {n.id for n in ast.walk(scan) if isinstance(n, ast.Name)}
     assert "analysed_xi_scan" in names
     assert not names & {"end_slopes", "refined_maximum", "two_mode_ukin"}
+
+
+def test_layers_by_role():
+    # theory and md never import each other; only experiments, reproduce and cli import both
+    from layers import violations
+
+    found = violations()
+    assert found == [], "imports across layers: " + "; ".join(f"{a} -> {b}" for a, b in found)
+
+
+def test_the_layer_check_finds_a_violation():
+    from layers import violations
+
+    assert violations({"grainflow.theory.periodic": {"grainflow.md.simulation"},
+                       "grainflow.md.ensemble": {"grainflow.kinetics"},
+                       "grainflow.experiments.convection": {"grainflow.md", "grainflow.theory.periodic"}}) == [
+        ("grainflow.md.ensemble", "grainflow.kinetics"), ("grainflow.theory.periodic", "grainflow.md.simulation")]
+
+
+def test_every_module_has_a_layer():
+    from layers import layer
+
+    for module in graph():
+        layer(module)

@@ -7,7 +7,7 @@ import pytest
 from scipy.special import gamma as Gamma
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import SQ2PI, SQPI2, CallableGasModel, DeltaModel, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
+from grainflow.theory.kinetics import SQ2PI, SQPI2, CallableGasModel, DeltaModel, mu4_star, nu_eta_star, nu_kappa_star, zeta_star
 from grainflow.theory.periodic import solve, two_mode_potential
 
 PAPER = dict(alpha=0.85, delta=0.1643, density=0.028)
@@ -283,10 +283,10 @@ def test_enskog_pressure_option():
         DeltaModel(**PAPER, pressure="virial")
 
 
-def test_reference_state_is_renamed_callable_gas_model():
-    import grainflow.kinetics as kinetics
+def test_the_old_name_reference_state_is_gone():
+    # version 0.1.0 was never released: no alias keeps the renamed class alive (issue 34)
+    import grainflow.kinetics as face
+    import grainflow.theory.kinetics as kinetics
 
-    with pytest.warns(DeprecationWarning, match="CallableGasModel"):
-        assert kinetics.ReferenceState is CallableGasModel
-    with pytest.raises(AttributeError):
-        kinetics.NoSuchThing  # noqa: B018
+    assert not hasattr(kinetics, "ReferenceState") and not hasattr(face, "ReferenceState")
+    assert face.CallableGasModel is kinetics.CallableGasModel is CallableGasModel

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import (
+from grainflow.theory.kinetics import (
     SQ2PI,
     DeltaModel,
     mu4_star_3d,

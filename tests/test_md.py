@@ -300,7 +300,7 @@ def test_homogeneous_gas_reaches_the_kinetic_theory_temperature():
     """W = 0 at the paper's parameters (4 seeds x 5e4): T against the Sonine steady
     temperature, a2 against the first-Sonine value, the collision frequency against
     Boltzmann x Enskog contact value. Tolerances from the measured statistics."""
-    from grainflow.analysis import homogeneous_comparison
+    from grainflow.experiments.homogeneous import homogeneous_comparison
 
     r = homogeneous_comparison()
     print(r)

@@ -14,8 +14,8 @@ from grainflow.errors import (
     CheckpointVersionError,
     GrainflowInputError,
 )
-from grainflow.kinetics import DeltaModel
 from grainflow.md import CellGrid, MDConfig, Simulation, run_ensemble
+from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import three_mode_potential
 
 DATA = Path(__file__).parent / "data"
@@ -188,8 +188,10 @@ def test_a_3d_ensemble_runs_and_its_fields_are_3d(tmp_path):
     assert res.realisations == 3
     fields = ensemble_fields(res.datasets)
     assert fields["uz"].dims == ("x", "y", "z") and "jz_err" in fields
-    est = flow_estimates(res.datasets)
-    assert est["symmetrized"] and est["u_kin_cells"] >= 0 and math.isfinite(est["u_kin_modes_err"])
+    est = flow_estimates(res.datasets, symmetrize=True)
+    assert est["symmetrized"] and math.isfinite(est["u_kin_modes_err"]) and est["u_kin_modes_err"] > 0
+    # the noise correction lowers the squared flow below its raw value (3 realisations of noise)
+    assert est["u_kin_squared"] < est["u_kin_raw"] ** 2
 
 
 def test_homogeneous_spheres_reach_the_kinetic_theory_temperature_and_a2():
@@ -243,9 +245,9 @@ def test_the_local_density_law_is_barometric_for_the_ideal_gas_and_balances_the_
 
 
 def test_compare_3d_reports_the_flow_density_and_temperature_with_errors(tmp_path):
-    from grainflow.compare3d import compare_3d
+    from grainflow.experiments.convection import compare
 
-    c = compare_3d((24, 12, 8), density=0.038, w0=1.0, realisations=3, duration=300.0, equilibrate=50.0,
+    c = compare("three-mode", (24, 12, 8), density=0.038, w0=1.0, realisations=3, duration=300.0, equilibrate=50.0,
                    seed=2, workers=1, out=tmp_path / "box")
     d = c.to_dict()
     assert d["lengths"] == [24.0, 12.0, 8.0] and d["realisations"] == 3 and d["n_particles"] == 88
@@ -254,15 +256,17 @@ def test_compare_3d_reports_the_flow_density_and_temperature_with_errors(tmp_pat
         assert math.isfinite(d[key])
     assert d["ratio_md_perturbative_err"] > 0
     prof = d["density_profile"]
-    assert set(prof) >= {"enskog_carnahan_starling", "ideal_barometric", "perturbative", "md_contrast"}
+    assert set(prof) >= {"enskog", "ideal_barometric", "perturbative", "md_contrast"}
+    assert d["dim"] == 3 and d["hydro"] is None and "3D" in d["hydro_status"]
     assert (tmp_path / "box" / "comparison.json").exists() and (tmp_path / "box" / "fields.nc").exists()
     assert c.fields["perturbative_uz"].dims == ("x", "y", "z")
     assert json.loads((tmp_path / "box" / "comparison.json").read_text())["seed"] == 2
-    with pytest.raises(GrainflowInputError, match="lengths must be"):
-        compare_3d((24, 12), density=0.038, w0=1.0, realisations=3, duration=10.0)
+    with pytest.raises(GrainflowInputError, match="3D, but lengths"):
+        compare("three-mode", (24, 12), density=0.038, w0=1.0, realisations=3, duration=10.0)
     (tmp_path / "afile").write_text("x")
     with pytest.raises(GrainflowInputError, match="not a folder"):
-        compare_3d((24, 12, 8), density=0.038, w0=1.0, realisations=3, duration=10.0, out=tmp_path / "afile")
+        compare("three-mode", (24, 12, 8), density=0.038, w0=1.0, realisations=3, duration=10.0,
+                out=tmp_path / "afile")
 
 
 @pytest.mark.slow
@@ -272,12 +276,12 @@ def test_3d_convection_md_against_the_perturbative_theory():
     the O(W0^2) theory is the measurement (3.3 +- 0.6 in a first run of 8 x 2e4, like the
     2D MD at the same Knudsen number), asserted only to be positive and finite. The
     density follows the Carnahan-Starling local-density law better than the barometric one."""
-    from grainflow.compare3d import compare_3d
+    from grainflow.experiments.convection import compare
 
-    c = compare_3d((60, 30, 15), density=0.038, w0=1.0, realisations=8, duration=2e4, equilibrate=None,
+    c = compare("three-mode", (60, 30, 15), density=0.038, w0=1.0, realisations=8, duration=2e4, equilibrate=None,
                    seed=3, workers=2)
     r, err = c.ratio_md_perturbative, c.ratio_md_perturbative_err
     assert r > 0 and err / r < 0.25, (r, err)
-    assert c.md["correlation_noise_corrected"] > 0.3
+    assert c.md["correlation_mode"] > 0.3
     prof = c.density_profile
-    assert prof["enskog_carnahan_starling"]["rms_relative_deviation"] < prof["ideal_barometric"]["rms_relative_deviation"]
+    assert prof["enskog"]["rms_relative_deviation"] < prof["ideal_barometric"]["rms_relative_deviation"]

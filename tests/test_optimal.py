@@ -12,7 +12,7 @@ from typer.testing import CliRunner
 
 from grainflow.cli import app
 from grainflow.errors import GrainflowInputError
-from grainflow.theory.optimal import (
+from grainflow.theory.optimal.convection import (
     _dot,
     _target_array,
     _velocity,
@@ -139,7 +139,7 @@ def test_cli_json_and_netcdf(tmp_path):
 
 
 def test_the_intruder_form_is_the_forward_solver_and_no_w_beats_its_eigenvalue():
-    from grainflow.theory.optimal import _radial_gram, optimal_intruder
+    from grainflow.theory.optimal.intruder import _radial_gram, optimal_intruder
     from grainflow.theory.phoresis import Multipoles, velocities
 
     opt = optimal_intruder(xi=0.85, lmax=1, radial_basis=(0.5, 1.0))
@@ -162,7 +162,7 @@ def test_the_intruder_form_is_the_forward_solver_and_no_w_beats_its_eigenvalue()
 def test_no_non_axisymmetric_w_beats_the_intruder_optimum():
     # l <= 2 is closed under rotations: the best |V| over it is the best V_z over the m blocks;
     # a random W with m = -2 .. 2 (rotated at random by its coefficients) never beats it
-    from grainflow.theory.optimal import _radial_gram, optimal_intruder
+    from grainflow.theory.optimal.intruder import _radial_gram, optimal_intruder
     from grainflow.theory.phoresis import Multipoles, velocities
 
     opt = optimal_intruder(xi=0.85, lmax=2, radial_basis=(1.0,))

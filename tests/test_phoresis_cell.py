@@ -9,10 +9,12 @@ import numpy as np
 import pytest
 
 from grainflow.errors import GrainflowError, GrainflowInputError
-from grainflow.kinetics import DeltaModel
-from grainflow.phoresis_md import GASES, dipole_potential, janus_potential, predict, taper_to_zero
+from grainflow.experiments.phoresis import GASES, predict, taper_to_zero
+from grainflow.potentials import dipole as dipole_potential
+from grainflow.potentials import janus as janus_potential
 from grainflow.theory import phoresis as ph
-from grainflow.theory import phoresis_cell as pc
+from grainflow.theory.kinetics import DeltaModel
+from grainflow.theory.phoresis import periodic_box as pc
 
 GAS = dict(alpha=0.85, delta=0.1643, density=0.2)
 
@@ -115,7 +117,10 @@ def test_a_kinked_w_gives_the_same_velocity_in_the_rho_and_rho_hat_forms(monkeyp
         return np.clip(2.0 - r, 0, None) * (1 + np.cos(t)) * np.exp(-r)
     args = dict(radius=1.0, xi=0.7, gamma=1.0, eta=1.0, r_max=3.0, breakpoints=[2.0])
     hat = ph.velocities(W, **args).V[2]
-    monkeypatch.setattr(ph, "_HAT_BELOW", 0.5)
+    from grainflow.theory.phoresis import heat
+
+    assert heat._HAT_BELOW * 1.0 > 0.7  # the default form at xi = 0.7, R = 1 is rho_hat
+    monkeypatch.setattr(heat, "_HAT_BELOW", 0.5)  # now the plain rho form
     plain = ph.velocities(W, **args).V[2]
     assert hat == pytest.approx(plain, rel=1e-6)
 
@@ -194,7 +199,7 @@ def test_the_field_estimator_gives_the_theory_its_own_velocity():
     """The Stokes step applied to the theory's density on the MD cells returns the theory's
     periodic V (the estimator and the cell quadrature share nothing but M); a density that is
     a function of W alone drives nothing."""
-    from grainflow.phoresis_fields import CellGeometry, FieldVelocity, theory_cell_fields
+    from grainflow.experiments.phoresis.fields import CellGeometry, FieldVelocity, theory_cell_fields
 
     R, L = 4.0, 16.0
     m = DeltaModel(0.85, 0.1643, 0.2, dim=3, pressure="enskog", transport="enskog")

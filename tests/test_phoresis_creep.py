@@ -8,10 +8,11 @@ import pytest
 import xarray as xr
 from typer.testing import CliRunner
 
-from grainflow import phoresis_md as pmd
+from grainflow.boundaries import BOUNDARIES
 from grainflow.cli import app
 from grainflow.errors import GrainflowInputError
-from grainflow.theory.phoresis import THERMAL_CREEP_COEFFICIENT, creep_velocity, surface_dipole
+from grainflow.experiments import phoresis as pmd
+from grainflow.theory.phoresis import creep_velocity, surface_dipole
 
 
 def test_surface_dipole_keeps_only_l1():
@@ -46,7 +47,7 @@ def test_creep_velocity_is_minus_the_surface_mean_of_the_slip():
     u_s = c * (eta / rho) * grad_s / T
     w = np.outer(wmu, np.full(81, 2 * np.pi / 81)) / (4 * np.pi)
     V_direct = -np.einsum("kij,ij->k", u_s, w)
-    res = creep_velocity(T1, radius=R, eta=eta, mass_density=rho, temperature=T, wall="diffuse")
+    res = creep_velocity(T1, radius=R, eta=eta, mass_density=rho, temperature=T, boundary="no-slip")
     assert np.allclose(res.velocity, V_direct, rtol=1e-7, atol=1e-14)
     assert np.allclose(res.velocity, -(2 / 3) * c * eta * a / (rho * T * R))
 
@@ -55,16 +56,16 @@ def test_creep_moves_the_sphere_to_its_cold_side_and_not_on_a_specular_wall():
     hot_top = np.array([0.0, 0.0, 0.1])  # T1 = 0.1 cos(theta): hot at +z
     V = creep_velocity(hot_top, radius=1.0, eta=1.0, mass_density=1.0, temperature=1.0).velocity
     assert V[2] < 0 and V[0] == V[1] == 0
-    assert THERMAL_CREEP_COEFFICIENT["specular"] == 0
+    assert BOUNDARIES["slip"].creep_coefficient == 0 and BOUNDARIES["slip"].engine_rule == "specular"
     assert np.all(creep_velocity(hot_top, radius=1.0, eta=1.0, mass_density=1.0, temperature=1.0,
-                                 wall="specular").velocity == 0)
+                                 boundary="slip").velocity == 0)
     # linear in T1: odd in the potential that makes T1
     V2 = creep_velocity(-2 * hot_top, radius=1.0, eta=1.0, mass_density=1.0, temperature=1.0).velocity
     assert np.allclose(V2, -2 * V)
 
 
 @pytest.mark.parametrize("kwargs, word", [
-    (dict(wall="rough"), "wall"), (dict(radius=0.0), "radius"), (dict(eta=-1.0), "eta"),
+    (dict(boundary="rough"), "boundary"), (dict(radius=0.0), "radius"), (dict(eta=-1.0), "eta"),
     (dict(temperature=float("nan")), "temperature"), (dict(mass_density=0.0), "mass_density"),
     (dict(coefficient=float("inf")), "coefficient")])
 def test_creep_velocity_refuses_bad_input_by_name(kwargs, word):

@@ -213,14 +213,16 @@ def test_a_killed_write_leaves_a_temporary_that_the_next_write_removes(tmp_path)
 
 
 def test_hydro_beyond_reach_fails_within_its_time_budget():
+    # W0 = 5 on 32 x 16 resolves the barometric density (the up-front check passes) and still
+    # stalls: the time budget's progress test stops it (on 16 x 8 it is refused at once)
     from grainflow.hydro import SolverError, steady_state
-    from grainflow.kinetics import DeltaModel
+    from grainflow.theory.kinetics import DeltaModel
     from grainflow.theory.periodic import two_mode_potential
 
     t0 = time.perf_counter()
     with pytest.raises(SolverError, match="time budget"):
         steady_state(two_mode_potential((120.0, 30.0), 5.0), (120.0, 30.0), DeltaModel(0.85, 0.1643, 0.028),
-                     n0=0.028, shape=(16, 8), time_budget=5.0)
+                     n0=0.028, shape=(32, 16), time_budget=5.0)
     assert time.perf_counter() - t0 < 60
 
 

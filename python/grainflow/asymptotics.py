@@ -47,11 +47,6 @@ def asymptotes(x, y, decades: float = 1.0) -> tuple[PowerLaw, PowerLaw]:
     return fit_power_law(x[lo], y[lo]), fit_power_law(x[hi], y[hi])
 
 
-def local_slopes(x, y) -> np.ndarray:
-    """d log y / d log x by centred differences."""
-    return np.gradient(np.log(np.abs(np.asarray(y, dtype=float))), np.log(np.asarray(x, dtype=float)))
-
-
 def end_slopes(x, y, *, known: tuple[float | None, float | None] = (None, None), tol: float = 0.05) -> dict:
     """The asymptotic exponents a scan can claim: the local log-log slope at each end of
     the scanned range (one-sided difference of the last two points), with the known law

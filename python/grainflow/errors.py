@@ -13,7 +13,14 @@
     |       +-- CheckpointDimensionError    a 2D file for a 3D run or the other way
     |       +-- CorruptCheckpointError      its contents contradict each other (or its checksum)
     +-- SimulationError                   a run could not go on
-        +-- InelasticCollapseError        the event rate diverged (a collapsing cluster)
+    |   +-- InelasticCollapseError        the event rate diverged (a collapsing cluster)
+    +-- QuadratureError                   the phoresis theory's radial quadrature does not
+                                          resolve W to the tolerance asked (.error)
+
+    GrainflowWarning (UserWarning)
+    +-- ResolutionWarning                 a grid is too coarse for the field given on it
+    +-- TruncationWarning                 a spherical-harmonic truncation misses more than
+                                          the tolerance asked
 
 so that a caller can tell bad input from a damaged file. `hydro.SolverError` is a
 `GrainflowError` as well.
@@ -108,9 +115,21 @@ def engine_error(exc: Exception, *, path: str | None = None) -> GrainflowError:
     return cls(str(message))
 
 
+class QuadratureError(GrainflowError):
+    """The radial quadrature does not resolve W to the requested tolerance (`.error`)."""
+
+    def __init__(self, message: str, error: float):
+        super().__init__(message)
+        self.error = error
+
+
 class GrainflowWarning(UserWarning):
     """Base class of grainflow's warnings."""
 
 
 class ResolutionWarning(GrainflowWarning):
     """A grid is too coarse to resolve the field given on it."""
+
+
+class TruncationWarning(GrainflowWarning):
+    """The spherical-harmonic truncation misses more than the requested tolerance."""

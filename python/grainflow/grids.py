@@ -1,6 +1,6 @@
 """Uniform periodic grids and their Fourier wavenumbers.
 
-One convention everywhere (shared/design/conventions.md): x_i = i L / n,
+One convention everywhere (docs/conventions.md): x_i = i L / n,
 i = 0..n-1, axis 0 = x, `indexing="ij"`. The discrete Fourier transform of a
 field f on this grid is numpy's unnormalised one, F_k = sum_j f_j e^{-i k x_j},
 so that the Fourier coefficient of the paper's orthonormal basis psi (Eq. psi)
@@ -134,6 +134,44 @@ def fold_spectrum(F: np.ndarray, shape: Sequence[int]) -> np.ndarray:
     return out
 
 
-def evaluate_on(func: Callable, lengths, shape) -> np.ndarray:
-    """Evaluate func(x, y[, z]) on the periodic grid."""
-    return np.asarray(func(*mesh(lengths, shape)), dtype=float)
+def spectral_sample(f: np.ndarray, lengths: Sequence[float], *points: np.ndarray) -> np.ndarray:
+    """The trigonometric interpolant of f (given on the grid x_i = i L/n of each axis) on the
+    tensor grid of `points` (one 1D array of coordinates per axis): separable DFT matrices,
+    the Nyquist modes split symmetrically so that the interpolant of a real field is real."""
+    f = np.asarray(f, dtype=float)
+    if f.ndim != len(points) or f.ndim != len(lengths):
+        raise GrainflowInputError(f"spectral_sample needs one coordinate array per axis of f ({f.ndim}), got "
+                                  f"{len(points)} arrays and {len(lengths)} lengths")
+    F = np.fft.fftn(f) / f.size
+
+    def basis(n, L, pts):
+        k = np.fft.fftfreq(n, 1.0 / n)
+        E = np.exp(2j * np.pi * np.outer(np.asarray(pts, dtype=float), k) / L)
+        if n % 2 == 0:
+            E[:, n // 2] = np.cos(2 * np.pi * (n // 2) * np.asarray(pts, dtype=float) / L)
+        return E
+
+    E = [basis(n, L, p) for n, L, p in zip(f.shape, lengths, points, strict=True)]
+    if f.ndim == 2:
+        return np.real(E[0] @ F @ E[1].T)
+    out = F
+    for axis, Ek in enumerate(E):  # contract axis k of the spectrum with its DFT matrix
+        out = np.moveaxis(np.tensordot(Ek, out, axes=([1], [axis])), 0, axis)
+    return np.real(out)
+
+
+def spectral_interpolant(values: np.ndarray, lengths: Sequence[float]) -> Callable:
+    """W(x, y[, z]) as the trigonometric interpolant of `values` on the grid x_i = i L/n,
+    evaluated on tensor grids (`np.meshgrid(..., indexing="ij")` arrays, as the solvers and
+    the MD cell grid pass them)."""
+    values = np.asarray(values, dtype=float)
+    L = tuple(float(v) for v in lengths)
+
+    def W(*X):
+        X = [np.asarray(x, dtype=float) for x in X]
+        if len(X) != values.ndim or any(x.shape != X[0].shape for x in X) or X[0].ndim != values.ndim:
+            raise GrainflowInputError(f"this interpolated potential is evaluated on {values.ndim}D meshgrid arrays")
+        axes = [np.moveaxis(x, k, 0).reshape(x.shape[k], -1)[:, 0] for k, x in enumerate(X)]
+        return spectral_sample(values, L, *axes)
+
+    return W

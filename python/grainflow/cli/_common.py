@@ -269,5 +269,5 @@ def kinetic_state(alpha, delta, density, dim: int = 2):
         return None
     if not all(given):
         raise GrainflowInputError("give all of --alpha, --delta and --density (or none)")
-    from ..kinetics import DeltaModel
+    from ..theory.kinetics import DeltaModel
     return DeltaModel(alpha, delta, density, dim=dim).reference_state()

@@ -30,7 +30,7 @@ hydro_app = typer.Typer(rich_markup_mode=None, help="Nonlinear granular hydrodyn
 
 
 def _hydro_numbers(ds, model, ly):
-    from ..analysis import dimensionless_numbers
+    from ..experiments.homogeneous import dimensionless_numbers
     u = ds.attrs["u_kin"]
     d = dimensionless_numbers(u, model=model, length=ly, density_field=ds["n"].values)
     return {"u_kin": u, "density_contrast": d["density_contrast"], "reynolds": d["reynolds"], "mach": d["mach"],
@@ -67,8 +67,8 @@ def hydro(
     if ctx.invoked_subcommand is not None:
         return
     from ..hydro import SolverError, steady_state
-    from ..kinetics import DeltaModel
-    from ..plotting import plot_flow
+    from ..reproduce.plotting import plot_flow
+    from ..theory.kinetics import DeltaModel
     from ..theory.periodic import two_mode_potential, two_mode_ukin
 
     def work():
@@ -116,8 +116,8 @@ def hydro_scan(
     from rich.progress import Progress
 
     from ..hydro import scan_w0
-    from ..kinetics import DeltaModel
-    from ..plotting import plot_scan
+    from ..reproduce.plotting import plot_scan
+    from ..theory.kinetics import DeltaModel
 
     def work():
         values = parse_range(w0, "--w0", log=True)

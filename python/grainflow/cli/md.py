@@ -16,7 +16,6 @@ from ._common import (
     OUT,
     POSITIVE,
     checked,
-    console,
     dask_executor,
     emit,
     file_option,
@@ -126,8 +125,6 @@ def md_ensemble(
     store: Annotated[Path, typer.Option(help="folder: one NetCDF per realisation + manifest.json (resumable)",
                                         callback=folder_option())],
     realisations: Annotated[int, typer.Option(help="realisations wanted (finished ones in --store are kept)", min=1)] = 8,
-    realizations: Annotated[Optional[int], typer.Option(help="deprecated spelling of --realisations", min=1,
-                                                        hidden=True)] = None,
     seed: Annotated[int, typer.Option(help="master seed (realisation k uses SeedSequence(seed) child k)", min=0)] = 1,
     duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 1e5,
     equilibrate: Annotated[float, typer.Option(help="transient per realisation", callback=NONNEGATIVE)] = 1e4,
@@ -139,27 +136,22 @@ def md_ensemble(
 ):
     """Independent realisations in parallel (all local cores, or a Dask cluster), stored as
     they finish; report the ensemble's flow (u_kin with the noise bias removed)."""
-    from ..estimators import ensemble_fields, flow_estimates
+    from ..estimators.flow import ensemble_fields, flow_estimates
     from ..md import MDConfig, run_ensemble
 
-    if realizations is not None:
-        console.print("warning: --realizations is deprecated: use --realisations", style="yellow", highlight=False)
-        wanted = realizations
-    else:
-        wanted = realisations
+    wanted = realisations
 
     def work():
         cfg = MDConfig.from_toml(config_file)
         with dask_executor(scheduler) as executor:
             res = run_ensemble(cfg, wanted, seed=seed, equilibrate=equilibrate, duration=duration,
                                executor=executor, store=store, add=add, workers=workers, progress=not as_json)
-        # "realizations": the key's old spelling, kept for scripts that read it
-        result = {"realisations": res.realisations, "realizations": res.realisations, "computed": res.computed,
+        result = {"realisations": res.realisations, "computed": res.computed,
                   "events": res.events,
                   "wall_seconds": res.wall_seconds, "compute_seconds": res.compute_seconds, "store": str(store),
                   "temperature": float(np.mean([ds.attrs["temperature"] for ds in res.datasets]))}
         if res.realisations >= 3:
-            result.update({k: v for k, v in flow_estimates(res.datasets).items() if isinstance(v, int | float)})
+            result.update({k: v for k, v in flow_estimates(res.datasets, symmetrize=True).items() if isinstance(v, int | float)})
         if res.realisations >= 2:
             write_dataset(result, ensemble_fields(res.datasets), out)
         return result

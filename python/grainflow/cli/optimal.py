@@ -74,7 +74,7 @@ def convection(
         write_dataset(out_dict, result.dataset(), out)
         if plot is not None and len(lengths) != 2:
             raise GrainflowInputError("--plot draws 2D potentials")
-        from ..plotting import plot_optimal
+        from ..reproduce.plotting import plot_optimal
         draw(out_dict, plot, lambda path: plot_optimal(result, path))
         return out_dict
 

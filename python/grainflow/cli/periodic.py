@@ -108,7 +108,7 @@ def periodic(
         write_dataset(result, ds, out)
         if plot is not None and ds.attrs["dim"] != 2:
             raise GrainflowInputError("--plot draws 2D flows only")
-        from ..plotting import plot_flow
+        from ..reproduce.plotting import plot_flow
         draw(result, plot, lambda path: plot_flow(ds, path))
         return result
 
@@ -137,7 +137,7 @@ def periodic_scan(
     """u_kin versus xi or versus the aspect ratio, with fitted asymptotic slopes."""
     from rich.progress import Progress
 
-    from ..plotting import plot_aspect_scan, plot_scan
+    from ..reproduce.plotting import plot_aspect_scan, plot_scan
     from ..theory.periodic import XI_SCAN_ATTRS, analysed_xi_scan, scan_aspect_ratio
 
     def work():

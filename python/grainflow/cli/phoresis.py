@@ -142,8 +142,8 @@ def phoresis_scan(
         write_dataset(result, ds, out)
 
         def figure(path):
-            from ..demo import PHORESIS_NOTE
-            from ..plotting import plot_scan
+            from ..reproduce.demo import PHORESIS_NOTE
+            from ..reproduce.plotting import plot_scan
             title = ("Janus intruder W = e^{-r/R}(1 + cos theta)" if example is PhoresisExample.janus
                      else "active particle, activity A0 (1 + cos theta)")
             plot_scan(ds["xi"].values, ds["speed"].values, path, xlabel=r"$\xi/R$", ylabel=r"$|V|$",
@@ -185,16 +185,16 @@ GAS_DENSITY = Annotated[float, typer.Option(help="number density over the free v
 
 def _intruder_potential(potential: str, w0: float, p: float, radius: float):
     """(W, description) of a --potential choice."""
-    from .. import phoresis_md as pmd
+    from .. import potentials
 
     if potential == "janus":
-        return pmd.janus_potential(w0, p, radius), f"janus W0 = {w0:g}, p = {p:g}"
+        return potentials.janus(w0, p, radius), f"janus W0 = {w0:g}, p = {p:g}"
     if potential == "isotropic":
-        return pmd.isotropic_potential(w0, radius), f"isotropic W0 = {w0:g}"
+        return potentials.isotropic(w0, radius), f"isotropic W0 = {w0:g}"
     if potential == "dipole":
-        return pmd.dipole_potential(w0, radius), f"dipole W1 = {w0:g}"
+        return potentials.dipole(w0, radius), f"dipole W1 = {w0:g}"
     if potential == "none":
-        return pmd.no_potential(), "none"
+        return potentials.no_potential(), "none"
     if ":" in potential:
         return load_user_function(potential), potential
     raise GrainflowInputError(f"--potential must be janus, isotropic, dipole, none or FILE.py:FUNCTION, got "
@@ -219,7 +219,7 @@ def phoresis_predict(
 ):
     """The theory for exactly the system `phoresis md` simulates: the same tapered W, N grains,
     the gas at its packing (Enskog) and the periodic box (phoresis_md.predict)."""
-    from .. import phoresis_md as pmd
+    from ..experiments import phoresis as pmd
 
     def work():
         W, _name = _intruder_potential(potential, w0, p, radius)
@@ -256,7 +256,7 @@ def phoresis_md(
 ):
     """Measure self-phoresis in MD: a held intruder sourcing W in the driven gas; the free
     intruder's velocity V = -<gas velocity> against the theory (Eqs. Vspher, partV)."""
-    from .. import phoresis_md as pmd
+    from ..experiments import phoresis as pmd
 
     def work():
         W, name = _intruder_potential(potential, w0, p, radius)
@@ -296,7 +296,7 @@ def phoresis_creep(
 ):
     """The first-order candidate: the thermal-creep velocity (theory.phoresis.creep_velocity) of
     the measured surface temperature of a finished MD measurement, beside the measured V_z."""
-    from .. import phoresis_md as pmd
+    from ..experiments import phoresis as pmd
     from ..io import read_json
 
     def work():
@@ -336,7 +336,7 @@ def phoresis_gas_response(
 ):
     """The gas's own xi, gamma and density shift, measured in MD from a weak W(z) of several
     modes (grainflow.gas_response), beside the kinetic theory's (Enskog, Enskog pressure, ideal)."""
-    from ..gas_response import measure_gas_response
+    from ..experiments.response import measure_gas_response
 
     try:
         mode_list = [int(m) for m in modes.split(",") if m.strip()]

@@ -92,7 +92,7 @@ def demo(
     as_json: JSON = False,
 ):
     """The main job: the paper's periodic-box theory with default settings, written under --out."""
-    from ..demo import run_demo
+    from ..reproduce.demo import run_demo
 
     emit(guarded(lambda: run_demo(out, progress=not as_json)), as_json, "grainflow demo")
 

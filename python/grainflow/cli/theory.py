@@ -73,8 +73,8 @@ def kinetics(
     as_json: JSON = False,
 ):
     """Reference state and transport coefficients of the Delta model (absolute units)."""
-    from ..kinetics import DeltaModel, alpha_scan
-    from ..plotting import plot_kinetics_scan
+    from ..reproduce.plotting import plot_kinetics_scan
+    from ..theory.kinetics import DeltaModel, alpha_scan
 
     def work():
         if alpha_scan_range is None:

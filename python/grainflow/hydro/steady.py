@@ -19,6 +19,14 @@ from .record import SolveRecord
 #: the largest (max W - min W)/T0 `steady_state` attempts (a density contrast of e^30)
 MAX_BAROMETRIC_EXPONENT = 30.0
 
+#: the largest share of the barometric density's power on the modes the grid does not
+#: resolve (`unresolved_power`) that `steady_state` attempts. Measured with the two-mode W
+#: on 120 x 30 (T0 = 0.999) and 16 x 8 points: W0 = 3 converges (share 0.044, 19 s), 3.5
+#: too (0.067, 223 s, by continuation); W0 = 4 (0.093) stalls after 276 s at 0.85 W and
+#: W0 = 5 (0.15) after ~3 min. The paper's W0 = 2 on the default grids (16 points across
+#: the shorter side, `default_hydro_shape`) has 1.2e-6.
+MAX_UNRESOLVED_POWER = 0.08
+
 
 def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = None, tol: float = 1e-8,
                  checkpoint=None, checkpoint_every: float = 60.0, T0: float | None = None, cfl: float = 0.4,
@@ -29,9 +37,9 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     """Steady state of Eqs. (contfull)-(Gfull) on a 2D periodic box.
 
     method="newton" (default): pseudo-transient continuation to Newton on the log form
-    of the steady equations (`_LogForm`, `_newton_ptc`): implicit Euler steps of size
-    tau0, 2 tau0, ... that become Newton steps; GMRES preconditioned by the sparse LU of
-    a finite-difference Jacobian. Converges at the paper's W0 = 2 (density contrast e^8.5).
+    of the steady equations (`newton.LogForm`, `newton.newton_ptc`): implicit Euler steps
+    of size tau0, 2 tau0, ... that become Newton steps; GMRES preconditioned by the sparse
+    LU of a finite-difference Jacobian. Converges at the paper's W0 = 2 (density contrast e^8.5).
     If that fails and `continuation`, the potential is ramped in, lam W with lam -> 1,
     each stage from the last converged one (attrs["continuation"] lists the stages).
     method="march": the conservative IMEX Euler march (exact mass conservation at every
@@ -48,6 +56,9 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     no convergence within t_max (march) or newton_maxiter (Newton), or when the whole
     solve (continuation stages included) exceeds `time_budget` wall seconds (None: no
     limit), so that a potential beyond the solver's reach fails instead of running on.
+    Raises GrainflowInputError before any step when W's barometric contrast exceeds
+    e^MAX_BAROMETRIC_EXPONENT or the grid cannot resolve its barometric density
+    (`unresolved_power` above MAX_UNRESOLVED_POWER): those would stall for minutes.
     """
     from ..grids import sample_potential
 
@@ -89,6 +100,8 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         raise GrainflowInputError(
             f"W: its range over T0 is {spread:.3g}, a barometric density contrast e^{spread:.3g}, beyond the "
             f"solver's e^{MAX_BAROMETRIC_EXPONENT:g} (the paper's W0 = 2 is e^8.5): use a weaker W")
+    # and the grid must carry that density's Fourier series (milliseconds: one FFT)
+    _check_resolution(W, W_arr, lengths, shape, T0)
     scheme = ("Fourier pseudo-spectral (3/2 rule), log form (ln n, u, ln T) on the modes |k| < 2/3 of Nyquist; "
               "pseudo-transient Newton-GMRES, finite-difference LU preconditioner" if method == "newton" else
               "Fourier pseudo-spectral (3/2 rule), conservative (n, j, T), IMEX Euler with PCG implicit diffusion")
@@ -114,6 +127,61 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     y = y_resume if y_resume is not None else system.pack(state)
     return newton.solve(record, system, y, tol=tol, maxiter=newton_maxiter, tau=tau if tau is not None else tau0,
                         tau0=tau0, continuation=continuation, stage_form=stage_form, progress=progress)
+
+
+def unresolved_power(W, T0: float, keep: float = 2.0 / 3.0) -> tuple[float, float, float]:
+    """How much of the barometric density n ~ exp(-W/T0) the grid of `W` (an array of
+    grid values) cannot carry: the shares of the power of n about its mean (from its
+    discrete Fourier transform) on the modes the log form drops, |kx| >= keep nx/2 or
+    |ky| >= keep ny/2 (`newton.LogForm`: the top third of the wavenumbers in each
+    direction), in all and along x and along y alone: (total, x, y).
+
+    ln n = -W/T0 + C is as smooth as W, but the fluxes and the mass are carried by n, whose
+    Fourier series widens as exp(W0/T0): a two-mode W of amplitude W0 puts the share
+    ~ (I_m(W0/T0)/I_0(W0/T0))^2 on the m-th harmonic, which the grid must hold."""
+    W = np.asarray(W, dtype=float)
+    n = np.exp(-(W - W.min()) / T0)
+    power = np.abs(np.fft.fft2(n / n.mean())) ** 2
+    power[0, 0] = 0.0
+    total = float(power.sum())
+    if not total > 0:  # a constant W: nothing to resolve
+        return 0.0, 0.0, 0.0
+    nx, ny = W.shape
+    kx = np.abs(np.fft.fftfreq(nx, 1.0 / nx))[:, None]
+    ky = np.abs(np.fft.fftfreq(ny, 1.0 / ny))[None, :]
+    out_x, out_y = kx >= keep * nx / 2, ky >= keep * ny / 2
+    share = lambda mask: float(power[np.broadcast_to(mask, power.shape)].sum()) / total  # noqa: E731
+    return share(out_x | out_y), share(out_x), share(out_y)
+
+
+def _check_resolution(W, W_arr, lengths, shape, T0: float) -> None:
+    """Refuse, before any step, a W whose barometric density the grid cannot carry
+    (`unresolved_power` above MAX_UNRESOLVED_POWER): such solves stall for minutes. The
+    message says by how much W would have to shrink and, for a callable W, the smallest
+    grid (doublings of nx, ny) that resolves the density. Resolved is necessary, not
+    sufficient: a strong W can stall on any grid (the two-mode W0 = 5 on 32 x 16 too)."""
+    total, along_x, along_y = unresolved_power(W_arr, T0)
+    if total <= MAX_UNRESOLVED_POWER:
+        return
+    low, high = 0.0, 1.0  # the largest lam with lam W resolved (the share grows with lam)
+    for _ in range(40):
+        mid = 0.5 * (low + high)
+        low, high = (mid, high) if unresolved_power(mid * W_arr, T0)[0] <= MAX_UNRESOLVED_POWER else (low, mid)
+    nx, ny = shape
+    axis = "y" if along_y > along_x else "x"
+    grid = ""
+    if callable(W):
+        from ..grids import sample_potential
+        bigger = sorted(((nx << i, ny << j) for i in range(5) for j in range(5)), key=lambda s: (s[0] * s[1], s))
+        fits = next((s for s in bigger if unresolved_power(sample_potential(W, lengths, s), T0)[0]
+                     <= MAX_UNRESOLVED_POWER), None)
+        if fits is not None:
+            grid = f" (shape = ({fits[0]}, {fits[1]}) resolves this density)"
+    raise GrainflowInputError(
+        f"W is too strong for the {nx} x {ny} grid: the barometric density exp(-W/T0) (T0 = {T0:.3g}) puts "
+        f"{total:.2g} of its power on the modes the grid does not resolve (mostly along {axis}), beyond the "
+        f"{MAX_UNRESOLVED_POWER:g} the solver has converged with; such solves stall for minutes. Use more grid "
+        f"points{grid}, or a weaker W: this grid resolves at most {low:.2f} times this one (W0 -> {low:.2f} W0)")
 
 
 def _resumed(ckpt: Path | None, shape, method: str, record: SolveRecord):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import GrainflowInputError
-from ..kinetics import SQ2PI, SQPI2, DeltaModel, nu_eta_star, nu_kappa_star, zeta_star
+from ..theory.kinetics import SQ2PI, SQPI2, DeltaModel, nu_eta_star, nu_kappa_star, zeta_star
 
 D = 2  # the Delta-model coefficients are for hard disks
 

@@ -7,8 +7,10 @@ Dask cluster, with a resumable store.
 """
 
 from .cells import CellGrid, discretise_potential
-from .ensemble import EnsembleResult, EnsembleStore, realization_seed, run_ensemble
-from .simulation import MDConfig, RunStats, Simulation, dataset_config, engine_isa
+from .checkpoint import read_checkpoint, write_checkpoint
+from .config import MDConfig, dataset_config
+from .ensemble import EnsembleResult, EnsembleStore, realisation_seed, run_ensemble
+from .simulation import RunStats, Simulation, engine_isa
 
 __all__ = ["CellGrid", "dataset_config", "engine_isa", "discretise_potential", "MDConfig", "RunStats", "Simulation",
-           "EnsembleResult", "EnsembleStore", "realization_seed", "run_ensemble"]
+           "EnsembleResult", "EnsembleStore", "realisation_seed", "run_ensemble", "read_checkpoint", "write_checkpoint"]

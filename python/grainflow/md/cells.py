@@ -2,7 +2,7 @@
 (Supplemental Material, "Molecular Dynamics Simulations"): inside the cell
 with centre (x0, y0[, z0]) the potential is W(x0, y0[, z0]).
 
-Cells follow shared/design/conventions.md: cell (i, j[, k]) covers
+Cells follow docs/conventions.md: cell (i, j[, k]) covers
 [i h, (i+1) h) x [j h, (j+1) h) [x [k h, (k+1) h)]; arrays have shape
 (nx, ny[, nz]), axis 0 = x. One grid type serves 2D and 3D: the dimension is the
 number of box lengths. The geometry checks and the potential steps are computed by

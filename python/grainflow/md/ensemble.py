@@ -45,7 +45,7 @@ MANIFEST = "manifest.json"
 STORE_FORMAT = 1
 
 
-def realization_seed(master_seed: int, index: int) -> int:
+def realisation_seed(master_seed: int, index: int) -> int:
     """Engine seed of realisation `index`: child `index` of `SeedSequence(master_seed)`
     (identical to `SeedSequence(master_seed).spawn(index + 1)[index]`)."""
     master_seed = seed_value("seed", master_seed)
@@ -70,7 +70,7 @@ def _identity(config: MDConfig, seed: int, equilibrate: float, duration: float) 
     return {"config": cfg, "seed": int(seed), "equilibrate": float(equilibrate), "duration": float(duration)}
 
 
-def run_realization(config: MDConfig, seed: int, equilibrate: float, duration: float, index: int = 0) -> xr.Dataset:
+def run_realisation(config: MDConfig, seed: int, equilibrate: float, duration: float, index: int = 0) -> xr.Dataset:
     """One realisation (the worker task): equilibrate, measure for `duration`, return
     `Simulation.fields()` with the run's statistics in the attributes."""
     t0 = time.perf_counter()
@@ -210,13 +210,6 @@ class EnsembleResult:
 
     @property
     def realisations(self) -> int:
-        return len(self.datasets)
-
-    @property
-    def realizations(self) -> int:
-        """Deprecated spelling of `realisations` (kept for one release)."""
-        warnings.warn("EnsembleResult.realizations is deprecated: use .realisations", DeprecationWarning,
-                      stacklevel=2)
         return len(self.datasets)
 
     @property
@@ -395,10 +388,8 @@ def connect(scheduler: str, timeout: float = 10.0):
 def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int, equilibrate: float, duration: float,
                  executor: cf.Executor | None = None, store=None, add: int = 0, workers: int | None = None,
                  progress: bool = True, description: str = "realisations",
-                 on_result: Callable[[int, xr.Dataset], None] | None = None,
-                 realizations: int | None = None) -> EnsembleResult:
+                 on_result: Callable[[int, xr.Dataset], None] | None = None) -> EnsembleResult:
     """Realisations 0 .. R-1 of `config` with R = max(realisations, the store's target) + add.
-    (`realizations=` is the deprecated spelling, accepted for one release.)
 
     executor: any `concurrent.futures.Executor` (e.g. `distributed.Client(...).get_executor()`);
     default: a process pool on all local cores (`workers` to limit it). Finished work in
@@ -406,12 +397,6 @@ def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int
     """
     if not isinstance(config, MDConfig):
         raise GrainflowInputError("config must be an MDConfig")
-    if realizations is not None:
-        if realisations is not None:
-            raise GrainflowInputError("pass realisations= only (realizations= is its deprecated spelling)")
-        warnings.warn("run_ensemble(realizations=...) is deprecated: use realisations=", DeprecationWarning,
-                      stacklevel=2)
-        realisations = realizations
     if realisations is None:
         raise GrainflowInputError("run_ensemble needs realisations (the number of realisations wanted)")
     # every argument is checked before the store is touched: a refused call writes nothing
@@ -445,7 +430,7 @@ def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int
                 except DamagedStoreError as exc:  # redo it: same seed, so the same realisation
                     warnings.warn(GrainflowWarning(f"{exc}: it is computed again"), stacklevel=2)
     todo = [k for k in range(target) if k not in done]
-    seeds = [realization_seed(seed, k) for k in range(target)]
+    seeds = [realisation_seed(seed, k) for k in range(target)]
     task_config = portable_config(config)
     t0 = time.perf_counter()
     if todo:
@@ -457,7 +442,7 @@ def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int
         previous_sigterm = _raise_on_sigterm()
         try:
             for k in todo:
-                futures[pool.submit(run_realization, task_config, seeds[k], equilibrate, duration, k)] = k
+                futures[pool.submit(run_realisation, task_config, seeds[k], equilibrate, duration, k)] = k
             with Progress(*columns, disable=not progress, transient=True) as bar:
                 task = bar.add_task(description, total=target, completed=len(done))
                 for fut in cf.as_completed(futures):

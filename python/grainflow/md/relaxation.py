@@ -187,7 +187,7 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
     every observable has settled within the first half of the pilot (`md.relaxation`).
     `flow_shape`: the flow the pilot's flow observable projects on, one array per axis
     (default: the two-mode shape of a 2D box)."""
-    from .ensemble import _default_executor, realization_seed  # ensemble does not import this module
+    from .ensemble import _default_executor, realisation_seed  # ensemble does not import this module
 
     if flow_shape is None:
         if config.dim != 2:
@@ -213,7 +213,7 @@ def measure_relaxation(config: MDConfig, *, seed: int, executor: cf.Executor | N
     try:
         for _ in range(PILOT_DOUBLINGS + 1):
             interval = duration / 100
-            futures = [pool.submit(relaxation_series, config, realization_seed(seed, PILOT_SEED_OFFSET + k),
+            futures = [pool.submit(relaxation_series, config, realisation_seed(seed, PILOT_SEED_OFFSET + k),
                                    duration, interval, shape) for k in range(PILOT_REALISATIONS)]
             series = [f.result() for f in futures]
             try:

@@ -13,12 +13,12 @@ import numpy as np
 import xarray as xr
 from scipy.ndimage import gaussian_filter
 
-from ..analysis import dimensionless_numbers
-from ..estimators import ensemble_fields, flow_estimates, reflection_symmetrize
+from ..estimators.flow import ensemble_fields, flow_estimates, reflection_symmetrize
+from ..experiments.homogeneous import dimensionless_numbers
 from ..io import write_netcdf
-from ..kinetics import DeltaModel
 from ..md import MDConfig, run_ensemble
 from ..potentials import two_mode_shape
+from ..theory.kinetics import DeltaModel
 from ..theory.periodic import two_mode_ukin
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, W0, Preset, md_config
 
@@ -87,9 +87,10 @@ def run_ensembles(out: Path, preset: Preset, *, seed: int, executor=None, worker
         model = DeltaModel(ALPHA, DELTA, cfg.number_density)
         fields = ensemble_fields(res.datasets)
         x, y = fields["x"].values, fields["y"].values
-        est = flow_estimates(res.datasets, n0=cfg.number_density, theory_shape=two_mode_shape(x, y, (lx, ly)))
+        est = flow_estimates(res.datasets, n0=cfg.number_density, shape=two_mode_shape(x, y, (lx, ly)),
+                             symmetrize=True)
         theory = two_mode_ukin(lx, ly, model.xi, model.gamma, model.eta0, W0)
-        numbers = dimensionless_numbers(est["u_kin_cells"], model=model, length=min(lx, ly),
+        numbers = dimensionless_numbers(est["u_kin"], model=model, length=min(lx, ly),
                                         density_field=fields["n"].values)
         temps = [float(ds.attrs["temperature"]) for ds in res.datasets]
         ux, uy = _display_flow(fields)
@@ -99,7 +100,7 @@ def run_ensembles(out: Path, preset: Preset, *, seed: int, executor=None, worker
         mean_fields = fields.assign(ux_display=(("x", "y"), ux), uy_display=(("x", "y"), uy))
         mean_fields.attrs.update({k: v for k, v in est.items() if isinstance(v, int | float | bool)})
         write_netcdf(mean_fields, out / f"md_fields_Lx{lx:g}_Ly{ly:g}.nc")
-        say(f"MD Lx/Ly = {r:g}: u_kin = {est['u_kin_cells']:.3e} +- {est['u_kin_cells_err']:.1e} "
+        say(f"MD Lx/Ly = {r:g}: u_kin = {est['u_kin']:.3e} +- {est['u_kin_err']:.1e} "
             f"(theory {theory:.3e}), along the theory's mode {est['u_kin_mode']:.3e} +- "
             f"{est['u_kin_mode_err']:.1e}; {res.computed} new realisations")
     records.sort(key=lambda rec: rec.aspect_ratio)

@@ -13,7 +13,7 @@ import xarray as xr
 from .. import __version__
 from ..errors import GrainflowInputError
 from ..io import write_netcdf
-from ..kinetics import DeltaModel
+from ..theory.kinetics import DeltaModel
 from ..theory.periodic import two_mode_flow, two_mode_ukin
 from .ensembles import Ensembles, run_ensembles
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, nominal_coefficients
@@ -72,7 +72,7 @@ class Reproduction:
             raise
         records, ratios = md.records, md.ratios
         get = lambda key: [rec.estimates[key] for rec in records]  # noqa: E731
-        u_md, u_err = get("u_kin_cells"), get("u_kin_cells_err")
+        u_md, u_err = get("u_kin"), get("u_kin_err")
         theory = [rec.theory for rec in records]
         with np.errstate(invalid="ignore", divide="ignore"):
             ratio = [u / t if t > 0 else None for u, t in zip(u_md, theory, strict=False)]
@@ -84,8 +84,8 @@ class Reproduction:
             "u_kin_md_mode_err_realisations": get("u_kin_mode_err_realisations"),
             "u_kin_md_mode_effective_samples": get("mode_amplitude_effective_samples"),
             "u_kin_md_modes_k2": get("u_kin_modes"), "u_kin_md_modes_k2_err": get("u_kin_modes_err"),
-            "u_kin_md_raw": get("u_kin_cells_raw"),
-            "correlation_md_theory": get("correlation"),
+            "u_kin_md_raw": get("u_kin_raw"),
+            "correlation_md_theory": get("correlation_mode_raw"),
             "reynolds": [rec.numbers["reynolds"] for rec in records],
             "mach": [rec.numbers["mach"] for rec in records],
             "knudsen": [rec.numbers["knudsen"] for rec in records],
@@ -93,7 +93,7 @@ class Reproduction:
             "temperature_md": [rec.temperature for rec in records],
             "n_particles": [rec.config.n_particles for rec in records],
             "u_kin_hydro": None,  # the nonlinear-hydrodynamics column, with hydro=True
-            "realizations": self.preset.realisations, "realisations": self.preset.realisations,
+            "realisations": self.preset.realisations,
             "equilibrate": self.preset.equilibrate,
             "duration": self.preset.duration, "seed": self.seed, "units": "sigma, sqrt(T_init/m)",
             "events": int(sum(rec.events for rec in records)),
@@ -116,15 +116,15 @@ class Reproduction:
         x, y = r4.fields["x"].values, r4.fields["y"].values
         tx, ty = _theory_flow(x, y, lx, LY, r4.model)
         square = md.at(1.0).estimates
-        floor = square["u_kin_cells"] + square["u_kin_cells_err"]
+        floor = square["u_kin"] + square["u_kin_err"]
         note = (f"{self.preset.realisations} realisations x {self.preset.duration:.0e} per point; "
                 f"density contrast {summary['density_contrast'][-1]:.1f}, Re {summary['reynolds'][-1]:.1e}, "
                 f"Ma {summary['mach'][-1]:.1e}, Kn {summary['knudsen'][-1]:.2f} at Lx/Ly = 4")
-        from ..plotting import plot_fig1
+        from .plotting import plot_fig1
         figs = _save_both(
             plot_fig1, ratios, u_md, u_err,
             (curve_r, curve),
-            (x, y, r4.ux, r4.uy, r4.estimates["u_kin_cells"], "MD simulations, Lx/Ly = 4, N = 100"),
+            (x, y, r4.ux, r4.uy, r4.estimates["u_kin"], "MD simulations, Lx/Ly = 4, N = 100"),
             (x, y, tx, ty, r4.theory, "perturbative theory, Lx/Ly = 4"),
             stem=self.out / "fig1_ukin_vs_aspect", md_mode=get("u_kin_mode"), md_mode_err=get("u_kin_mode_err"),
             noise_floor=floor, note=note, hydro=summary["u_kin_hydro"])
@@ -137,7 +137,7 @@ class Reproduction:
         return summary
 
     def figB(self) -> dict:
-        from ..plotting import plot_flow_pairs
+        from .plotting import plot_flow_pairs
         md = self.md()
         pairs: list = []
         out: dict[str, Any] = {}
@@ -147,11 +147,11 @@ class Reproduction:
             x, y = row.fields["x"].values, row.fields["y"].values
             tx, ty = _theory_flow(x, y, lx, LY, row.model)
             est = row.estimates
-            pairs.append(((x, y, row.ux, row.uy, est["u_kin_cells"],
-                           f"MD, Lx/Ly = {r:g}, N = {row.config.n_particles}: u_kin = {est['u_kin_cells']:.2e}"),
+            pairs.append(((x, y, row.ux, row.uy, est["u_kin"],
+                           f"MD, Lx/Ly = {r:g}, N = {row.config.n_particles}: u_kin = {est['u_kin']:.2e}"),
                           (x, y, tx, ty, row.theory, f"theory Eq. (upart), Lx/Ly = {r:g}: u_kin = {row.theory:.2e}")))
-            out[f"{r:g}"] = {"correlation": est["correlation"],
-                             "correlation_noise_corrected": est["correlation_noise_corrected"],
+            out[f"{r:g}"] = {"correlation": est["correlation_mode_raw"],
+                             "correlation_noise_corrected": est["correlation_mode"],
                              "mode_amplitude_ratio": (est["u_kin_mode"] / row.theory) if row.theory else None}
         out["figures"] = _save_both(plot_flow_pairs, pairs, stem=self.out / "figB_flows_md_vs_theory",
                                     suptitle="Fig. B: MD (left, reflection-symmetrised ensemble mean) and the "
@@ -159,7 +159,7 @@ class Reproduction:
         return out
 
     def figC(self) -> dict:
-        from ..plotting import plot_flow_and_density
+        from .plotting import plot_flow_and_density
         row = self.md().at(1.0)
         fields = row.fields
         x, y = fields["x"].values, fields["y"].values
@@ -174,8 +174,8 @@ class Reproduction:
         diag = num / power if power > 0 else float("nan")
         # the mirror image of the noise is uncorrelated noise: remove its power from the norm
         diag_corrected = num / (power - noise) if power > noise else float("nan")
-        flow = (x, y, row.ux, row.uy, est["u_kin_cells"],
-                f"MD flow: u_kin = {est['u_kin_cells']:.2e} +- {est['u_kin_cells_err']:.1e}, along the "
+        flow = (x, y, row.ux, row.uy, est["u_kin"],
+                f"MD flow: u_kin = {est['u_kin']:.2e} +- {est['u_kin_err']:.1e}, along the "
                 f"rectangular mode {est['u_kin_mode']:.1e} +- {est['u_kin_mode_err']:.1e}")
         dens = (x, y, fields["n"].values, f"MD density (contrast {row.numbers['density_contrast']:.1f})")
         figs = _save_both(plot_flow_and_density, flow, dens, stem=self.out / "figC_flow_square_box",
@@ -183,15 +183,15 @@ class Reproduction:
                                    f"with its diagonal mirror image {diag:+.2f} ("
                                    + (f"{diag_corrected:+.2f}" if math.isfinite(diag_corrected) else "undefined")
                                    + " without the noise power)")
-        return {"u_kin_md": est["u_kin_cells"], "u_kin_md_err": est["u_kin_cells_err"],
+        return {"u_kin_md": est["u_kin"], "u_kin_md_err": est["u_kin_err"],
                 "u_kin_md_mode": est["u_kin_mode"], "u_kin_md_mode_err": est["u_kin_mode_err"],
                 "u_kin_md_mode_effective_samples": est.get("mode_amplitude_effective_samples"),
                 "diagonal_mirror_correlation": diag, "diagonal_mirror_correlation_noise_corrected": diag_corrected,
                 "figures": figs}
 
     def figA(self) -> dict:
-        from ..plotting import plot_scan
         from ..theory.periodic import two_mode_xi_scan
+        from .plotting import plot_scan
         scan = two_mode_xi_scan((4.0 * LY, LY), np.geomspace(1e-2, 1e4, 49))
         write_netcdf(scan, self.out / "figA_ukin_vs_xi.nc")
         figs = _save_both(plot_scan, scan["xi"].values, scan["u_kin"].values, stem=self.out / "figA_ukin_vs_xi",
@@ -204,8 +204,8 @@ class Reproduction:
         """No counterpart in the paper: the optimal band-limited W (theory.optimal), its gain
         over the two-mode W of the same l2 norm versus Lx/Ly (xi = 3 and the paper's gas) and
         versus xi, and the optimal patterns at Lx/Ly = 1, 2, 4."""
-        from ..plotting import plot_optimal_gains, plot_optimal_patterns
         from ..theory.optimal import convection_gains, optimal_convection
+        from .plotting import plot_optimal_gains, plot_optimal_patterns
 
         modes = {"paper": 3, "smoke": 1}.get(self.preset_name, 2)
         smoke = self.preset_name == "smoke"
@@ -224,8 +224,8 @@ class Reproduction:
         figs += _save_both(plot_optimal_patterns, patterns, stem=self.out / "figO_patterns",
                            suptitle=f"Fig. O: the optimal W (left) and the two-mode W of the same rms (right) with "
                                     f"their O(W^2) flows, xi = 3, Ly = {LY:g}, modes <= {modes}")
-        from ..plotting import plot_optimal_intruder
         from ..theory.optimal import optimal_intruder
+        from .plotting import plot_optimal_intruder
         intruder_xis = (0.5, 2.0) if smoke else (0.25, 0.5, 0.85, 2.0, 4.0)
         intruders = [optimal_intruder(xi=x, lmax=1 if smoke else 2) for x in intruder_xis]
         figs += _save_both(plot_optimal_intruder, intruders, stem=self.out / "figO_intruder",
@@ -253,9 +253,10 @@ class Reproduction:
                 "figures": figs}
 
     def figK(self) -> dict:
-        from ..knudsen_scan import run_scan
-        from ..plotting import plot_figK
-        scan = run_scan(self.preset_name, self.out / "figK", executor=self.executor, workers=self.workers,
+        from ..experiments.knudsen import run_scan
+        from .plotting import plot_figK
+        from .presets import KNUDSEN_PRESETS
+        scan = run_scan(KNUDSEN_PRESETS[self.preset_name], self.out / "figK", executor=self.executor, workers=self.workers,
                         progress=self.progress, say=self.say)
         result = scan.to_dict()
         records = result["records"]
@@ -286,7 +287,7 @@ class Reproduction:
         return result
 
     def _phoresis(self, name: str, fig: str) -> dict:
-        from ..demo import phoresis_scan
+        from .demo import phoresis_scan
         return phoresis_scan(name, self.out, f"{fig}_phoresis_{name}", formats=(".png", ".pdf"))
 
     def fig2(self) -> dict:
@@ -298,16 +299,17 @@ class Reproduction:
     def fig2md(self) -> list[dict]:
         """Fig. 2 measured: the held Janus intruder in MD (`phoresis_md.measure`) at the
         preset's points, on the theory's curves in absolute units."""
-        from ..phoresis_md import janus_potential, measure
-        from ..plotting import plot_fig2md, plot_phoresis_profiles
+        from ..experiments.phoresis import measure
+        from ..potentials import janus
         from ..theory.phoresis import janus_velocity
+        from .plotting import plot_fig2md, plot_phoresis_profiles
         from .presets import PHORESIS_PRESETS
 
         pp = PHORESIS_PRESETS[self.preset_name]
         records, models, profiles = [], [], []
         for k, (density, boundary) in enumerate(pp.points):
             tag = f"n{density:g}_{boundary}"
-            m = measure(janus_potential(pp.w0, pp.p, pp.radius), radius=pp.radius, box=pp.box, alpha=ALPHA,
+            m = measure(janus(pp.w0, pp.p, pp.radius), radius=pp.radius, box=pp.box, alpha=ALPHA,
                         delta=DELTA, density=density, boundary=boundary, realisations=pp.realisations,
                         duration=pp.duration, blocks=pp.blocks, seed=self.seed + k, executor=self.executor,
                         workers=self.workers,
@@ -348,8 +350,8 @@ class Reproduction:
         return records
 
     def kinetics(self) -> dict:
-        from ..kinetics import alpha_scan
-        from ..plotting import plot_kinetics_scan
+        from ..theory.kinetics import alpha_scan
+        from .plotting import plot_kinetics_scan
         keys = ("T_st", "a2", "xi", "gamma")
         scan = alpha_scan(np.linspace(0.5, 0.99, 25), DELTA, 0.028)[list(keys)]
         write_netcdf(scan, self.out / "kinetics_alpha_scan.nc")
@@ -364,7 +366,7 @@ def hydro_column(ratios) -> dict[float, tuple[float | None, str]]:
     """Per Lx/Ly: u_kin of the steady state of the full hydrodynamic equations (64 x 16 per
     120 x 30, scaled with Lx), or None where the solver fails, and the solver's status
     (a worker task: no files, no printing)."""
-    from ..compare import default_hydro_shape
+    from ..experiments.convection import default_hydro_shape
     from ..hydro import SolverError, steady_state
     from ..theory.periodic import two_mode_potential
 

@@ -1,9 +1,12 @@
-"""The reproduction's parameters: the paper's gas and boxes, and the presets (how much MD)."""
+"""The reproduction's parameters, every preset in one place: the paper's gas and boxes, and
+how much MD each figure runs (`PRESETS` for the aspect-ratio ensembles of Figs. 1, B, C;
+`KNUDSEN_PRESETS` for the box-size scan of Fig. K; `PHORESIS_PRESETS` for the held intruder)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..experiments.knudsen import Box, ScanPreset
 from ..md import MDConfig
 
 ALPHA, DELTA, W0, LY = 0.85, 0.1643, 2.0, 30.0
@@ -41,7 +44,7 @@ def md_config(aspect_ratio: float, preset: Preset) -> MDConfig:
 def nominal_coefficients() -> tuple[float, float, float]:
     """xi, gamma, eta0 of the paper's gas at its nominal density 25/Ly^2 (N = 25 Lx/Ly in
     an Lx x 30 box): one set for the smooth theory curve over all aspect ratios."""
-    from ..kinetics import DeltaModel
+    from ..theory.kinetics import DeltaModel
 
     model = DeltaModel(ALPHA, DELTA, 25 / LY**2)
     return model.xi, model.gamma, model.eta0
@@ -79,3 +82,46 @@ PHORESIS_PRESETS = {
                             tuple((n, b) for b in ("no-slip", "slip") for n in (0.36, 0.2, 0.113, 0.06)),
                             "xi/R = 0.5 .. 3 (n = 0.36 .. 0.06), both surfaces, W0 = 1, 64 x 4e5 per point"),
 }
+
+
+# --- Fig. K: the box-size scan (experiments.knudsen) -------------------------------------
+
+# The first durations come from pilot ensembles of this gas (docs/physics.md, "Knudsen
+# scan"): the spread of the mode amplitude between realisations falls about as 1/Ly^2
+# at fixed duration while the signal stays near 1e-5 (W0 = 2), so the small boxes need
+# ~1e6 time units and the large ones ~1e4; target_error then decides the count.
+# The first counts follow the errors measured with 8 realisations each (2026-12-15/18:
+# 9.4, 5.6, 4.3, 3.3 % at W0 = 2; 10.5 and, with 12, 17 % at W0 = 0.5): the boxes that
+# had several times the precision asked start with 4 (the rule adds more if the spread
+# of those says so), and the W0 = 0.5, Ly = 240 box, whose measured equilibration (6600)
+# was 40 % of its cost at 1e4 per realisation, runs half as many realisations twice as
+# long, to 25 % (21 % with 6, 16.5 % with 8 measured): the demo's 20 minutes, not the
+# physics, set these; the paper preset asks 3 - 5 %.
+KNUDSEN_QUICK = ScanPreset(
+    boxes=(
+        Box(30, 2.0, realisations=8, duration=1.5e5, max_realisations=24),
+        Box(60, 2.0, realisations=4, duration=4e4, max_realisations=24),
+        Box(120, 2.0, realisations=4, duration=2e4, max_realisations=24),
+        Box(240, 2.0, realisations=4, duration=4e3, max_realisations=24),
+        Box(120, 0.5, realisations=4, duration=6e4, target_error=0.2, max_realisations=12),
+        Box(240, 0.5, realisations=6, duration=2e4, target_error=0.25, max_realisations=8),
+    ),
+    description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20, 25 %)",
+)
+KNUDSEN_PAPER = ScanPreset(
+    boxes=tuple(
+        [Box(ly, 2.0, realisations=16, duration=d, target_error=0.03, max_realisations=256)
+         for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4), (480, 4e3))]
+        + [Box(ly, 0.5, realisations=16, duration=d, target_error=0.05, max_realisations=256)
+           for ly, d in ((60, 1e6), (120, 2e5), (240, 2e4), (480, 4e3))]
+        + [Box(ly, 2.0, aspect=2.0, realisations=16, duration=d, target_error=0.05, max_realisations=256)
+           for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4))]),
+    description="the quick boxes plus Ly = 60, 480 at W0 = 0.5, Ly = 480 at W0 = 2 and Lx/Ly = 2; "
+                "3 - 5 % errors (meant for a Dask cluster)",
+)
+KNUDSEN_SMOKE = ScanPreset(
+    boxes=(Box(30, 2.0, realisations=3, duration=400.0, target_error=10.0, max_realisations=3),
+           Box(60, 2.0, realisations=3, duration=200.0, target_error=10.0, max_realisations=3)),
+    description="pipeline check only (numbers are noise)",
+)
+KNUDSEN_PRESETS = {"quick": KNUDSEN_QUICK, "paper": KNUDSEN_PAPER, "smoke": KNUDSEN_SMOKE}

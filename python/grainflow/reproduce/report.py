@@ -21,8 +21,9 @@ from pathlib import Path
 from typing import Any
 
 from .. import __version__
-from ..estimators import FEW_SAMPLES
+from ..estimators.flow import FEW_SAMPLES
 from ..io import atomic_write_bytes
+from .numbers import format_value, format_with_error, value_and_error
 
 STYLE = """
 body { font-family: system-ui, -apple-system, "Segoe UI", sans-serif; max-width: 1100px; margin: 2em auto;
@@ -48,6 +49,8 @@ def _lookup(summary: dict, key: str) -> Any:
 
 
 def _fmt(value: Any) -> str:
+    """A number without an error (4 significant digits, `numbers.format_value`), a flag,
+    a count or a word; a number with its error is `numbers.format_with_error`."""
     if value is None:
         return "-"
     if isinstance(value, bool):
@@ -55,9 +58,7 @@ def _fmt(value: Any) -> str:
     if isinstance(value, int):
         return str(value)
     if isinstance(value, float):
-        if not math.isfinite(value):
-            return "-"
-        return f"{value:.4g}"
+        return format_value(value)
     return html.escape(str(value))
 
 
@@ -74,11 +75,13 @@ class Number:
 
 @dataclass
 class Entry:
-    """What the page says about one figure."""
+    """What the page says about one figure. The page writes `paper` after "The paper:" and
+    `verdict` after "The measurement:", so neither starts with those words."""
 
     title: str
     caption: str
     numbers: list[Number]
+    #: the paper's statement (a quotation, or its content in a few words)
     paper: str
     verdict: str
     status: str  # "agrees", "disagrees" or "open"
@@ -96,14 +99,26 @@ def _value(summary: dict, key: str) -> Any:
         return _MISSING
 
 
-def _cell(summary: dict, key: str | None, css: str = "number") -> str:
+def _cell(summary: dict, key: str | None, css: str = "number", text: str | None = None) -> str:
+    """The number at `key`, shown as `text` (default: `_fmt` of it)."""
     if key is None:
         return "<td></td>"
     value = _value(summary, key)
     if value is _MISSING:
         return "<td>-</td>"
     return (f'<td class="{css}" data-key="{html.escape(key)}" data-value="{html.escape(repr(value))}">'
-            f"{_fmt(value)}</td>")
+            f"{_fmt(value) if text is None else html.escape(text)}</td>")
+
+
+def _value_cells(summary: dict, n: Number) -> str:
+    """The value and its error cells, both printed to the error (`numbers.value_and_error`)."""
+    if n.err is None:
+        return _cell(summary, n.key) + "<td></td>"
+    value, err = _value(summary, n.key), _value(summary, n.err)
+    if value is _MISSING or err is _MISSING or isinstance(value, bool) or isinstance(err, bool):
+        return _cell(summary, n.key) + _cell(summary, n.err)
+    v_text, e_text = value_and_error(value, err)
+    return _cell(summary, n.key, text=v_text) + _cell(summary, n.err, text=e_text)
 
 
 def _samples_cell(summary: dict, key: str | None) -> str:
@@ -143,7 +158,7 @@ def _fig1(s: dict) -> Entry:
                           f"fig1/ratio_md_over_theory_err/{i4}"))
     numbers.append(Number("Knudsen number at Lx/Ly = 4", f"fig1/knudsen/{i4}"))
     verdict = (f"u_kin from MD {'grows' if grows else 'does not grow monotonically'} with Lx/Ly over the "
-               f"rectangular boxes. In absolute units, MD / theory at Lx/Ly = 4 is {_fmt(r)} +- {_fmt(e)}: "
+               f"rectangular boxes. In absolute units, MD / theory at Lx/Ly = 4 is {format_with_error(r, e)}: "
                + ("consistent with 1." if agree else "not 1: MD flows faster than the O(W0^2) theory at this "
                   "Knudsen number (Fig. K follows the ratio as the box grows)." if agree is False else
                   "too noisy to tell (a longer preset resolves it)."))
@@ -167,7 +182,7 @@ def _phoresis(s: dict, key: str, name: str, paper: str) -> Entry:
                f"the paper's xi^2 does not hold: the xi^2 term vanishes for this W. Large xi: local slope "
                f"{_fmt(f.get('slope_large_xi'))}, law xi^{_fmt(f.get('law_large_xi'))}.")
     return Entry(f"{'Fig. 2' if key == 'fig2' else 'Fig. E'}: {name}, |V| versus xi/R",
-                 f"The theory's phoretic speed |V| (units W0^2 gamma/eta, R = 1) of the {name} versus the screening "
+                 f"The theory's phoretic speed |V| (units W0^2 gamma/eta, R = 1) of {name} versus the screening "
                  "length xi/R, from the harmonic expansion with the scaled-Bessel Green function; dashed: power "
                  "laws fitted over the first and last decade. Theory only (no MD).",
                  [Number("xi/R at the maximum", f"{key}/xi_at_max"), Number("|V| at the maximum", f"{key}/speed_max"),
@@ -187,8 +202,8 @@ def _fig2(s: dict) -> Entry:
 
 def _figE(s: dict) -> Entry:
     return _phoresis(s, "figE", "the active particle, activity A0 (1 + cos theta)",
-                     "The paper (Fig. E): correlation-induced self-phoresis of an active particle, the same "
-                     "machinery with W -> delta mu.")
+                     "Fig. E: correlation-induced self-phoresis of an active particle, the same machinery with "
+                     "W -> delta mu.")
 
 
 def _figA(s: dict) -> Entry:
@@ -200,7 +215,7 @@ def _figA(s: dict) -> Entry:
                  [Number("xi at the maximum (refined)", "figA/xi_at_max"), Number("u_kin at the maximum", "figA/u_kin_max"),
                   Number("local slope at xi = 0.01", "figA/slope_small_xi"), Number("law", "figA/law_small_xi"),
                   Number("local slope at xi = 1e4", "figA/slope_large_xi"), Number("law", "figA/law_large_xi")],
-                 "The paper: u_kin ~ xi^2 for small xi and ~ xi^-2 for large xi.",
+                 "u_kin ~ xi^2 for small xi and ~ xi^-2 for large xi.",
                  "Both laws are reached by the local slopes." if ok else "The local slopes have not converged.",
                  "agrees" if ok else "open")
 
@@ -216,7 +231,7 @@ def _figB(s: dict) -> Entry:
     return Entry("Fig. B: the flow patterns, MD against the theory",
                  f"Ensemble-mean MD flows (reflection-symmetrised, smoothed for display) beside the theory's "
                  f"Eq. (upart) for Lx/Ly = 1.6 - 4. From {_preset_words(s)}.",
-                 numbers, "The paper's Fig. B: MD and theory show the same convection rolls.",
+                 numbers, "Fig. B: MD and theory show the same convection rolls.",
                  "Compare the pattern correlations (1: the same pattern) and the amplitudes (1: the same speed).",
                  "open")
 
@@ -231,7 +246,7 @@ def _figC(s: dict) -> Entry:
                   Number("along the rectangular-box mode", "figC/u_kin_md_mode", "figC/u_kin_md_mode_err",
                          "figC/u_kin_md_mode_effective_samples" if "u_kin_md_mode_effective_samples" in f else None),
                   Number("correlation with its diagonal mirror image", "figC/diagonal_mirror_correlation")],
-                 "The paper: in the square box the O(W^2) flow vanishes.",
+                 "In the square box the O(W^2) flow vanishes.",
                  "The flow along the rectangular mode is zero within 2 errors." if quiet else
                  "A flow along the rectangular mode is measured: beyond O(W0^2) or noise (see the errors).",
                  "agrees" if quiet else "open")
@@ -254,7 +269,7 @@ def _figK(s: dict) -> Entry:
                  f"MD against both theories as the box grows (Knudsen number from 0.4 down), one estimator for all; "
                  f"the MD/theory ratios extrapolated to Kn -> 0. {sum(r['events'] for r in f['records']):.3g} events "
                  f"of MD, {_preset_words(s)}.",
-                 numbers, "The paper compares MD and theory in one box only (Kn 0.4).",
+                 numbers, "MD and theory compared in one box only (Kn 0.4).",
                  "See the extrapolated ratios: 1 within errors means the theory is recovered in the hydrodynamic "
                  "limit.", "open")
 
@@ -277,8 +292,8 @@ def _figO(s: dict) -> Entry:
                  "starts, each result checked against the forward solver to 1e-10), against the paper's two-mode W "
                  "of the same rms; and the W of unit l2 norm over r > R (l <= 2, every m) with the fastest intruder against the "
                  "Janus W of the same norm. Theory only; the MD check is still to come.",
-                 numbers, "The paper works two examples (the two-mode W, the Janus intruder); it does not ask which "
-                 "W flows most.",
+                 numbers, "Two worked examples (the two-mode W, the Janus intruder); which W flows most is not "
+                 "asked.",
                  "Gains above 1 everywhere; in the square box, where the two-mode W drives no O(W^2) flow, the "
                  "optimum does.", "open")
 
@@ -290,7 +305,7 @@ def _kinetics(s: dict) -> Entry:
                  "(first Sonine, dilute), Delta = 0.1643, n = 0.028.",
                  [Number("T_st (alpha 0.85)", f"{g}/T_st"), Number("a2", f"{g}/a2"), Number("xi", f"{g}/xi"),
                   Number("gamma", f"{g}/gamma"), Number("eta0", f"{g}/eta0")],
-                 "The paper gives xi and gamma for the simulated gas from the kinetic theory.",
+                 "xi and gamma of the simulated gas, from the kinetic theory.",
                  "Computed (checked against MD in tests/test_kinetics.py and the compare module).", "open")
 
 
@@ -319,9 +334,9 @@ def _fig2md(s: dict) -> Entry:
                  f"the mean force on the held intruder vanish), errors from blocks of {first['realisations']} "
                  f"realisations x {first['duration']:g}; the theory's curve in absolute units. Preset "
                  f"{s.get('preset', '?')}; {sum(r['events'] for r in records):.3g} events.",
-                 numbers, "The paper's Fig. 2 rests on theory alone: no simulation has tested it.",
+                 numbers, "Fig. 2 rests on theory alone: no simulation has tested it.",
                  "MD / theory along the axis (1 = agreement): "
-                 + ", ".join(f"{_fmt(r['ratio'])} +- {_fmt(r['ratio_err'])}"
+                 + ", ".join(format_with_error(r["ratio"], r["ratio_err"])
                              + (" (too noisy to tell)" if not r.get("ratio_err") or r["ratio_err"] > 0.5 else "")
                              for r in records) + ".", status)
 
@@ -359,8 +374,7 @@ def write_report(out, summary: dict) -> Path:
         entry = build(summary)
         entry.images, entry.data = _files(out, key, summary[key])
         nav.append(f'<a href="#{key}">{html.escape(entry.title.split(":")[0])}</a>')
-        rows = "\n".join(f"<tr><td>{html.escape(n.label)}</td>{_cell(summary, n.key)}"
-                         f"{_cell(summary, n.err) if n.err else '<td></td>'}"
+        rows = "\n".join(f"<tr><td>{html.escape(n.label)}</td>{_value_cells(summary, n)}"
                          f"{_samples_cell(summary, n.samples) if n.samples else '<td></td><td></td>'}</tr>"
                          for n in entry.numbers)
         images = "\n".join(f'<img src="{html.escape(p)}" alt="{html.escape(entry.title)}">' for p in entry.images)

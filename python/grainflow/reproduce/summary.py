@@ -1,6 +1,9 @@
-"""summary.md: the numbers of summary.json in tables a person reads."""
+"""summary.md: the numbers of summary.json in tables a person reads. A number with its
+error is printed to the error (`numbers.format_with_error`, the report's rule)."""
 
 from __future__ import annotations
+
+from .numbers import format_with_error, value_and_error
 
 
 def none_to_nan(v):
@@ -8,8 +11,8 @@ def none_to_nan(v):
 
 
 def _figK_markdown(fk: dict) -> list[str]:
-    def pm(v, e, f=".3g"):
-        return "-" if v is None else (f"{v:{f}}" + ("" if e is None else f" +- {e:.2g}"))
+    def pm(v, e):
+        return format_with_error(v, e)
 
     lines = ["## Fig. K: the hydrodynamic limit (MD against both theories as the box grows)", "",
              "Mode amplitudes A = sum(j . s) / sum(n |s|^2) on the MD cells, the same function for MD and "
@@ -36,7 +39,7 @@ def _figK_markdown(fk: dict) -> list[str]:
             f"{100 * (md.get('mode_amplitude_relative_err') or float('nan')):.1f} % | "
             f"{pm(r['ratio_md_hydro'], r['ratio_md_hydro_err'])} | "
             f"{pm(r['ratio_md_perturbative'], r['ratio_md_perturbative_err'])} | "
-            f"{pm(md.get('correlation_hydro'), md.get('correlation_hydro_err'), '.2f')} |")
+            f"{pm(md.get('correlation_hydro'), md.get('correlation_hydro_err'))} |")
     lines.append("")
     lines += ["### The coefficients: the gas's own response to the two modes", "",
               "Eq. (heatlin) gives rho_k = g_k W0 with g_k = gamma / (1 + xi^2 k^2), and the O(W0^2) flow is "
@@ -64,7 +67,7 @@ def _figK_markdown(fk: dict) -> list[str]:
     for w0, fc in (fk.get("fitted_coefficients") or {}).items():
         lines += ["", f"xi and gamma of the MD gas from its sources in {fc['boxes']} boxes at W0 = {w0} "
                   f"({fc['fit']}): xi = {pm(fc['xi'], fc['xi_err'])} (first Sonine {fc['xi_kinetic']:.3g}), "
-                  f"gamma = {pm(fc['gamma'], fc['gamma_err'], '.4g')} (first Sonine {fc['gamma_kinetic']:.4g})."]
+                  f"gamma = {pm(fc['gamma'], fc['gamma_err'])} (first Sonine {fc['gamma_kinetic']:.4g})."]
     lines += ["", "### The equation of state of the well", "",
               "The hydrodynamics with the Enskog hard-disk pressure (transport still dilute) against the ideal "
               "gas, and the MD well:", "",
@@ -95,12 +98,15 @@ def markdown(summary: dict) -> str:
                   f"measured) per aspect ratio; {f1['events']:.3g} events in {f1['wall_seconds']:.0f} s.", "",
                   "| Lx/Ly | N | u_kin MD | +- | along theory mode | theory | MD/theory | Re | Ma | Kn | density contrast |",
                   "|---|---|---|---|---|---|---|---|---|---|---|"]
+        ratio_errs = f1.get("ratio_md_over_theory_err") or [None] * len(f1["aspect_ratios"])
         for i, r in enumerate(f1["aspect_ratios"]):
-            ratio = f1["ratio_md_over_theory"][i]
+            u_md, u_md_err = value_and_error(f1["u_kin_md"][i], f1["u_kin_md_err"][i])
             lines.append(
-                f"| {r:g} | {f1['n_particles'][i]} | {f1['u_kin_md'][i]:.3e} | {f1['u_kin_md_err'][i]:.1e} | "
-                f"{f1['u_kin_md_mode'][i]:.2e} +- {f1['u_kin_md_mode_err'][i]:.1e} | {f1['u_kin_theory'][i]:.3e} | "
-                f"{'-' if ratio is None else f'{ratio:.2f}'} | {f1['reynolds'][i]:.1e} | {f1['mach'][i]:.1e} | "
+                f"| {r:g} | {f1['n_particles'][i]} | {u_md} | {u_md_err} | "
+                f"{format_with_error(f1['u_kin_md_mode'][i], f1['u_kin_md_mode_err'][i])} | "
+                f"{f1['u_kin_theory'][i]:.3e} | "
+                f"{format_with_error(f1['ratio_md_over_theory'][i], ratio_errs[i])} | "
+                f"{f1['reynolds'][i]:.1e} | {f1['mach'][i]:.1e} | "
                 f"{f1['knudsen'][i]:.2f} | {f1['density_contrast'][i]:.2f} |")
         if f1.get("u_kin_hydro") is not None:
             lines += ["", "Nonlinear hydrodynamics (same boxes): " + ", ".join(
@@ -128,9 +134,9 @@ def markdown(summary: dict) -> str:
     fc = summary.get("figC")
     if fc:
         lines += ["## Fig. C: square box", "",
-                  f"u_kin = {fc['u_kin_md']:.2e} +- {fc['u_kin_md_err']:.1e}; along the rectangular-box mode "
-                  f"{fc['u_kin_md_mode']:.2e} +- {fc['u_kin_md_mode_err']:.1e}; correlation with its diagonal "
-                  f"mirror image {fc['diagonal_mirror_correlation']:+.2f}", ""]
+                  f"u_kin = {format_with_error(fc['u_kin_md'], fc['u_kin_md_err'])}; along the rectangular-box "
+                  f"mode {format_with_error(fc['u_kin_md_mode'], fc['u_kin_md_mode_err'])}; correlation with its "
+                  f"diagonal mirror image {fc['diagonal_mirror_correlation']:+.2f}", ""]
     k = summary.get("kinetics")
     if k:
         g = k["paper_gas"]
@@ -142,10 +148,11 @@ def markdown(summary: dict) -> str:
                   "| n | surface | xi/R | Kn = l/R | V_z MD | +- | V_z theory | MD/theory | force_z (0 expected) |",
                   "|---|---|---|---|---|---|---|---|---|"]
         for r in summary["fig2md"]:
-            ratio = "-" if r.get("ratio") is None else f"{r['ratio']:.2f} +- {r['ratio_err']:.2f}"
+            v, v_err = value_and_error(r["velocity"][2], r["velocity_err"][2])
             lines.append(f"| {r['density']:.3g} | {r['boundary']} | {r['xi'] / r['radius']:.3g} | {r['knudsen']:.2f} | "
-                         f"{r['velocity'][2]:.3e} | {r['velocity_err'][2]:.1e} | {r['velocity_theory'][2]:.3e} | "
-                         f"{ratio} | {r['force'][2]:.1e} +- {r['force_err'][2]:.1e} |")
+                         f"{v} | {v_err} | {r['velocity_theory'][2]:.3e} | "
+                         f"{format_with_error(r.get('ratio'), r.get('ratio_err'))} | "
+                         f"{format_with_error(r['force'][2], r['force_err'][2])} |")
         lines.append("")
     if summary.get("figK"):
         lines += _figK_markdown(summary["figK"])

@@ -57,7 +57,7 @@ def local_density(W, model, *, mean_density: float | None = None, temperature: f
 def _enthalpy_table(model, T: float, n0: float, w_range: float) -> tuple[np.ndarray, np.ndarray]:
     """(ln n, h(n)) on a log grid from far below n0 exp(-w_range/T) to 0.99 of close
     packing; dh/d(ln n) = dp/dn (central differences of model.p)."""
-    from ..kinetics import CLOSE_PACKING, packing_fraction
+    from .kinetics import CLOSE_PACKING, packing_fraction
 
     per_particle = packing_fraction(1.0, model.diameter, model.dim)
     n_max = 0.99 * CLOSE_PACKING[model.dim] / per_particle

@@ -1,5 +1,6 @@
-"""The main job (`make demo`, `grainflow demo`): the perturbative theory of the
-paper on periodic boxes, every number and figure written under one folder.
+"""The theory-only job (`grainflow demo`; `make demo` runs the whole reproduction,
+`grainflow reproduce all`): the perturbative theory of the paper on periodic boxes,
+every number and figure written under one folder.
 
 Parameters are the paper's: Ly = 30 and Lx/Ly in {1.6, 2, 3, 4} (Figs. 1, B),
 the two-mode potential Eq. (Wpart). xi, gamma, eta0 are first in the paper's
@@ -16,12 +17,12 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .io import write_json, write_netcdf
-from .kinetics import DeltaModel
+from .. import __version__
+from ..io import write_json, write_netcdf
+from ..theory.kinetics import DeltaModel
+from ..theory.periodic import scan_aspect_ratio, solve, two_mode_potential, two_mode_ukin, two_mode_xi_scan
+from ..theory.quiescent import assess
 from .plotting import plot_aspect_scan, plot_flow, plot_scan
-from .theory.periodic import scan_aspect_ratio, solve, two_mode_potential, two_mode_ukin, two_mode_xi_scan
-from .theory.quiescent import assess
 
 LY = 30.0
 ASPECT_RATIOS = (1.6, 2.0, 3.0, 4.0)
@@ -56,7 +57,7 @@ PHORESIS_NOTE = ("found: |V| ~ xi^3 (xi -> 0), xi^-2 (xi -> inf). The generic xi
 def phoresis_scan(name: str, out: Path, stem: str, *, formats=(".png",)) -> dict:
     """|V| versus xi/R for the Janus intruder (Fig. 2) or the active particle (Fig. E):
     data (NetCDF), figure(s), maximum and fitted asymptotic slopes."""
-    from .theory.phoresis import KNOWN_LAWS, speed_scan
+    from ..theory.phoresis import KNOWN_LAWS, speed_scan
 
     ds = speed_scan(name, np.geomspace(1e-2, 1e2, 41))
     result: dict[str, Any] = {k: v for k, v in ds.attrs.items() if k != "example"}

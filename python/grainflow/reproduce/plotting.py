@@ -15,7 +15,7 @@ import matplotlib.ticker  # noqa: E402
 import numpy as np  # noqa: E402
 import xarray as xr  # noqa: E402
 
-from .asymptotics import asymptotes  # noqa: E402
+from ..asymptotics import asymptotes  # noqa: E402
 
 
 def _wrapped(text: str, width: int = 90) -> str:
@@ -160,7 +160,7 @@ def plot_scan(x, y, path, *, xlabel: str, ylabel: str = r"$u_\mathrm{kin}$", clo
     and E, with its colour bar) sit in a column beside the axes, the note under them.
     `laws`: the known exponents at the small and large ends; the legend then gives the
     local slope at each end against them."""
-    from .asymptotics import end_slopes
+    from ..asymptotics import end_slopes
 
     x, y = np.asarray(x), np.asarray(y)
     side = surface is not None or fit_asymptotes
@@ -442,7 +442,7 @@ def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, titl
 
 def _optimal_panel(ax, lengths, W, *, xi, gamma, eta0, title):
     """W (colour) and its O(W^2) flow (streamlines) on `ax`."""
-    from .theory.periodic import solve
+    from ..theory.periodic import solve
 
     Lx, Ly = lengths
     flow = solve(W, lengths, xi=xi, gamma=gamma, eta0=eta0)
@@ -463,7 +463,7 @@ def _optimal_panel(ax, lengths, W, *, xi, gamma, eta0, title):
 
 
 def _optimal_fields(result, resolution: int):
-    from .theory.optimal import fourier_basis, reference_potential
+    from ..theory.optimal import fourier_basis, reference_potential
 
     Lx, Ly = result.lengths
     shape = (resolution, max(8, int(round(resolution * Ly / Lx))))

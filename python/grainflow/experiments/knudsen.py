@@ -20,8 +20,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .compare import Comparison, compare
-from .errors import GrainflowInputError
+from ..errors import GrainflowInputError
+from .convection import Comparison, compare
 
 ALPHA, DELTA, DENSITY = 0.85, 0.1643, 0.028
 
@@ -56,45 +56,6 @@ class ScanPreset:
     seed: int = 1
 
 
-# The first durations come from pilot ensembles of this gas (docs/physics.md, "Knudsen
-# scan"): the spread of the mode amplitude between realisations falls about as 1/Ly^2
-# at fixed duration while the signal stays near 1e-5 (W0 = 2), so the small boxes need
-# ~1e6 time units and the large ones ~1e4; target_error then decides the count.
-# The first counts follow the errors measured with 8 realisations each (2026-12-15/18:
-# 9.4, 5.6, 4.3, 3.3 % at W0 = 2; 10.5 and, with 12, 17 % at W0 = 0.5): the boxes that
-# had several times the precision asked start with 4 (the rule adds more if the spread
-# of those says so), and the W0 = 0.5, Ly = 240 box, whose measured equilibration (6600)
-# was 40 % of its cost at 1e4 per realisation, runs half as many realisations twice as
-# long, to 25 % (21 % with 6, 16.5 % with 8 measured): the demo's 20 minutes, not the
-# physics, set these; the paper preset asks 3 - 5 %.
-QUICK = ScanPreset(
-    boxes=(
-        Box(30, 2.0, realisations=8, duration=1.5e5, max_realisations=24),
-        Box(60, 2.0, realisations=4, duration=4e4, max_realisations=24),
-        Box(120, 2.0, realisations=4, duration=2e4, max_realisations=24),
-        Box(240, 2.0, realisations=4, duration=4e3, max_realisations=24),
-        Box(120, 0.5, realisations=4, duration=6e4, target_error=0.2, max_realisations=12),
-        Box(240, 0.5, realisations=6, duration=2e4, target_error=0.25, max_realisations=8),
-    ),
-    description="Lx/Ly = 4, Ly = 30..240 at W0 = 2, Ly = 120, 240 at W0 = 0.5; mode amplitude to 10 % (20, 25 %)",
-)
-PAPER = ScanPreset(
-    boxes=tuple(
-        [Box(ly, 2.0, realisations=16, duration=d, target_error=0.03, max_realisations=256)
-         for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4), (480, 4e3))]
-        + [Box(ly, 0.5, realisations=16, duration=d, target_error=0.05, max_realisations=256)
-           for ly, d in ((60, 1e6), (120, 2e5), (240, 2e4), (480, 4e3))]
-        + [Box(ly, 2.0, aspect=2.0, realisations=16, duration=d, target_error=0.05, max_realisations=256)
-           for ly, d in ((30, 1e6), (60, 2e5), (120, 5e4), (240, 1e4))]),
-    description="the quick boxes plus Ly = 60, 480 at W0 = 0.5, Ly = 480 at W0 = 2 and Lx/Ly = 2; "
-                "3 - 5 % errors (meant for a Dask cluster)",
-)
-SMOKE = ScanPreset(
-    boxes=(Box(30, 2.0, realisations=3, duration=400.0, target_error=10.0, max_realisations=3),
-           Box(60, 2.0, realisations=3, duration=200.0, target_error=10.0, max_realisations=3)),
-    description="pipeline check only (numbers are noise)",
-)
-PRESETS = {"quick": QUICK, "paper": PAPER, "smoke": SMOKE}
 
 
 @dataclass
@@ -207,20 +168,20 @@ class KnudsenScan:
                 "fitted_coefficients": self.fitted_coefficients}
 
 
-def run_scan(preset: str | ScanPreset, out, *, executor=None, workers: int | None = None, seed: int | None = None,
+def run_scan(preset: ScanPreset, out, *, executor=None, workers: int | None = None, seed: int | None = None,
              progress: bool = True, say: Callable[[str], None] = print) -> KnudsenScan:
     """`compare` for every box of the preset (stores under out/<box key>), then the
-    extrapolations per W0 (Lx/Ly = 4 boxes only)."""
-    if isinstance(preset, str):
-        if preset not in PRESETS:
-            raise GrainflowInputError(f"preset must be one of {', '.join(PRESETS)}, got {preset!r}")
-        preset = PRESETS[preset]
+    extrapolations per W0 (Lx/Ly = 4 boxes only). The presets of the reproduction are
+    `reproduce.presets.KNUDSEN_PRESETS`."""
+    if not isinstance(preset, ScanPreset):
+        raise GrainflowInputError(f"preset must be a ScanPreset (e.g. reproduce.presets.KNUDSEN_PRESETS['quick']), "
+                                  f"got {preset!r}")
     out = Path(out)
     seed = preset.seed if seed is None else seed
     comps = []
     for box in preset.boxes:
         say(f"compare {box.key}")
-        c = compare(box.lengths, alpha=ALPHA, delta=DELTA, density=DENSITY, w0=box.w0,
+        c = compare("two-mode", box.lengths, alpha=ALPHA, delta=DELTA, density=DENSITY, w0=box.w0,
                     realisations=box.realisations, duration=box.duration, seed=seed, executor=executor,
                     workers=workers, out=out / box.key, progress=progress, target_error=box.target_error,
                     max_realisations=box.max_realisations, enskog_check=True)

@@ -27,9 +27,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-from .errors import GrainflowInputError
-from .io import json_safe
-from .validation import positive
+from ..errors import GrainflowInputError
+from ..io import json_safe
+from ..validation import positive
 
 __all__ = ["GasResponse", "measure_gas_response", "response_theory"]
 
@@ -71,8 +71,8 @@ class GasResponse:
 
 def response_theory(alpha: float, delta: float, density: float, k, gas: str = "enskog") -> dict:
     """The kinetic theory's n1_k/W_k and T1_k/W_k (module docstring) for `gas`."""
-    from .kinetics import DeltaModel
-    from .phoresis_md import GASES, is_equilibrium
+    from ..theory.kinetics import DeltaModel
+    from .phoresis import GASES, is_equilibrium
 
     k = np.asarray(k, dtype=float)
     if is_equilibrium(alpha, delta):
@@ -91,7 +91,7 @@ def response_theory(alpha: float, delta: float, density: float, k, gas: str = "e
 
 def _enskog_elastic_p_n(n0: float, T: float) -> float:
     """d p/d n of elastic hard spheres (`kinetics.enskog_pressure` with alpha = 1, delta = 0)."""
-    from .kinetics import enskog_pressure
+    from ..theory.kinetics import enskog_pressure
 
     h = 1e-6 * n0
     return float(enskog_pressure(n0 + h, T, alpha=1.0, delta=0.0, dim=3)
@@ -130,9 +130,9 @@ def measure_gas_response(*, alpha: float, delta: float, density: float, box: flo
     """MD of the gas in W(z) = w0 sum_m cos(2 pi m z/L) in an L^3 periodic box (module
     docstring): the measured n1_k/W_k, T1_k/W_k per mode with realisation errors, the fitted
     gamma, xi, shift, and the kinetic theory's values for the three gases beside them."""
-    from .md import MDConfig, run_ensemble
-    from .md.cells import CellGrid
-    from .phoresis_md import GASES
+    from ..md import MDConfig, run_ensemble
+    from ..md.cells import CellGrid
+    from .phoresis import GASES
 
     L = positive("box", box)
     w0 = positive("w0", w0)

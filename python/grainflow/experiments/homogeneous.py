@@ -14,9 +14,9 @@ import math
 
 import numpy as np
 
-from .estimators import ensemble_fields, flow_estimates, reflection_symmetrize  # noqa: F401  (their home moved)
-from .kinetics import DeltaModel, contact_value
-from .md import MDConfig, Simulation
+from ..estimators.flow import ensemble_fields, flow_estimates, reflection_symmetrize  # noqa: F401  (their home moved)
+from ..md import MDConfig, Simulation
+from ..theory.kinetics import DeltaModel, contact_value
 
 
 def henderson_chi(phi: float) -> float:

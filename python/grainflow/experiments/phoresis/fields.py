@@ -32,8 +32,8 @@ from collections.abc import Callable, Sequence
 import numpy as np
 import xarray as xr
 
-from .errors import GrainflowInputError
-from .theory.phoresis_cell import W_at, grad_W
+from ...errors import GrainflowInputError
+from ...theory.phoresis.periodic_box import W_at, grad_W
 
 __all__ = ["CellGeometry", "cell_geometry", "legendre_profiles", "field_velocity", "md_cell_fields",
            "theory_cell_fields", "FieldVelocity", "WALL_LAYER", "LAYERS"]
@@ -81,7 +81,7 @@ class CellGeometry:
 
 def cell_geometry(dataset: xr.Dataset, centre, radius: float) -> CellGeometry:
     """`CellGeometry` of the cells of an MD dataset."""
-    from .md import dataset_config
+    from ...md import dataset_config
 
     return CellGeometry([dataset[a].values for a in ("x", "y", "z")], float(dataset_config(dataset)["cell_size"]),
                         centre, radius)
@@ -132,7 +132,7 @@ def theory_cell_fields(heat, W: Callable, state, geom: CellGeometry, *, lengths)
     (Eq. rhodef; rho of the periodic cell, `theory.phoresis_cell.cell_rho`), shifted so that the
     fluid holds the same number of grains (<n1> = 0), and T1 from the first-order hydrostatic
     balance p_n n1 + p_T T1 = -n0 W + const (the constant drops out of T1(r) - T1(far))."""
-    from .theory.phoresis_cell import cell_rho
+    from ...theory.phoresis.periodic_box import cell_rho
 
     x = geom.position
     Wc = W_at(W, x, geom.centre)

@@ -1,0 +1,131 @@
+"""The theory for exactly the system `measure` simulates: the same tapered W, the same N
+grains, the gas at its packing (Enskog) and the periodic box (`theory.phoresis.periodic_box`).
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from dataclasses import fields as fields_of
+from typing import Any
+
+import numpy as np
+
+from ...boundaries import boundary as boundary_of
+from ...errors import GrainflowInputError
+from ...io import json_safe
+from ...theory.kinetics import DeltaModel
+from ...theory.phoresis import velocities
+from .intruder import GASES, _system, cell_potential, elastic_gas, is_equilibrium
+
+
+@dataclass
+class PhoresisPrediction:
+    """The theory's phoretic velocity for exactly the system `measure` simulates."""
+
+    #: V in the periodic cell (periodic=True) or unbounded (periodic=False)
+    velocity: list
+    velocity_unbounded: list
+    #: relative change of the unbounded V on a radial grid refined by 2
+    quadrature_error: float
+    #: None in equilibrium (alpha = 1, delta = 0: no screening length)
+    xi: float | None
+    gamma: float
+    eta: float
+    gas: str
+    periodic: bool
+    boundary: str
+    radius: float
+    box: list
+    density: float
+    n_particles: int
+    taper: list
+    #: mean free path (Enskog's with gas="enskog") and Knudsen number at the intruder scale
+    mean_free_path: float
+    knudsen: float
+    #: periodic checks: V of the same 3D quadrature with the unbounded kernel (= velocity_unbounded),
+    #: the cell's array drag ratio (Sangani-Acrivos comparable), the flow's boundary residual,
+    #: and the weight of the periodic images' rho (None when periodic=False)
+    velocity_unbounded_quadrature: list | None = None
+    drag_ratio: float | None = None
+    flow_residual: float | None = None
+    image_rho_weight: float | None = None
+    omega_unbounded: list | None = None
+    wall_seconds: float = 0.0
+    #: what `measure` reuses (not serialised): the heat potential, the cell's array flow, the
+    #: gas's reference state and the tapered W
+    heat: Any = field(default=None, repr=False, compare=False)
+    flow: Any = field(default=None, repr=False, compare=False)
+    state: Any = field(default=None, repr=False, compare=False)
+    potential: Any = field(default=None, repr=False, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        return json_safe({f.name: getattr(self, f.name) for f in fields_of(self)
+                          if f.name not in ("heat", "flow", "state", "potential")})
+
+
+def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
+            boundary: str = "no-slip", gas: str = "enskog", periodic: bool = True, cell_size: float = 1.0,
+            taper: tuple[float, float] | None = None, n_sources: int = 120) -> PhoresisPrediction:
+    """The O(W^2) theory (Eqs. rhobvp, Vgeneral) for the system `measure` simulates: the same
+    tapered W (taper as in `measure`), N = round(density x free volume) grains, the gas of
+    `gas` (`GASES`: "enskog" = Enskog pressure and transport at the packing, see
+    `DeltaModel.enskog_factors`; "enskog-pressure" = Enskog pressure, dilute transport;
+    "ideal" = ideal-gas pressure, dilute transport) and, with `periodic`, the periodic box
+    (`theory.phoresis_cell`: the Stokes problem of the sphere in the cell and the images' rho).
+
+    The radial quadrature breaks at the taper's ends and must be resolved to 1e-3
+    (`theory.phoresis.QuadratureError` otherwise).
+
+    alpha = 1, delta = 0 is the equilibrium control: elastic grains at T_init, where detailed
+    balance forbids any flow, so V = 0 exactly for every W (`is_equilibrium`)."""
+    from ...theory.phoresis import heat_potential
+    from ...theory.phoresis.periodic_box import cell_prediction
+
+    t0 = time.perf_counter()
+    boundary = boundary_of(boundary).name
+    if gas not in GASES:
+        raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
+    if not isinstance(periodic, bool | np.bool_):
+        raise GrainflowInputError(f"periodic must be True or False, got {periodic!r}")
+    R, lengths, n_particles, free, inner, outer, Wt = _system(W, radius, box, density, cell_size, taper)
+    values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
+    geometry = {"gas": gas, "periodic": bool(periodic), "boundary": boundary, "radius": R, "box": list(lengths),
+                "density": n_particles / free, "n_particles": n_particles, "taper": [inner, outer]}
+    if is_equilibrium(alpha, delta):
+        # elastic grains, no injection: thermal equilibrium, detailed balance, no flow for any W
+        eta, mfp = elastic_gas(n_particles / free, gas)
+        out = PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, xi=None,
+                                 gamma=0.0, eta=eta, mean_free_path=mfp, knudsen=mfp / R, **geometry)
+        if periodic and np.any(values != 0):  # the Stokes step, for the field-based estimate of `measure`
+            from ...theory.phoresis.periodic_box import array_flow
+            out.flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)
+        out.potential = Wt
+        out.wall_seconds = time.perf_counter() - t0
+        return out
+    model = DeltaModel(alpha, delta, n_particles / free, dim=3, **GASES[gas])
+    state = model.reference_state()
+    common = {"xi": state.xi, "gamma": state.gamma, "eta": model.eta0, "mean_free_path": model.mean_free_path,
+              "knudsen": model.mean_free_path / R, **geometry}
+    if not np.any(values != 0):  # no potential: no phoresis
+        return PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, **common)
+    res = velocities(Wt, radius=R, xi=state.xi, gamma=state.gamma, eta=model.eta0, boundary=boundary, r_max=outer)
+    V_unb = np.asarray(res.V, dtype=float)
+    out = PhoresisPrediction(velocity=V_unb.tolist(), velocity_unbounded=V_unb.tolist(),
+                             quadrature_error=float(res.quadrature_error or 0.0), omega_unbounded=res.Omega.tolist(),
+                             **common)
+    if periodic:
+        heat = heat_potential(Wt, radius=R, xi=state.xi, gamma=state.gamma, r_max=outer)
+        cell = cell_prediction(Wt, heat, lengths=lengths, boundary=boundary, eta=model.eta0, n_sources=n_sources)
+        out.velocity = cell.velocity.tolist()
+        out.velocity_unbounded_quadrature = cell.velocity_unbounded_quadrature.tolist()
+        out.drag_ratio, out.flow_residual, out.image_rho_weight = cell.drag_ratio, cell.flow_residual, \
+            cell.image_rho_weight
+        # kept (not serialised) for the field estimators of `measure`
+        out.heat, out.flow = heat, cell.flow
+    out.state, out.potential = state, Wt
+    out.wall_seconds = time.perf_counter() - t0
+    return out
+
+
