@@ -16,7 +16,7 @@ class DeltaTransport:
     First-Sonine expressions (kinetics.py) evaluated with Delta* = Delta / sqrt(2T/m) and
     a2(T) = a2 + X ln(T/T_st) (the homogeneous normal solution to first order in
     ln(T/T_st), exact slope X at T_st) at each point. Approximations away from T_st,
-    all exact at the reference state (tests/test_hydro.py linearises them):
+    all exact at the reference state (tests/hydro/test_steady.py linearises them):
     - eta = T/(sigma v0 nu_eta*(Delta*, a2(T))), mu = (2T^2/(m n)) a2(T)/(sigma v0 nu_kappa*);
     - kappa = (2T/m)(1 + 2 a2(T) + X)/(sigma v0 (nu_kappa* - G_T*)), with X held at its T_st
       value and G_T* = dG/dT / (n sigma v0) at the local T (= (3/2) zeta* + T dzeta*/dT);

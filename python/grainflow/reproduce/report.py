@@ -306,7 +306,7 @@ def _kinetics(s: dict) -> Entry:
                  [Number("T_st (alpha 0.85)", f"{g}/T_st"), Number("a2", f"{g}/a2"), Number("xi", f"{g}/xi"),
                   Number("gamma", f"{g}/gamma"), Number("eta0", f"{g}/eta0")],
                  "xi and gamma of the simulated gas, from the kinetic theory.",
-                 "Computed (checked against MD in tests/test_kinetics.py and the compare module).", "open")
+                 "Computed (checked against MD in tests/theory/test_kinetics.py and the compare module).", "open")
 
 
 def _fig2md(s: dict) -> Entry:

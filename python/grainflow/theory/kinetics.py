@@ -17,7 +17,7 @@ v0 = sqrt(2T/m), Delta* = Delta/v0, rates in units of n sigma^(D-1) v0. The
 formulas below are the D = 2 ones; the D = 3 ones (`zeta_star_3d`, ...) were derived the
 same way (exact Gaussian moments of the collision integrals, contact direction fixed by
 rotation invariance) and are checked by the same tests in 3D. The
-expressions below were checked independently (tests/test_kinetics.py): by
+expressions below were checked independently (tests/theory/test_kinetics.py): by
 Monte Carlo evaluation of the collision integrals, by exact Gaussian moments of
 the relative speed, in the Delta = 0 and elastic limits, and by the
 Maxwellian identity kappa/kappa_el = eta/eta_el at the steady state.

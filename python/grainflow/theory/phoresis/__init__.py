@@ -20,7 +20,7 @@ u' = Omega' x r R^3/r^3 and torque -8 pi eta R^3 Omega', gives
 Omega = (1/(8 pi eta R^3)) int (R^3/r^3 - 1) r x f d^3r, and since
 (R^3/r^3 - 1) Omega' x r = -curl(Phi Omega') with the paper's Phi, this is the
 kernel Phi/(8 pi eta R^3): the paper's value is 4 times too large. grainflow
-uses 1/(8 pi eta R^3); `tests/test_phoresis.py` checks it against a direct
+uses 1/(8 pi eta R^3); `tests/theory/test_phoresis.py` checks it against a direct
 volume integral of the reciprocal-theorem form that shares no code with the
 harmonic expansion. (The translation kernel, 1/(6 pi eta R), checks out.)
 

@@ -69,3 +69,10 @@ def test_every_module_has_a_layer():
 
     for module in graph():
         layer(module)
+
+
+def test_the_tests_mirror_the_package():
+    # tests/<package>/test_<module...>.py: each folder of tests is a package of grainflow
+    root = PACKAGE.parents[1] / "tests"
+    folders = {p.name for p in root.iterdir() if p.is_dir() and p.name not in ("data", "__pycache__")}
+    assert folders and all((PACKAGE / f).is_dir() for f in folders), folders

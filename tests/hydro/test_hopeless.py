@@ -1,7 +1,7 @@
 """A hopeless hydro solve fails in seconds (issue 34, item 8): `steady_state` refuses, before
 any step, a W whose barometric density exp(-W/T0) the grid cannot resolve
 (hydro.steady.unresolved_power above MAX_UNRESOLVED_POWER), and every case that converges
-(tests/test_hydro.py, the default grids at the paper's W0 = 2) passes that check."""
+(tests/hydro/test_steady.py, the default grids at the paper's W0 = 2) passes that check."""
 
 import time
 
@@ -57,7 +57,7 @@ def test_steady_state_refuses_before_any_step():
 
 
 @pytest.mark.parametrize(("w0", "shape", "box"), [
-    # tests/test_hydro.py's converging solves
+    # tests/hydro/test_steady.py's converging solves
     (0.05, (32, 8), BOX), (0.2, (32, 8), BOX), (0.2, (16, 16), (30.0, 30.0)), (0.5, (64, 32), BOX),
     (2.0, (16, 8), BOX), (1.0, (16, 8), BOX), (0.3, (16, 8), BOX), (2.0, (96, 24), BOX), (2.6, (64, 16), BOX),
     # measured to converge on the coarsest grid (120 x 30, 16 x 8): 1.6 - 19 s, 223 s at 3.5

@@ -335,7 +335,7 @@ def test_trajectory_fingerprints_are_those_recorded():
     import json as json_lib
     from pathlib import Path
 
-    root = Path(__file__).resolve().parents[1] / "benchmarks"
+    root = Path(__file__).resolve().parents[2] / "benchmarks"
     spec = importlib.util.spec_from_file_location("trajectory_hashes", root / "trajectory_hashes.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)

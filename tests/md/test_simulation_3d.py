@@ -18,7 +18,7 @@ from grainflow.md import CellGrid, MDConfig, Simulation, run_ensemble
 from grainflow.theory.kinetics import DeltaModel
 from grainflow.theory.periodic import three_mode_potential
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).resolve().parents[1] / "data"
 
 
 def small_3d(**kw):
