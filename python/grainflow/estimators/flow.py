@@ -44,6 +44,7 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
+import xarray as xr
 
 from ..errors import GrainflowInputError
 from ..md.fields import CellFields
@@ -283,7 +284,7 @@ def _ranges(n: np.ndarray, j: np.ndarray, e: np.ndarray, mass: float, block: Seq
     )
 
 
-def ensemble_fields(datasets) -> "xr.Dataset":  # noqa: F821  (xarray, from CellFields)
+def ensemble_fields(datasets) -> xr.Dataset:
     """Ensemble-mean fields per cell with standard errors (`CellFields.mean_fields`)."""
     return CellFields.from_datasets(datasets, minimum=2).mean_fields()
 

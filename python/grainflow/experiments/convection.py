@@ -288,7 +288,7 @@ class _HydroJob:
         self.models, self.lengths, self.shape, self.centres, self.store = models, lengths, shape, centres, store
         W = sample_potential(potential.W, lengths, shape)
         key = _potential_key(W)
-        attrs = {"potential_sha256": key, "potential": potential.label}
+        attrs: dict[str, Any] = {"potential_sha256": key, "potential": potential.label}
         if potential.w0 is not None:
             attrs["w0"] = potential.w0
         self.cached = [_cached_hydro(m, key, shape, store) for m in models]
@@ -380,7 +380,7 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
     pert = perturbative_fields(model, potential, config)
     # the direction MD and theories are projected on: the theory's own flow for this W (for
     # the two-mode W its closed form, Eq. (upart), the same direction)
-    pattern = two_mode_shape(*centres, L) if potential.name == "two-mode" else pert["u"]
+    pattern = two_mode_shape(centres[0], centres[1], L) if potential.name == "two-mode" else pert["u"]
     if not np.any([np.any(c != 0) for c in pattern]):
         raise GrainflowInputError("the O(W^2) theory gives this W no flow (a W with a quiescent state, "
                                   "theory.quiescent): there is no flow to project on")
@@ -427,7 +427,7 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
         state = model.reference_state()
         md["response"] = _response(cells, potential.w0, state)
         pe["response"] = _response(_theory_cells(config, W_cells, pert), potential.w0, state)
-        if he is not None:
+        if he is not None and hyd is not None:
             he["response"] = _response(_theory_cells(config, W_cells, hyd), potential.w0, state)
         response_ratio, response_ratio_err = _ratio(md["response"]["g_difference"],
                                                     md["response"]["g_difference_err"], pe["response"]["g_difference"])

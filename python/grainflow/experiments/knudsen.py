@@ -190,7 +190,7 @@ def run_scan(preset: ScanPreset, out, *, executor=None, workers: int | None = No
             f"({c.realisations} x {c.duration:g}, {c.wall_seconds:.0f} s)")
         comps.append(c)
     scan = KnudsenScan(comps)
-    for w0 in sorted({c.w0 for c in comps}, reverse=True):
+    for w0 in sorted({float(c.w0 or 0.0) for c in comps}, reverse=True):  # the scan's W is the two-mode W
         sel = [c for c in comps if c.w0 == w0 and abs(c.lengths[0] / c.lengths[1] - 4.0) < 1e-9]
         kn = [c.knudsen for c in sel]
         scan.extrapolated_md_hydro[f"{w0:g}"] = extrapolate(
@@ -198,7 +198,7 @@ def run_scan(preset: ScanPreset, out, *, executor=None, workers: int | None = No
         scan.extrapolated_md_perturbative[f"{w0:g}"] = extrapolate(
             kn, [c.ratio_md_perturbative for c in sel], [c.ratio_md_perturbative_err for c in sel])
     # xi and gamma from the boxes of the weakest potential (linear response)
-    weakest = min(c.w0 for c in comps)
+    weakest = min(float(c.w0 or 0.0) for c in comps)
     fitted = fit_coefficients([c.to_dict() for c in comps if c.w0 == weakest])
     if fitted is not None:
         scan.fitted_coefficients[f"{weakest:g}"] = fitted

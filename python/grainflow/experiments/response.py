@@ -132,6 +132,7 @@ def measure_gas_response(*, alpha: float, delta: float, density: float, box: flo
     gamma, xi, shift, and the kinetic theory's values for the three gases beside them."""
     from ..md import MDConfig, run_ensemble
     from ..md.cells import CellGrid
+    from ..md.fields import CellFields
     from .phoresis import GASES
 
     L = positive("box", box)
@@ -160,11 +161,12 @@ def measure_gas_response(*, alpha: float, delta: float, density: float, box: flo
                        executor=executor, store=store, workers=workers, progress=progress,
                        description=f"gas response ({len(modes_list)} modes)")
     rows_n, rows_T, prof_n, prof_T = [], [], [], []
-    for ds in res.datasets:
-        t = float(ds.attrs["measured_time"])
-        count = ds["count_integral"].values.sum((0, 1))
-        kin = ds["kinetic_integral"].values.sum((0, 1))
-        p = np.stack([ds[f"p{a}_integral"].values.sum((0, 1)) for a in "xyz"])
+    cells = CellFields.from_datasets(res.datasets)  # the one reader of the measured integrals
+    for r in range(cells.realisations):
+        t = float(cells.time[r])
+        count = cells.count[r].sum((0, 1))
+        kin = cells.kinetic[r].sum((0, 1))
+        p = np.stack([cells.momentum[r, a].sum((0, 1)) for a in range(3)])
         n_z = count / (t * shape[0] * shape[1] * cell_size**3)
         T_z = (2.0 / 3.0) * (kin / count - 0.5 * ((p / count) ** 2).sum(0))
         prof_n.append(n_z)

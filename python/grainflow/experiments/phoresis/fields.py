@@ -89,10 +89,13 @@ def cell_geometry(dataset: xr.Dataset, centre, radius: float) -> CellGeometry:
 
 def md_cell_fields(ds: xr.Dataset, geom: CellGeometry) -> dict[str, np.ndarray]:
     """n, T, u_r, u_theta per cell (flattened) of one MD dataset (NaN where a cell is empty)."""
-    t = float(ds.attrs["measured_time"])
-    count = ds["count_integral"].values.reshape(-1)
-    p = np.stack([ds[f"p{a}_integral"].values.reshape(-1) for a in "xyz"], 1)
-    kin = ds["kinetic_integral"].values.reshape(-1)
+    from ...md.fields import CellFields  # the one reader of the measured integrals
+
+    cells = CellFields.from_datasets([ds])
+    t = float(cells.time[0])
+    count = cells.count[0].reshape(-1)
+    p = np.stack([cells.momentum[0, a].reshape(-1) for a in range(3)], 1)
+    kin = cells.kinetic[0].reshape(-1)
     with np.errstate(invalid="ignore", divide="ignore"):
         n = np.where(geom.free > 0, count / (t * geom.volume), np.nan)
         u = p / count[:, None]

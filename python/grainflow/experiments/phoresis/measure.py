@@ -61,7 +61,8 @@ from ...boundaries import BOUNDARIES
 from ...boundaries import boundary as boundary_of
 from ...errors import GrainflowInputError, GrainflowWarning
 from ...io import json_safe
-from ...md import MDConfig, dataset_config, run_ensemble
+from ...md import MDConfig, run_ensemble
+from ...md.fields import CellFields
 from ...md.relaxation import rounded_up
 from ...theory.kinetics import DeltaModel
 from ...theory.phoresis import creep_velocity
@@ -183,11 +184,11 @@ def _polar_fields(datasets: list[xr.Dataset], centre, radius: float, half_box: f
     # e_theta = (cos theta cos phi, cos theta sin phi, -sin theta)
     cphi, sphi = d[0] / np.maximum(rho, 1e-12), d[1] / np.maximum(rho, 1e-12)
     e_t = [np.cos(theta) * cphi, np.cos(theta) * sphi, -np.sin(theta)]
-    count = np.sum([ds["count_integral"].values for ds in datasets], axis=0)
-    p = [np.sum([ds[f"p{a}_integral"].values for ds in datasets], axis=0) for a in ("x", "y", "z")]
-    kin = np.sum([ds["kinetic_integral"].values for ds in datasets], axis=0)
-    time_total = sum(float(ds.attrs["measured_time"]) for ds in datasets)
-    h3 = float(dataset_config(first)["cell_size"]) ** 3
+    cells = CellFields.from_datasets(datasets)  # the one reader of the measured integrals
+    count, momentum, kin, _ = cells.pooled()
+    p = [momentum[a] for a in range(3)]
+    time_total = sum(float(t) for t in cells.time)  # in order, as the realisations came
+    h3 = cells.cell_size**3
     r_edges = np.linspace(radius, half_box, n_r + 1)
     t_edges = np.linspace(0.0, math.pi, n_theta + 1)
     ir = np.digitize(r, r_edges) - 1
