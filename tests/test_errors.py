@@ -70,3 +70,22 @@ def test_truncated_foreign_old_and_corrupt_checkpoints_are_told_apart(checkpoint
         Simulation.load(_write(tmp_path / "old.ckpt", json.dumps(header).encode(), body))
     with pytest.raises(CorruptCheckpointError, match="damaged"):
         Simulation.load(_write(tmp_path / "long.ckpt", head, body + b"\0" * 8))
+
+
+def test_every_engine_error_reaches_python_as_one_type_with_its_kind():
+    # issue 34: one EngineError in Rust, mapped once: a grid error is the kind "grid" and a
+    # GrainflowInputError whose str() is the message; a bad obstacle rule names its parameter
+    from grainflow import _core
+    from grainflow.errors import EngineParameterError, GrainflowInputError, engine_error
+
+    with pytest.raises(_core.EngineError) as grid:
+        _core.cell_grid_shape([10.0, 10.5], 1.0)  # not a whole number of cells
+    assert isinstance(grid.value, ValueError) and grid.value.args[0] == "grid"
+    assert str(grid.value) == grid.value.args[1] and "10.5" in str(grid.value)
+    mapped = engine_error(grid.value)
+    assert type(mapped) is GrainflowInputError and str(mapped) == grid.value.args[1]
+    with pytest.raises(_core.EngineError) as rule:
+        _core.MdEngine(np.zeros((8, 8, 8)), [8.0, 8.0, 8.0], 1.0, 0.85, 0.1643, 10, 1.0, 1, 1.0, 1.0, 10.0,
+                       obstacle_centre=[4.0, 4.0, 4.0], obstacle_radius=1.0, obstacle_rule="sticky")
+    bad = engine_error(rule.value)
+    assert isinstance(bad, EngineParameterError) and bad.parameter == "obstacle_rule" and "sticky" in str(bad)

@@ -89,7 +89,9 @@ class InelasticCollapseError(SimulationError):
     """The MD event rate diverged: a cluster of particles collapsing inelastically."""
 
 
+#: the engine's error kinds (`_core.EngineError.args[0]`: grainflow_md's `EngineError::code`)
 _ENGINE_KINDS: dict[str, type[GrainflowError]] = {
+    "grid": GrainflowInputError,  # the box lengths, cell size or cell values make no cell grid
     "inelastic_collapse": InelasticCollapseError,
     "bad_parameter": EngineParameterError,
     "overlap": OverlapError,

@@ -39,7 +39,7 @@ fn time_it<const D: usize, R: CollisionRule>(mut sim: Simulation<D, R>, target: 
     let secs = start.elapsed().as_secs_f64();
     let c = sim.counts();
     let m = sim.memory();
-    println!("event loop: {}", grainflow_md::isa::selected().name());
+    println!("event loop: {}", grainflow_md::Isa::selected().name());
     println!(
         "memory: {:.1} B per cell ({} cells), {:.1} B per particle, {:.3} GB in all",
         m.cell_bytes as f64 / m.cells as f64,

@@ -11,17 +11,17 @@
 //! (written by the 2D-only engine) also lacks the dimension word. All three are read.
 
 use crate::collision::CollisionRule;
-use crate::error::SetupError;
+use crate::error::CheckpointError;
+use crate::event_tree::{FACE_BASE, NONE, OBSTACLE};
 use crate::grid::{CellGrid, CellPotential};
 use crate::measure::{Accumulators, Counts};
 use crate::obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
-use crate::rng::Rng;
-use crate::event_tree::{FACE_BASE, NONE, OBSTACLE};
 use crate::params::{check_obstacle, check_params, Params};
+use crate::rng::Rng;
 use crate::sim::Simulation;
 
-fn corrupt(what: &str) -> SetupError {
-    SetupError::CheckpointCorrupt(what.to_string())
+fn corrupt(what: &str) -> CheckpointError {
+    CheckpointError::Corrupt(what.to_string())
 }
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
@@ -57,43 +57,40 @@ impl Writer {
 
 struct Reader<'a>(&'a [u8], usize);
 impl<'a> Reader<'a> {
-    fn u64(&mut self) -> Result<u64, SetupError> {
+    fn u64(&mut self) -> Result<u64, CheckpointError> {
         let end = self.1 + 8;
-        let b = self
-            .0
-            .get(self.1..end)
-            .ok_or(SetupError::CheckpointTruncated)?;
+        let b = self.0.get(self.1..end).ok_or(CheckpointError::Truncated)?;
         self.1 = end;
         Ok(u64::from_le_bytes(b.try_into().unwrap()))
     }
-    fn f64(&mut self) -> Result<f64, SetupError> {
+    fn f64(&mut self) -> Result<f64, CheckpointError> {
         Ok(f64::from_bits(self.u64()?))
     }
     /// A length word, refused before allocating if the rest of the bytes cannot hold it.
-    fn len(&mut self) -> Result<usize, SetupError> {
+    fn len(&mut self) -> Result<usize, CheckpointError> {
         let n = self.u64()?;
         if n > ((self.0.len() - self.1) / 8) as u64 {
-            return Err(SetupError::CheckpointTruncated);
+            return Err(CheckpointError::Truncated);
         }
         Ok(n as usize)
     }
-    fn f64s(&mut self) -> Result<Vec<f64>, SetupError> {
+    fn f64s(&mut self) -> Result<Vec<f64>, CheckpointError> {
         let n = self.len()?;
         (0..n).map(|_| self.f64()).collect()
     }
-    fn u64s(&mut self) -> Result<Vec<u64>, SetupError> {
+    fn u64s(&mut self) -> Result<Vec<u64>, CheckpointError> {
         let n = self.len()?;
         (0..n).map(|_| self.u64()).collect()
     }
     /// Magic and format, and the dimension they imply.
-    fn header(&mut self) -> Result<(u64, usize), SetupError> {
+    fn header(&mut self) -> Result<(u64, usize), CheckpointError> {
         if self.0.len() < 8 || &self.0[..8] != MAGIC {
-            return Err(SetupError::CheckpointForeign);
+            return Err(CheckpointError::Foreign);
         }
         self.1 = 8;
         let format = self.u64()?;
         if !READABLE_CHECKPOINT_FORMATS.contains(&format) {
-            return Err(SetupError::CheckpointVersion {
+            return Err(CheckpointError::Version {
                 found: format,
                 expected: CHECKPOINT_FORMAT,
             });
@@ -108,7 +105,7 @@ impl<'a> Reader<'a> {
 
 /// The dimension of the simulation a checkpoint holds (magic and format checked), so
 /// that a caller can pick the engine type before restoring it.
-pub fn checkpoint_dimension(bytes: &[u8]) -> Result<usize, SetupError> {
+pub fn checkpoint_dimension(bytes: &[u8]) -> Result<usize, CheckpointError> {
     Reader(bytes, 0).header().map(|(_, dim)| dim)
 }
 
@@ -207,186 +204,195 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         w.0
     }
 
-    pub fn from_bytes(bytes: &[u8]) -> Result<Self, SetupError> {
-        let mut r = Reader(bytes, 0);
-        let (format, dim) = r.header()?;
-        if dim != D {
-            return Err(SetupError::CheckpointDimension {
-                found: dim,
-                expected: D,
-            });
+    /// Restore the state `to_bytes` wrote (in the current format or an older readable
+    /// one), in four steps: `decode` the bytes, `upgrade` an older layout to the current
+    /// one, `validate` the contents, `build` the simulation.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Self, CheckpointError> {
+        let mut decoded = decode::<D>(bytes)?;
+        upgrade(&mut decoded);
+        Ok(build(validate(decoded)?))
+    }
+}
+
+/// The parts of a checkpoint in the order they are stored, told apart as finely as the
+/// checks of `validate` need: each check runs once the parts before it are read, so that
+/// a file damaged early and cut short later is refused for its damage (as by a reader
+/// that checks while it reads).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum Part {
+    /// box lengths, cell side, parameters
+    Box,
+    /// the potential's cell values
+    Potential,
+    /// positions, velocities, clocks, cells, trajectory counters, cell lists, events
+    Particles,
+    /// the per-cell totals of quantity q (the scalars and counters before q = 0)
+    Totals(usize),
+    /// the block statistics of quantity q
+    Blocks(usize, BlockPart),
+    /// the RNG, then the obstacle's presence, centre, radius and surface rule
+    Obstacle,
+    /// the impulses the obstacle has received
+    Impulse,
+    /// after the state: nothing is missing
+    End,
+}
+
+/// The two halves of a quantity's block statistics.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord)]
+enum BlockPart {
+    /// the sums of the block means and of their squares (formats up to 5 only)
+    Sums,
+    /// the spread of the block means (format 6) and the open-block integrals
+    Column,
+}
+
+/// A checkpoint's contents as `decode` read them, before any check.
+struct Decoded<const D: usize> {
+    /// the format the bytes were written in
+    format: u64,
+    /// the part the bytes ended in (`Part::End` if they hold the whole state): it and the
+    /// parts after it are left empty
+    missing: Part,
+    lengths: [f64; D],
+    cell_size: f64,
+    params: Params,
+    /// the potential's cell values
+    values: Vec<f64>,
+    /// per axis, the particles' coordinates and velocities
+    positions: Vec<Vec<f64>>,
+    velocities: Vec<Vec<f64>>,
+    /// per particle: local clock, accumulation clock, cell, trajectory counter
+    t: Vec<f64>,
+    acc_t: Vec<f64>,
+    cell: Vec<usize>,
+    traj: Vec<u64>,
+    /// the cell lists: per cell its first particle, per particle the next and the previous
+    lists: Vec<Vec<u32>>,
+    /// per particle its scheduled event: partner (a particle, a face or the obstacle),
+    /// the partner's trajectory counter, time
+    partner: Vec<u32>,
+    partner_traj: Vec<u64>,
+    times: Vec<f64>,
+    /// now, epoch, block start, measured time, v2, v4
+    scalars: [f64; 6],
+    counts: Counts,
+    blocks: u64,
+    measuring: bool,
+    /// per quantity, the per-cell totals
+    totals: Vec<Vec<f64>>,
+    /// formats up to 5: per quantity, the per-cell sums of the block means and of their
+    /// squares
+    block_sums: Vec<(Vec<f64>, Vec<f64>)>,
+    /// per quantity, the per-cell spread of the block means (format 6; `upgrade` derives
+    /// it for older ones) and the open-block integrals
+    spread: Vec<Vec<f32>>,
+    open_blocks: Vec<Vec<f64>>,
+    rng: [u64; 4],
+    obstacle: Option<StoredObstacle<D>>,
+    /// whether bytes follow the end of the state
+    trailing: bool,
+}
+
+/// The obstacle section as stored (`rule` is the surface rule's code).
+struct StoredObstacle<const D: usize> {
+    centre: [f64; D],
+    radius: f64,
+    rule: u64,
+    impulse: ObstacleImpulse<D>,
+}
+
+impl<const D: usize> Decoded<D> {
+    /// Whether the bytes held `part` whole: `Truncated` if not.
+    fn need(&self, part: Part) -> Result<(), CheckpointError> {
+        if self.missing > part {
+            Ok(())
+        } else {
+            Err(CheckpointError::Truncated)
         }
-        let mut lengths = [0.0; D];
-        for l in lengths.iter_mut() {
+    }
+
+    /// Read the parts after the header in their order, marking each as missing until it
+    /// is read whole; the reads fail only when the bytes run out.
+    fn read(&mut self, r: &mut Reader) -> Result<(), CheckpointError> {
+        self.missing = Part::Box;
+        for l in self.lengths.iter_mut() {
             *l = r.f64()?;
         }
-        let h = r.f64()?;
-        let params = Params {
+        self.cell_size = r.f64()?;
+        self.params = Params {
             alpha: r.f64()?,
             delta: r.f64()?,
             mass: r.f64()?,
             diameter: r.f64()?,
             block: r.f64()?,
         };
-        let grid = CellGrid::new(lengths, h, params.diameter)
-            .map_err(|e| corrupt(&format!("its box: {e}")))?;
-        let potential = CellPotential::from_values(grid, r.f64s()?)
-            .map_err(|e| corrupt(&format!("its potential: {e}")))?;
-        let positions: Vec<Vec<f64>> = (0..D).map(|_| r.f64s()).collect::<Result<_, _>>()?;
-        let velocities: Vec<Vec<f64>> = (0..D).map(|_| r.f64s()).collect::<Result<_, _>>()?;
-        let t = r.f64s()?;
-        let acc_t = r.f64s()?;
-        let cell: Vec<usize> = r.u64s()?.into_iter().map(|c| c as usize).collect();
-        let traj = r.u64s()?;
-        let lists: Vec<Vec<u32>> = (0..3)
+        self.missing = Part::Potential;
+        self.values = r.f64s()?;
+        self.missing = Part::Particles;
+        self.positions = (0..D).map(|_| r.f64s()).collect::<Result<_, _>>()?;
+        self.velocities = (0..D).map(|_| r.f64s()).collect::<Result<_, _>>()?;
+        self.t = r.f64s()?;
+        self.acc_t = r.f64s()?;
+        self.cell = r.u64s()?.into_iter().map(|c| c as usize).collect();
+        self.traj = r.u64s()?;
+        self.lists = (0..3)
             .map(|_| r.u64s().map(|v| v.into_iter().map(|x| x as u32).collect()))
             .collect::<Result<_, _>>()?;
-        let mut partner: Vec<u32> = r.u64s()?.into_iter().map(|p| p as u32).collect();
-        if format == 3 {
-            for p in partner.iter_mut().filter(|p| **p >= FORMAT3_FACE_BASE) {
-                *p = FACE_BASE + (*p - FORMAT3_FACE_BASE);
-            }
+        self.partner = r.u64s()?.into_iter().map(|p| p as u32).collect();
+        self.partner_traj = r.u64s()?;
+        self.times = r.f64s()?;
+        self.missing = Part::Totals(0);
+        for v in self.scalars.iter_mut() {
+            *v = r.f64()?;
         }
-        let partner_traj = r.u64s()?;
-        let times = r.f64s()?;
-        // a damaged file must fail here with a reason, never panic in the dynamics
-        let n = t.len();
-        let cells = potential.grid().n_cells();
-        let per_particle = positions
-            .iter()
-            .chain(velocities.iter())
-            .map(|v| v.len())
-            .chain([
-                acc_t.len(),
-                cell.len(),
-                traj.len(),
-                lists[1].len(),
-                lists[2].len(),
-                partner.len(),
-                partner_traj.len(),
-                times.len(),
-            ]);
-        if per_particle.into_iter().any(|m| m != n) || lists[0].len() != cells {
-            return Err(corrupt("arrays of inconsistent lengths"));
-        }
-        if cell.iter().any(|&c| c >= cells) {
-            return Err(corrupt("a cell index outside the grid"));
-        }
-        if partner.iter().any(|&p| p as usize >= n && p < FACE_BASE) {
-            return Err(corrupt("a collision partner that does not exist"));
-        }
-        if partner
-            .iter()
-            .any(|&p| p >= FACE_BASE && p - FACE_BASE >= 2 * D as u32 && p != OBSTACLE)
-        {
-            return Err(corrupt(
-                "a scheduled crossing of a face that does not exist",
-            ));
-        }
-        if lists
-            .iter()
-            .flatten()
-            .any(|&k| k != NONE && k as usize >= n)
-        {
-            return Err(corrupt("a cell list naming a particle that does not exist"));
-        }
-        if times.iter().chain(&t).any(|v| v.is_nan() || *v < 0.0) {
-            return Err(corrupt("a negative or undefined event time"));
-        }
-        check_params(&params, potential.grid())
-            .map_err(|e| corrupt(&format!("its parameters: {e}")))?;
-        let mut sim = Simulation::empty(params, potential, n);
-        for (i, p) in sim.particles.iter_mut().enumerate() {
-            for k in 0..D {
-                p.r[k] = positions[k][i];
-                p.v[k] = velocities[k][i];
-            }
-            p.t = t[i];
-            p.acc_t = acc_t[i];
-        }
-        for (i, &c) in cell.iter().enumerate() {
-            sim.insert(i, c); // sets `cell` and the cell coordinates
-            sim.book[i].traj = traj[i];
-        }
-        // the exact list order (it decides the scan order, hence ties): as saved
-        let mut lists = lists.into_iter();
-        sim.head = lists.next().unwrap();
-        for (i, next) in lists.next().unwrap().into_iter().enumerate() {
-            sim.particles[i].next = next;
-        }
-        for (i, prev) in lists.next().unwrap().into_iter().enumerate() {
-            sim.book[i].prev = prev;
-        }
-        let events: Vec<(f64, u32, u64)> = times
-            .iter()
-            .zip(partner.iter().zip(partner_traj.iter()))
-            .map(|(&a, (&b, &c))| (a, b, c))
-            .collect();
-        sim.set_pending_events(&events);
-        sim.now = r.f64()?;
-        sim.epoch = r.f64()?;
-        sim.block_start = r.f64()?;
-        sim.acc.time = r.f64()?;
-        sim.acc.v2 = r.f64()?;
-        sim.acc.v4 = r.f64()?;
-        sim.counts = Counts {
+        self.counts = Counts {
             collisions: r.u64()?,
             crossings: r.u64()?,
             reflections: r.u64()?,
             stale: r.u64()?,
         };
-        sim.acc.blocks = r.u64()?;
-        sim.measuring = r.u64()? != 0;
+        self.blocks = r.u64()?;
+        self.measuring = r.u64()? != 0;
         let quantities = Accumulators::<D>::QUANTITIES;
         for q in 0..quantities {
-            *sim.acc.quantity_mut(q) = r.f64s()?;
-            if sim.acc.quantity(q).len() != cells {
-                return Err(corrupt("accumulators of inconsistent lengths"));
-            }
+            self.missing = Part::Totals(q);
+            self.totals.push(r.f64s()?);
         }
         for q in 0..quantities {
-            // formats up to 5 stored the sums of the block means and of their squares,
-            // format 6 their spread (f32 values, written as f64)
-            let spread = if format <= 5 {
+            if self.format <= 5 {
+                self.missing = Part::Blocks(q, BlockPart::Sums);
                 let sums = r.f64s()?;
                 let squares = r.f64s()?;
-                if sums.len() != cells || squares.len() != cells {
-                    return Err(corrupt("block arrays of inconsistent lengths"));
-                }
-                Accumulators::<D>::spread_from_sums(sim.acc.blocks, &sums, &squares)
-            } else {
-                r.f64s()?.into_iter().map(|v| v as f32).collect()
-            };
-            let column = r.f64s()?;
-            if column.len() != cells || spread.len() != cells {
-                return Err(corrupt("block arrays of inconsistent lengths"));
+                self.block_sums.push((sums, squares));
             }
-            sim.acc.block_m2[q] = spread;
-            for (c, v) in column.into_iter().enumerate() {
-                sim.block_acc[c * quantities + q] = v;
+            self.missing = Part::Blocks(q, BlockPart::Column);
+            if self.format > 5 {
+                // f32 values, written as f64
+                self.spread
+                    .push(r.f64s()?.into_iter().map(|v| v as f32).collect());
             }
+            self.open_blocks.push(r.f64s()?);
         }
-        let mut rng = Rng::new(0);
-        for s in rng.s.iter_mut() {
+        self.missing = Part::Obstacle;
+        for s in self.rng.iter_mut() {
             *s = r.u64()?;
         }
-        sim.rng = rng;
-        if format >= 5 && r.u64()? != 0 {
+        if self.format >= 5 && r.u64()? != 0 {
             let mut centre = [0.0; D];
             for c in centre.iter_mut() {
                 *c = r.f64()?;
             }
             let radius = r.f64()?;
-            let rule = SurfaceRule::from_code(r.u64()?)
-                .ok_or_else(|| corrupt("an obstacle surface rule that does not exist"))?;
-            let obstacle = Obstacle {
+            let rule = r.u64()?;
+            let ob = self.obstacle.insert(StoredObstacle {
                 centre,
                 radius,
                 rule,
-            };
-            check_obstacle(&obstacle, sim.grid(), sim.params.diameter)
-                .map_err(|e| corrupt(&format!("its obstacle: {e}")))?;
-            let mut impulse = ObstacleImpulse::<D>::default();
+                impulse: ObstacleImpulse::default(),
+            });
+            self.missing = Part::Impulse;
+            let impulse = &mut ob.impulse;
             for v in impulse
                 .contact
                 .iter_mut()
@@ -397,18 +403,289 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 *v = r.f64()?;
             }
             impulse.hits = r.u64()?;
-            sim.obstacle = Some(HeldObstacle { obstacle, impulse });
         }
-        if sim.obstacle.is_none() && partner.contains(&OBSTACLE) {
-            return Err(corrupt(
-                "a scheduled collision with an obstacle that does not exist",
-            ));
-        }
-        if r.1 != bytes.len() {
-            return Err(corrupt("bytes after the end of the state"));
-        }
-        Ok(sim)
+        self.missing = Part::End;
+        Ok(())
     }
+}
+
+/// Step 1: the bytes as a `Decoded` record. Only the header is checked here (magic,
+/// format, and the dimension against the engine's D); bytes that end early end the
+/// record, whose `missing` part says where, for `validate` to report.
+fn decode<const D: usize>(bytes: &[u8]) -> Result<Decoded<D>, CheckpointError> {
+    let mut r = Reader(bytes, 0);
+    let (format, dim) = r.header()?;
+    if dim != D {
+        return Err(CheckpointError::Dimension {
+            found: dim,
+            expected: D,
+        });
+    }
+    let mut d = Decoded {
+        format,
+        missing: Part::Box,
+        lengths: [0.0; D],
+        cell_size: 0.0,
+        params: Params {
+            alpha: 0.0,
+            delta: 0.0,
+            mass: 0.0,
+            diameter: 0.0,
+            block: 0.0,
+        },
+        values: Vec::new(),
+        positions: Vec::new(),
+        velocities: Vec::new(),
+        t: Vec::new(),
+        acc_t: Vec::new(),
+        cell: Vec::new(),
+        traj: Vec::new(),
+        lists: Vec::new(),
+        partner: Vec::new(),
+        partner_traj: Vec::new(),
+        times: Vec::new(),
+        scalars: [0.0; 6],
+        counts: Counts::default(),
+        blocks: 0,
+        measuring: false,
+        totals: Vec::new(),
+        block_sums: Vec::new(),
+        spread: Vec::new(),
+        open_blocks: Vec::new(),
+        rng: [0; 4],
+        obstacle: None,
+        trailing: false,
+    };
+    match d.read(&mut r) {
+        Ok(()) => d.trailing = r.1 != bytes.len(),
+        Err(CheckpointError::Truncated) => {} // `missing` says where
+        Err(e) => return Err(e),
+    }
+    Ok(d)
+}
+
+/// Step 2: an older format's record in the current layout. Format 3 (the 2D-only
+/// engine) numbered the four faces from `FORMAT3_FACE_BASE`; formats up to 5 stored the
+/// sums of the block means and of their squares, from which the spread follows with the
+/// number of blocks (the sums stay in the record: `validate` checks their lengths).
+/// Format 4 lacks only the obstacle section, which `decode` reads as absent.
+fn upgrade<const D: usize>(d: &mut Decoded<D>) {
+    if d.format == 3 {
+        for p in d.partner.iter_mut().filter(|p| **p >= FORMAT3_FACE_BASE) {
+            *p = FACE_BASE + (*p - FORMAT3_FACE_BASE);
+        }
+    }
+    if d.format <= 5 {
+        d.spread = d
+            .block_sums
+            .iter()
+            .map(|(sums, squares)| Accumulators::<D>::spread_from_sums(d.blocks, sums, squares))
+            .collect();
+    }
+}
+
+/// A record `validate` accepted, with its potential and obstacle built.
+struct Valid<const D: usize> {
+    state: Decoded<D>,
+    potential: CellPotential<D>,
+    obstacle: Option<HeldObstacle<D>>,
+}
+
+/// Step 3: refuse a record that is cut short or contradicts itself, with the reason, so
+/// that a damaged file fails here and never panics in the dynamics. The checks run in the
+/// order of the parts they read (a cut is reported where it stops the reading).
+fn validate<const D: usize>(mut d: Decoded<D>) -> Result<Valid<D>, CheckpointError> {
+    d.need(Part::Box)?;
+    let grid = CellGrid::new(d.lengths, d.cell_size, d.params.diameter)
+        .map_err(|e| corrupt(&format!("its box: {e}")))?;
+    d.need(Part::Potential)?;
+    let potential = CellPotential::from_values(grid, std::mem::take(&mut d.values))
+        .map_err(|e| corrupt(&format!("its potential: {e}")))?;
+    d.need(Part::Particles)?;
+    let n = d.t.len();
+    let cells = potential.grid().n_cells();
+    let per_particle = d
+        .positions
+        .iter()
+        .chain(d.velocities.iter())
+        .map(|v| v.len())
+        .chain([
+            d.acc_t.len(),
+            d.cell.len(),
+            d.traj.len(),
+            d.lists[1].len(),
+            d.lists[2].len(),
+            d.partner.len(),
+            d.partner_traj.len(),
+            d.times.len(),
+        ]);
+    if per_particle.into_iter().any(|m| m != n) || d.lists[0].len() != cells {
+        return Err(corrupt("arrays of inconsistent lengths"));
+    }
+    if d.cell.iter().any(|&c| c >= cells) {
+        return Err(corrupt("a cell index outside the grid"));
+    }
+    if d.partner.iter().any(|&p| p as usize >= n && p < FACE_BASE) {
+        return Err(corrupt("a collision partner that does not exist"));
+    }
+    if d.partner
+        .iter()
+        .any(|&p| p >= FACE_BASE && p - FACE_BASE >= 2 * D as u32 && p != OBSTACLE)
+    {
+        return Err(corrupt(
+            "a scheduled crossing of a face that does not exist",
+        ));
+    }
+    if d.lists
+        .iter()
+        .flatten()
+        .any(|&k| k != NONE && k as usize >= n)
+    {
+        return Err(corrupt("a cell list naming a particle that does not exist"));
+    }
+    if d.times.iter().chain(&d.t).any(|v| v.is_nan() || *v < 0.0) {
+        return Err(corrupt("a negative or undefined event time"));
+    }
+    check_params(&d.params, potential.grid())
+        .map_err(|e| corrupt(&format!("its parameters: {e}")))?;
+    let quantities = Accumulators::<D>::QUANTITIES;
+    for q in 0..quantities {
+        d.need(Part::Totals(q))?;
+        if d.totals[q].len() != cells {
+            return Err(corrupt("accumulators of inconsistent lengths"));
+        }
+    }
+    for q in 0..quantities {
+        if d.format <= 5 {
+            d.need(Part::Blocks(q, BlockPart::Sums))?;
+            let (sums, squares) = &d.block_sums[q];
+            if sums.len() != cells || squares.len() != cells {
+                return Err(corrupt("block arrays of inconsistent lengths"));
+            }
+        }
+        d.need(Part::Blocks(q, BlockPart::Column))?;
+        if d.open_blocks[q].len() != cells || d.spread[q].len() != cells {
+            return Err(corrupt("block arrays of inconsistent lengths"));
+        }
+    }
+    d.need(Part::Obstacle)?;
+    let obstacle = match &d.obstacle {
+        None => None,
+        Some(stored) => {
+            let rule = SurfaceRule::from_code(stored.rule)
+                .ok_or_else(|| corrupt("an obstacle surface rule that does not exist"))?;
+            let obstacle = Obstacle {
+                centre: stored.centre,
+                radius: stored.radius,
+                rule,
+            };
+            check_obstacle(&obstacle, potential.grid(), d.params.diameter)
+                .map_err(|e| corrupt(&format!("its obstacle: {e}")))?;
+            d.need(Part::Impulse)?;
+            Some(HeldObstacle {
+                obstacle,
+                impulse: stored.impulse,
+            })
+        }
+    };
+    if obstacle.is_none() && d.partner.contains(&OBSTACLE) {
+        return Err(corrupt(
+            "a scheduled collision with an obstacle that does not exist",
+        ));
+    }
+    if d.trailing {
+        return Err(corrupt("bytes after the end of the state"));
+    }
+    Ok(Valid {
+        state: d,
+        potential,
+        obstacle,
+    })
+}
+
+/// Step 4: the simulation in the exact state of a valid record: particles, cell lists
+/// in their saved order (it decides the scan order, hence ties), scheduled events,
+/// accumulators, counters, RNG, obstacle.
+fn build<const D: usize, R: CollisionRule>(valid: Valid<D>) -> Simulation<D, R> {
+    let Valid {
+        state: d,
+        potential,
+        obstacle,
+    } = valid;
+    let Decoded {
+        params,
+        positions,
+        velocities,
+        t,
+        acc_t,
+        cell,
+        traj,
+        lists,
+        partner,
+        partner_traj,
+        times,
+        scalars,
+        counts,
+        blocks,
+        measuring,
+        totals,
+        block_sums,
+        spread,
+        open_blocks,
+        rng,
+        ..
+    } = d;
+    drop(block_sums); // read into the spread by `upgrade`
+    let mut sim = Simulation::empty(params, potential, t.len());
+    for (i, p) in sim.particles.iter_mut().enumerate() {
+        for k in 0..D {
+            p.r[k] = positions[k][i];
+            p.v[k] = velocities[k][i];
+        }
+        p.t = t[i];
+        p.acc_t = acc_t[i];
+    }
+    for (i, &c) in cell.iter().enumerate() {
+        sim.insert(i, c); // sets `cell` and the cell coordinates
+        sim.book[i].traj = traj[i];
+    }
+    let mut lists = lists.into_iter();
+    sim.head = lists.next().unwrap();
+    for (i, next) in lists.next().unwrap().into_iter().enumerate() {
+        sim.particles[i].next = next;
+    }
+    for (i, prev) in lists.next().unwrap().into_iter().enumerate() {
+        sim.book[i].prev = prev;
+    }
+    let events: Vec<(f64, u32, u64)> = times
+        .iter()
+        .zip(partner.iter().zip(partner_traj.iter()))
+        .map(|(&a, (&b, &c))| (a, b, c))
+        .collect();
+    sim.set_pending_events(&events);
+    let [now, epoch, block_start, time, v2, v4] = scalars;
+    sim.now = now;
+    sim.epoch = epoch;
+    sim.block_start = block_start;
+    sim.acc.time = time;
+    sim.acc.v2 = v2;
+    sim.acc.v4 = v4;
+    sim.counts = counts;
+    sim.acc.blocks = blocks;
+    sim.measuring = measuring;
+    for (q, values) in totals.into_iter().enumerate() {
+        *sim.acc.quantity_mut(q) = values;
+    }
+    let quantities = Accumulators::<D>::QUANTITIES;
+    for (q, (spread, column)) in spread.into_iter().zip(open_blocks).enumerate() {
+        sim.acc.block_m2[q] = spread;
+        for (c, v) in column.into_iter().enumerate() {
+            sim.block_acc[c * quantities + q] = v;
+        }
+    }
+    sim.rng = Rng { s: rng };
+    sim.obstacle = obstacle;
+    sim
 }
 
 #[cfg(test)]
@@ -495,7 +772,7 @@ mod checkpoint_tests {
         // the wrong engine type for these bytes is a typed error, not garbage
         assert_eq!(
             Simulation::<2>::from_bytes(&bytes).unwrap_err(),
-            SetupError::CheckpointDimension {
+            CheckpointError::Dimension {
                 found: 3,
                 expected: 2
             }
@@ -572,47 +849,57 @@ mod checkpoint_tests {
         let good = sim.to_bytes();
         assert!(Simulation::<2, DeltaRule>::from_bytes(&good).is_ok());
         let err = |b: &[u8]| Simulation::<2, DeltaRule>::from_bytes(b).unwrap_err();
-        assert_eq!(
-            err(&good[..good.len() - 3]),
-            SetupError::CheckpointTruncated
-        );
-        assert_eq!(err(b"GFMDCKP"), SetupError::CheckpointForeign);
+        assert_eq!(err(&good[..good.len() - 3]), CheckpointError::Truncated);
+        assert_eq!(err(b"GFMDCKP"), CheckpointError::Foreign);
         let mut foreign = good.clone();
         foreign[0] = b'X';
-        assert_eq!(err(&foreign), SetupError::CheckpointForeign);
+        assert_eq!(err(&foreign), CheckpointError::Foreign);
         let mut version = good.clone();
         version[8..16].copy_from_slice(&(CHECKPOINT_FORMAT + 1).to_le_bytes());
         assert_eq!(
             err(&version),
-            SetupError::CheckpointVersion {
+            CheckpointError::Version {
                 found: CHECKPOINT_FORMAT + 1,
                 expected: CHECKPOINT_FORMAT
             }
         );
         let mut longer = good.clone();
         longer.extend_from_slice(&[0; 8]);
-        assert_eq!(err(&longer).kind(), "checkpoint_corrupt");
+        assert_eq!(err(&longer).code(), "checkpoint_corrupt");
         // alpha (after magic, format, dimension, lx, ly and h) set outside (0, 1]
         let mut bad_alpha = good.clone();
         bad_alpha[48..56].copy_from_slice(&1.5f64.to_le_bytes());
-        assert_eq!(err(&bad_alpha).kind(), "checkpoint_corrupt");
+        assert_eq!(err(&bad_alpha).code(), "checkpoint_corrupt");
         // the dimension word: another engine's dimension, or none at all
         let mut three = good.clone();
         three[16..24].copy_from_slice(&3u64.to_le_bytes());
         assert_eq!(
             err(&three),
-            SetupError::CheckpointDimension {
+            CheckpointError::Dimension {
                 found: 3,
                 expected: 2
             }
         );
         let mut five = good.clone();
         five[16..24].copy_from_slice(&5u64.to_le_bytes());
-        assert_eq!(err(&five).kind(), "checkpoint_corrupt");
+        assert_eq!(err(&five).code(), "checkpoint_corrupt");
+        // damage is reported before a cut after it (the checks run in the order of the
+        // parts they read), a cut before it as a cut
+        let mut bad_box = good.clone();
+        bad_box[24..32].copy_from_slice(&(-1.0f64).to_le_bytes());
+        assert!(matches!(
+            err(&bad_box[..good.len() / 2]),
+            CheckpointError::Corrupt(what) if what.starts_with("its box: lx must be")
+        ));
+        assert_eq!(
+            err(&bad_alpha[..good.len() - 8]).to_string(),
+            err(&bad_alpha).to_string()
+        );
+        assert_eq!(err(&bad_alpha[..40]), CheckpointError::Truncated);
         // a huge length word must not allocate: truncated
         let mut huge = good.clone();
         huge[88..96].copy_from_slice(&u64::MAX.to_le_bytes());
-        assert_eq!(err(&huge), SetupError::CheckpointTruncated);
+        assert_eq!(err(&huge), CheckpointError::Truncated);
         // no byte flip anywhere may panic: it is refused or it restores
         for k in (16..good.len()).step_by(97) {
             let mut b = good.clone();

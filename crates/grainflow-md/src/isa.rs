@@ -33,13 +33,23 @@ impl Isa {
             Isa::X86V3 => "x86-64-v3",
         }
     }
+
+    /// The instruction set `Simulation::run` uses on this machine (detected once).
+    pub fn selected() -> Isa {
+        self::selected()
+    }
+
+    /// Whether this CPU can run the loop of this instruction set.
+    pub fn is_available(self) -> bool {
+        self::available(self)
+    }
 }
 
 /// The environment variable that can force the baseline loop.
 pub const ISA_VARIABLE: &str = "GRAINFLOW_MD_ISA";
 
 /// The instruction set `Simulation::run` uses on this machine (detected once).
-pub fn selected() -> Isa {
+pub(crate) fn selected() -> Isa {
     static SELECTED: OnceLock<Isa> = OnceLock::new();
     *SELECTED.get_or_init(|| {
         let forced =
@@ -53,7 +63,7 @@ pub fn selected() -> Isa {
 }
 
 /// Whether this CPU can run the loop of `isa`.
-pub fn available(isa: Isa) -> bool {
+pub(crate) fn available(isa: Isa) -> bool {
     match isa {
         Isa::Baseline => true,
         Isa::X86V3 => has_v3(),

@@ -7,28 +7,29 @@
 //! particle whose centre reaches a cell face either crosses the potential step or is
 //! reflected, conserving mechanical energy exactly.
 
-pub mod checkpoint;
-pub mod collision;
-pub mod error;
-pub(crate) mod event_tree;
-pub mod grid;
-pub mod isa;
-pub mod measure;
-pub(crate) mod memory;
-pub mod obstacle;
-pub mod params;
-pub mod rng;
-pub mod sim;
+// The modules are private: the crate's public surface is what the root re-exports.
+mod checkpoint;
+mod collision;
+mod error;
+mod event_tree;
+mod grid;
+mod isa;
+mod measure;
+mod memory;
+mod obstacle;
+mod params;
+mod rng;
+mod sim;
 
 pub use checkpoint::{checkpoint_dimension, CHECKPOINT_FORMAT, READABLE_CHECKPOINT_FORMATS};
 pub use collision::{CollisionRule, DeltaRule, Elastic};
-pub use error::SetupError;
+pub use error::{CheckpointError, EngineError, SetupError};
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
-pub use isa::Isa;
+pub use isa::{Isa, ISA_VARIABLE};
 pub use measure::{Accumulators, Counts};
 pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
-pub use rng::Rng;
 pub use params::Params;
+pub use rng::Rng;
 pub use sim::{MeasuredTotals, MemoryUse, Simulation, COLLAPSE_RATE, REBASE_INTERVAL};
 
 /// Version of the engine (the Cargo package version).

@@ -19,6 +19,7 @@
 //! that the grains' orbital angular momentum plus the obstacle's is conserved exactly
 //! (the grains carry no spin).
 
+use crate::error::SetupError;
 use crate::measure::dot;
 
 /// What a collision with the obstacle's surface does to the velocity.
@@ -45,6 +46,31 @@ impl SurfaceRule {
             1 => Some(SurfaceRule::Specular),
             _ => None,
         }
+    }
+
+    /// Every rule, in the order of their codes.
+    pub const ALL: [SurfaceRule; 2] = [SurfaceRule::BounceBack, SurfaceRule::Specular];
+
+    /// The name bindings and configuration files spell the rule with: "bounce_back" or
+    /// "specular".
+    pub fn name(&self) -> &'static str {
+        match self {
+            SurfaceRule::BounceBack => "bounce_back",
+            SurfaceRule::Specular => "specular",
+        }
+    }
+
+    /// The rule of a `name()`; another name is a bad `obstacle_rule` parameter.
+    pub fn from_name(name: &str) -> Result<SurfaceRule, SetupError> {
+        SurfaceRule::ALL
+            .into_iter()
+            .find(|rule| rule.name() == name)
+            .ok_or_else(|| {
+                SetupError::bad(
+                    "obstacle_rule",
+                    format!("obstacle_rule must be 'bounce_back' or 'specular', got {name:?}"),
+                )
+            })
     }
 
     /// The velocity after the collision of a particle with velocity v approaching the
@@ -158,6 +184,22 @@ mod tests {
         let (a, b) = (tangential(&v), tangential(&w));
         assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-15)); // slip: tangential kept
         assert_eq!(SurfaceRule::BounceBack.bounce(&v, &n), [-0.3, 1.2, -0.5]);
+    }
+
+    #[test]
+    fn a_surface_rule_is_named_and_found_by_its_name() {
+        for rule in SurfaceRule::ALL {
+            assert_eq!(SurfaceRule::from_name(rule.name()), Ok(rule));
+            assert_eq!(SurfaceRule::from_code(rule.code()), Some(rule));
+        }
+        assert_eq!(SurfaceRule::BounceBack.name(), "bounce_back");
+        assert_eq!(SurfaceRule::Specular.name(), "specular");
+        let err = SurfaceRule::from_name("bounce-back").unwrap_err();
+        assert_eq!(err.code(), "bad_parameter");
+        assert_eq!(
+            err.to_string(),
+            "obstacle_rule must be 'bounce_back' or 'specular', got \"bounce-back\""
+        );
     }
 
     #[test]

@@ -1,13 +1,15 @@
 //! Thin PyO3 bindings: `grainflow._core`. No physics lives here; every
 //! function converts arguments, calls `grainflow_md`, and maps errors to
-//! Python exceptions that name the offending argument.
+//! Python exceptions that name the offending argument: every error of the engine
+//! (`grainflow_md::EngineError`) becomes `_core.EngineError` in `engine_err`, the
+//! binding's own argument checks raise ValueError.
 //!
 //! The engine is generic over the dimension; Python sees one class, `MdEngine`, whose
 //! dimension follows from the box lengths (or from the checkpoint it is restored from).
 
 use grainflow_md::{
-    barrier_crossing, checkpoint_dimension, CellGrid, CellPotential, Crossing, Face, GridError,
-    HeldObstacle, Obstacle, Params, SetupError, Simulation, SurfaceRule,
+    barrier_crossing, checkpoint_dimension, CellGrid, CellPotential, CheckpointError, Crossing,
+    EngineError as MdError, Face, HeldObstacle, Isa, Obstacle, Params, Simulation, SurfaceRule,
 };
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArrayDyn};
@@ -15,9 +17,23 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 
-fn to_py_err(e: GridError) -> PyErr {
-    PyValueError::new_err(e.to_string())
+// One Python exception type for every engine error, a ValueError; its args are
+// (kind, message, parameter), kind the fine-grained `MdError::code` ("grid",
+// "bad_parameter", "checkpoint_truncated", "inelastic_collapse", ...), parameter the
+// parameter at fault or None, and its str() is the message (`_core` sets `__str__`).
+// `grainflow.errors.engine_error` maps the kind to grainflow's own exception classes.
+pyo3::create_exception!(grainflow._core, EngineError, PyValueError);
+
+/// `_core.EngineError` of an engine error: the one place engine errors reach Python.
+fn engine_err(e: impl Into<MdError>) -> PyErr {
+    let e = e.into();
+    EngineError::new_err((e.code(), e.to_string(), e.parameter()))
 }
+
+/// `EngineError.__str__`: the message, not the args tuple.
+const ENGINE_ERROR_STR: &std::ffi::CStr = c"def __str__(self):
+    return str(self.args[1]) if len(self.args) > 1 else ValueError.__str__(self)
+";
 
 /// The box lengths as a D-array, or an error naming `lengths`.
 fn lengths_of<const D: usize>(lengths: &[f64]) -> PyResult<[f64; D]> {
@@ -34,7 +50,7 @@ fn grid_of<const D: usize>(
     cell_size: f64,
     diameter: f64,
 ) -> PyResult<CellGrid<D>> {
-    CellGrid::new(lengths_of::<D>(lengths)?, cell_size, diameter).map_err(to_py_err)
+    CellGrid::new(lengths_of::<D>(lengths)?, cell_size, diameter).map_err(engine_err)
 }
 
 /// Run `$body` with `$grid` bound to the 2D or 3D cell grid of `$lengths`.
@@ -102,7 +118,7 @@ fn steps<'py, const D: usize>(
         )));
     }
     let flat: Vec<f64> = arr.iter().copied().collect(); // iter() is C (row-major) order
-    let pot = CellPotential::from_values(grid, flat).map_err(to_py_err)?;
+    let pot = CellPotential::from_values(grid, flat).map_err(engine_err)?;
     let g = pot.grid();
     Ok((0..D)
         .map(|k| {
@@ -142,18 +158,6 @@ fn cross_step(vn: f64, du: f64, mass: f64) -> PyResult<(bool, f64)> {
         Crossing::Crossed { normal_velocity } => (true, normal_velocity),
         Crossing::Reflected { normal_velocity } => (false, normal_velocity),
     })
-}
-
-// One Python exception type for every engine error; its args are (kind, message, parameter)
-// and `grainflow.errors.engine_error` maps the kind to grainflow's own exception classes.
-pyo3::create_exception!(_core, EngineError, PyValueError);
-
-fn setup_err(e: SetupError) -> PyErr {
-    let name = match &e {
-        SetupError::BadParameter { name, .. } => Some(*name),
-        _ => None,
-    };
-    EngineError::new_err((e.kind(), e.to_string(), name))
 }
 
 /// The engine in the dimension of its box.
@@ -227,15 +231,7 @@ fn obstacle_of<const D: usize>(
             centre.len()
         ))
     })?;
-    let rule = match rule {
-        "bounce_back" => SurfaceRule::BounceBack,
-        "specular" => SurfaceRule::Specular,
-        other => {
-            return Err(PyValueError::new_err(format!(
-                "obstacle_rule must be 'bounce_back' or 'specular', got {other:?}"
-            )))
-        }
-    };
+    let rule = SurfaceRule::from_name(rule).map_err(engine_err)?;
     Ok(Some(Obstacle {
         centre,
         radius,
@@ -252,13 +248,7 @@ fn obstacle_dict<'py, const D: usize>(
     let (ob, imp) = (held.obstacle, held.impulse);
     d.set_item("centre", ob.centre.to_vec())?;
     d.set_item("radius", ob.radius)?;
-    d.set_item(
-        "rule",
-        match ob.rule {
-            SurfaceRule::BounceBack => "bounce_back",
-            SurfaceRule::Specular => "specular",
-        },
-    )?;
+    d.set_item("rule", ob.rule.name())?;
     d.set_item("contact_impulse", imp.contact.to_vec())?;
     d.set_item("potential_impulse", imp.potential.to_vec())?;
     d.set_item("contact_torque_impulse", imp.contact_torque.to_vec())?;
@@ -286,8 +276,8 @@ fn random_engine<const D: usize>(
         )));
     }
     let flat: Vec<f64> = arr.iter().copied().collect();
-    let pot = CellPotential::from_values(grid, flat).map_err(to_py_err)?;
-    Simulation::random_around(params, pot, n, t_init, seed, obstacle).map_err(setup_err)
+    let pot = CellPotential::from_values(grid, flat).map_err(engine_err)?;
+    Simulation::random_around(params, pot, n, t_init, seed, obstacle).map_err(engine_err)
 }
 
 /// The event-driven simulation (grainflow_md::Simulation) in 2D or 3D. Thin wrapper:
@@ -357,11 +347,11 @@ impl MdEngine {
     /// Restore from `to_bytes()`, in the dimension the bytes say.
     #[staticmethod]
     fn from_bytes(data: &[u8]) -> PyResult<Self> {
-        let engine = match checkpoint_dimension(data).map_err(setup_err)? {
-            2 => Engine::D2(Simulation::from_bytes(data).map_err(setup_err)?),
-            3 => Engine::D3(Simulation::from_bytes(data).map_err(setup_err)?),
+        let engine = match checkpoint_dimension(data).map_err(engine_err)? {
+            2 => Engine::D2(Simulation::from_bytes(data).map_err(engine_err)?),
+            3 => Engine::D3(Simulation::from_bytes(data).map_err(engine_err)?),
             d => {
-                return Err(setup_err(SetupError::CheckpointDimension {
+                return Err(engine_err(CheckpointError::Dimension {
                     found: d,
                     expected: 3,
                 }))
@@ -404,16 +394,7 @@ impl MdEngine {
             return Err(e);
         }
         if collapsed {
-            return Err(EngineError::new_err((
-                "inelastic_collapse",
-                format!(
-                    "inelastic collapse at t = {time:.6}: more than {:.0e} events per particle per unit \
-                     time (particles cluster and collide without end; inject energy, raise alpha or \
-                     lower the density)",
-                    grainflow_md::COLLAPSE_RATE
-                ),
-                None::<&str>,
-            )));
+            return Err(engine_err(MdError::Collapse { time }));
         }
         Ok(events)
     }
@@ -564,11 +545,20 @@ impl MdEngine {
 #[pymodule]
 fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("__version__", grainflow_md::VERSION)?;
-    m.add("EngineError", m.py().get_type::<EngineError>())?;
+    let py = m.py();
+    let engine_error = py.get_type::<EngineError>();
+    let ns = PyDict::new(py);
+    py.run(ENGINE_ERROR_STR, Some(&ns), None)?;
+    engine_error.setattr(
+        "__str__",
+        ns.get_item("__str__")?
+            .expect("ENGINE_ERROR_STR defines it"),
+    )?;
+    m.add("EngineError", engine_error)?;
     // the event loop's instruction set on this machine (same results either way)
-    m.add("ENGINE_ISA", grainflow_md::isa::selected().name())?;
-    m.add("ISA_VARIABLE", grainflow_md::isa::ISA_VARIABLE)?;
-    let names: Vec<&str> = grainflow_md::Isa::ALL.iter().map(|i| i.name()).collect();
+    m.add("ENGINE_ISA", Isa::selected().name())?;
+    m.add("ISA_VARIABLE", grainflow_md::ISA_VARIABLE)?;
+    let names: Vec<&str> = Isa::ALL.iter().map(|i| i.name()).collect();
     m.add("ISA_NAMES", names)?;
     m.add_function(wrap_pyfunction!(cell_grid_shape, m)?)?;
     m.add_function(wrap_pyfunction!(cell_centres, m)?)?;

@@ -184,11 +184,11 @@ def _polar_fields(datasets: list[xr.Dataset], centre, radius: float, half_box: f
     # e_theta = (cos theta cos phi, cos theta sin phi, -sin theta)
     cphi, sphi = d[0] / np.maximum(rho, 1e-12), d[1] / np.maximum(rho, 1e-12)
     e_t = [np.cos(theta) * cphi, np.cos(theta) * sphi, -np.sin(theta)]
-    cells = CellFields.from_datasets(datasets)  # the one reader of the measured integrals
-    count, momentum, kin, _ = cells.pooled()
+    measured = CellFields.from_datasets(datasets)  # the one reader of the measured integrals
+    count, momentum, kin, _ = measured.pooled()
     p = [momentum[a] for a in range(3)]
-    time_total = sum(float(t) for t in cells.time)  # in order, as the realisations came
-    h3 = cells.cell_size**3
+    time_total = sum(float(t) for t in measured.time)  # in order, as the realisations came
+    h3 = measured.cell_size**3
     r_edges = np.linspace(radius, half_box, n_r + 1)
     t_edges = np.linspace(0.0, math.pi, n_theta + 1)
     ir = np.digitize(r, r_edges) - 1
