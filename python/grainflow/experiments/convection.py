@@ -449,6 +449,10 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
         he_enskog = {"status": status_e}
         if hyd_e is not None:
             he_enskog.update(_theory_estimates(hyd_e, pattern, theory_cells, hydro_shape=hyd["u"] if hyd else None))
+            if potential.name == "two-mode":
+                assert potential.w0 is not None
+                he_enskog["response"] = _response(_theory_cells(config, W_cells, hyd_e), potential.w0,
+                                                  model.reference_state())
             r_he, r_he_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], he_enskog["mode_amplitude"])
 
     mfp = model.mean_free_path
