@@ -59,3 +59,82 @@ def test_in_equilibrium_the_response_is_the_compressibility():
         assert abs(v - expected) < 4 * e + 0.01 * abs(expected), (r.n_response, expected)
     for v, e in zip(r.T_response, r.T_response_err, strict=True):
         assert abs(v) < 4 * e + 1e-3
+
+
+# --- one mode at +w0 and -w0 (issue 35) ------------------------------------------------------
+
+def test_the_odd_even_split_of_a_synthetic_field():
+    # a field with known orders in w0: n_k = a1 w0 + a2 w0^2 + a3 w0^3 at k, b2 w0^2 at 2k,
+    # profiles on the cells of a 2D box, the transverse axis constant: the split returns
+    # a1 + a3 w0^2 (odd), a2 w0 (even) and b2 (second order), exactly
+    import numpy as np
+
+    from grainflow.experiments.response import mode_amplitudes, odd_even
+    from grainflow.md.fields import CellFields
+
+    L, M, w0 = (120.0, 6.0), 3, 0.25
+    k = 2 * np.pi * M / L[0]
+    x = np.arange(120) + 0.5
+    a1, a2, a3, b2, n0 = -0.028, 0.004, -0.01, 0.02, 0.028
+
+    def fields(w):
+        n = n0 + (a1 * w + a2 * w * w + a3 * w**3) * np.cos(k * x) + b2 * w * w * np.cos(2 * k * x)
+        T = 1.0 + 0.05 * w * np.cos(k * x)
+        n2 = np.repeat(n[:, None], 6, axis=1)
+        e = n2 * np.repeat(T[:, None], 6, axis=1)  # e = n T (2D, no flow)
+        return CellFields.from_densities(n2, np.zeros((2, 120, 6)), e, lengths=L)
+
+    plus, minus = mode_amplitudes(fields(w0), k), mode_amplitudes(fields(-w0), k)
+    odd, even = odd_even(plus["n_k"], minus["n_k"], w0)
+    assert odd[0] == pytest.approx(a1 + a3 * w0**2, rel=1e-12) and even[0] == pytest.approx(a2 * w0, rel=1e-12)
+    _, even2 = odd_even(plus["n_2k"], minus["n_2k"], w0)
+    assert even2[0] / w0 == pytest.approx(b2, rel=1e-12)
+    T_odd, T_even = odd_even(plus["T_k"], minus["T_k"], w0)
+    assert T_odd[0] == pytest.approx(0.05, rel=1e-12) and abs(T_even[0]) < 1e-14
+    assert plus["n_mean"][0] == pytest.approx(n0, rel=1e-12)
+
+
+def test_the_ns_response_limits():
+    # the elastic gas: the equilibrium compressibility -n0/p_n at every k and T1 = 0; the
+    # driven gas: n1 -> -(gamma + s) as k -> 0 and -s at large k, and T1 = 0 at k = 0
+    # exactly when the temperature is a function of W only through n (Eq. hydrostatic1)
+    import numpy as np
+
+    from grainflow.experiments.response import response_theory_mode
+
+    el = response_theory_mode(1.0, 0.0, 0.028, [0.01, 1.0], dim=2, gas="ideal")
+    assert el["n_response"] == pytest.approx([-0.028, -0.028]) and el["T_response"] == [0.0, 0.0]
+    t = response_theory_mode(0.85, 0.1643, 0.028, [1e-6, 1e3], dim=2, gas="ideal")
+    assert t["n_response"][0] == pytest.approx(-(t["gamma"] + t["shift"]), rel=1e-9)
+    assert t["n_response"][1] == pytest.approx(-t["shift"], rel=1e-6)
+    assert np.isfinite(t["T_response"]).all()
+    with pytest.raises(GrainflowInputError, match="gas"):
+        response_theory_mode(0.85, 0.1643, 0.028, [0.1], dim=2, gas="plasma")
+
+
+def test_measure_response_runs_both_signs_and_the_cli_prints_the_contract(tmp_path):
+    import json as _json
+
+    from typer.testing import CliRunner
+
+    from grainflow.cli import app
+    from grainflow.experiments.response import measure_response
+
+    r = measure_response((120.0, 10.0), density=0.05, mode=2, w0=0.4, realisations=3, duration=300.0,
+                         equilibrate=100.0, seed=3, workers=1, store=tmp_path / "s")
+    d = r.to_dict()
+    assert d["dim"] == 2 and d["n_particles"] == 60 and d["k"] == pytest.approx(2 * 3.141592653589793 * 2 / 120)
+    assert (tmp_path / "s" / "plus").is_dir() and (tmp_path / "s" / "minus").is_dir()
+    # the measured density responds with the theory's sign and within a factor 2 of it
+    ns = d["theory"]["ideal"]["n_response"]
+    assert d["n_response"] < 0 and 0.5 < d["n_response"] / ns < 2, (d["n_response"], ns)
+    out = CliRunner().invoke(app, ["response", "--dim", "2", "--box", "120", "10", "--density", "0.05", "--mode", "2",
+                                   "--w0", "0.4", "--realisations", "3", "--duration", "300", "--equilibrate", "100",
+                                   "--seed", "3", "--store", str(tmp_path / "s"), "--json"])
+    assert out.exit_code == 0, out.output
+    cli = _json.loads(out.stdout.strip().splitlines()[-1])
+    for key in ("k", "n_response", "n_response_err", "T_response", "T_response_err", "theory"):
+        assert key in cli, key
+    assert cli["n_response"] == d["n_response"]  # the store resumed: the same realisations
+    bad = CliRunner().invoke(app, ["response", "--dim", "3", "--box", "20", "10", "--json"])
+    assert bad.exit_code == 2 and "3 lengths" in bad.output

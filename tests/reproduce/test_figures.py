@@ -4,12 +4,12 @@ contract (keys, equal-length lists), PNG + PDF + NetCDF, resuming from the store
 import json
 
 import pytest
+from test_report import check_page
 from typer.testing import CliRunner
 
 from grainflow.cli import app
 from grainflow.errors import GrainflowInputError
 from grainflow.reproduce import ASPECT_RATIOS, reproduce
-from test_report import check_page
 
 FIG1_LISTS = ("aspect_ratios", "u_kin_md", "u_kin_md_err", "u_kin_theory", "reynolds", "mach", "knudsen",
               "density_contrast")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import typer
 
 from .. import __version__
-from . import compare, hydro, md, optimal, periodic, phoresis, reproduce, theory
+from . import compare, hydro, md, optimal, periodic, phoresis, reproduce, response, theory
 
 app = typer.Typer(
     name="grainflow",
@@ -30,6 +30,8 @@ app.add_typer(optimal.optimal_app, name="optimal")
 app.command()(theory.quiescent)
 app.command()(theory.kinetics)
 app.command()(compare.compare)
+app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(
+    response.response)
 app.command()(reproduce.reproduce)
 app.command()(reproduce.demo)
 

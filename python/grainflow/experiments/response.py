@@ -31,7 +31,8 @@ from ..errors import GrainflowInputError
 from ..io import json_safe
 from ..validation import positive
 
-__all__ = ["GasResponse", "measure_gas_response", "response_theory"]
+__all__ = ["GasResponse", "ModeResponse", "RESPONSE_GASES", "measure_gas_response", "measure_response", "mode_amplitudes",
+           "odd_even", "response_theory", "response_theory_mode"]
 
 
 @dataclass
@@ -196,3 +197,223 @@ def measure_gas_response(*, alpha: float, delta: float, density: float, box: flo
                        fit_note=note, theory=theory, realisations=len(res.datasets), duration=duration,
                        seed=int(seed), events=int(sum(int(ds.attrs["events"]) for ds in res.datasets)),
                        wall_seconds=time.perf_counter() - t0, profiles=profiles)
+
+
+# --- one mode at a time, at +w0 and -w0 (issue 35) --------------------------------------------
+#
+# W = w0 cos(k x), k = 2 pi M / Lx along the first axis, in a 2D or 3D periodic box of the
+# homogeneous driven gas. A single mode does not mix at second order into itself (W^2 has the
+# modes 0 and 2k only), so the response at k is odd in w0 up to O(w0^3); running +w0 and -w0
+# splits the measured amplitude A(w0) into its odd part (the linear response, with the cubic
+# correction) and its even part (zero for one mode: a check of the measurement), and the
+# amplitude at 2k into its even part (the second-order response) and its odd part (zero).
+
+#: the kinetic theory's gases reported beside every measurement (`phoresis.GASES`)
+RESPONSE_GASES = ("ideal", "enskog-pressure", "enskog")
+
+
+def odd_even(plus, minus, w0: float) -> tuple[np.ndarray, np.ndarray]:
+    """The parts of an amplitude measured at +w0 and -w0 per unit w0: odd = (A+ - A-)/(2 w0),
+    even = (A+ + A-)/(2 w0). For A = a1 w0 + a2 w0^2 + a3 w0^3: odd = a1 + a3 w0^2, even = a2 w0."""
+    plus, minus = np.asarray(plus, dtype=float), np.asarray(minus, dtype=float)
+    return (plus - minus) / (2 * w0), (plus + minus) / (2 * w0)
+
+
+def mode_amplitudes(cells, k: float) -> dict[str, np.ndarray]:
+    """Per realisation, the cosine coefficients at k and 2k of the profiles along x of the
+    density and the temperature (the other axes summed: n(x) = count(x)/(t h^D n_perp),
+    T(x) = (2/D)(kin/count - |p/count|^2/2) per mass): f_q = (2/nx) sum_x f(x) cos(q x) at
+    the cell centres x, exact for the modes of the grid (discrete orthogonality)."""
+    x = np.asarray(cells.coords[0], dtype=float)
+    nx, D = x.size, cells.dim
+    others = tuple(range(1, D))  # the transverse axes of one realisation's (nx, ...) array
+    transverse = math.prod(cells.shape[1:])
+    out: dict[str, list] = {"n_k": [], "T_k": [], "n_2k": [], "T_2k": [], "n_mean": [], "T_mean": []}
+    for r in range(cells.realisations):
+        count = cells.count[r].sum(others) if others else cells.count[r]
+        kin = cells.kinetic[r].sum(others) if others else cells.kinetic[r]
+        p = np.stack([cells.momentum[r, a].sum(others) if others else cells.momentum[r, a] for a in range(D)])
+        n_x = count / (float(cells.time[r]) * transverse * cells.cell_size**D)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            T_x = (2.0 / D) * (kin / count - 0.5 * ((p / count) ** 2).sum(0)) / cells.mass
+        for name, f in (("n", n_x), ("T", T_x)):
+            out[f"{name}_k"].append(2.0 / nx * float(np.sum(f * np.cos(k * x))))
+            out[f"{name}_2k"].append(2.0 / nx * float(np.sum(f * np.cos(2 * k * x))))
+            out[f"{name}_mean"].append(float(np.mean(f)))
+    return {key: np.asarray(v) for key, v in out.items()}
+
+
+def _mean_err(values: np.ndarray) -> tuple[float, float]:
+    values = np.asarray(values, dtype=float)
+    err = float(values.std(ddof=1) / math.sqrt(values.size)) if values.size > 1 else float("nan")
+    return float(values.mean()), err
+
+
+@dataclass
+class ModeResponse:
+    """The gas's response to W = w0 cos(k x): n1_k/W_k and T1_k/W_k (odd in w0) with errors
+    from the realisations, the checks (the even part at k, the odd part at 2k), the
+    second-order response at 2k (per w0^2), and the Navier-Stokes theory beside them."""
+
+    dim: int
+    lengths: list
+    density: float
+    n_particles: int
+    alpha: float
+    delta: float
+    mode: int
+    k: float
+    k_mean_free_path: float
+    w0: float
+    n_response: float
+    n_response_err: float
+    T_response: float
+    T_response_err: float
+    #: the even part at k per unit w0 (zero for one mode: its size checks the measurement)
+    n_even: float
+    n_even_err: float
+    T_even: float
+    T_even_err: float
+    #: the even part at 2k per unit w0^2: the second-order response
+    n_second: float
+    n_second_err: float
+    T_second: float
+    T_second_err: float
+    #: the measured homogeneous state: mean T and its error (both signs pooled)
+    temperature: float
+    temperature_err: float
+    #: gas -> {"n_response", "T_response", "gamma", "xi", "shift", "T0", "a2"} (Navier-Stokes, first Sonine)
+    theory: dict
+    realisations: int
+    duration: float
+    equilibrate: float
+    #: the slowest hydrodynamic time of the mode, 1/(nu k^2) (nu = eta0/(m n0)), behind the default equilibration
+    relaxation_estimate: float
+    seed: int
+    events: int
+    wall_seconds: float
+    errors_from: str = "realisations"
+    profiles: xr.Dataset = field(repr=False, default_factory=xr.Dataset)
+
+    def to_dict(self) -> dict[str, Any]:
+        from dataclasses import fields
+
+        return json_safe({f.name: getattr(self, f.name) for f in fields(self) if f.name != "profiles"})
+
+
+def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: int, gas: str = "enskog") -> dict:
+    """The Navier-Stokes, first-Sonine response n1_k/W_k and T1_k/W_k of `gas` in `dim`
+    dimensions (module docstring; Eqs. rhobvp, rhodef and the first-order hydrostatic balance)."""
+    from ..theory.kinetics import DeltaModel
+    from .phoresis import GASES, is_equilibrium
+
+    if gas not in GASES:
+        raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
+    k = np.asarray(k, dtype=float)
+    if is_equilibrium(alpha, delta):
+        n0 = float(density)
+        p_n = 1.0 if GASES[gas]["pressure"] == "ideal" else _elastic_p_n(n0, dim)
+        return {"n_response": (-n0 / p_n * np.ones_like(k)).tolist(), "T_response": np.zeros_like(k).tolist(),
+                "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": 1.0, "a2": 0.0}
+    model = DeltaModel(alpha, delta, density, dim=dim, **GASES[gas])
+    s = model.reference_state()
+    n_resp = -(s.gamma / (1 + s.xi**2 * k**2) + s.rho_shift)
+    T_resp = -(s.n0 + s.p_n * n_resp) / s.p_T
+    return {"n_response": n_resp.tolist(), "T_response": T_resp.tolist(), "gamma": s.gamma, "xi": s.xi,
+            "shift": s.rho_shift, "T0": model.steady_temperature, "a2": model.a2}
+
+
+def _elastic_p_n(n0: float, dim: int) -> float:
+    from ..theory.kinetics import enskog_pressure
+
+    h = 1e-6 * n0
+    return float(enskog_pressure(n0 + h, 1.0, alpha=1.0, delta=0.0, dim=dim)
+                 - enskog_pressure(n0 - h, 1.0, alpha=1.0, delta=0.0, dim=dim)) / (2 * h)
+
+
+def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2, alpha: float = 0.85,
+                     delta: float = 0.1643, realisations: int = 4, duration: float = 2e4,
+                     equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
+                     store=None, progress: bool = False, cell_size: float = 1.0) -> ModeResponse:
+    """MD of the homogeneous driven gas in W = w0 cos(2 pi mode x/Lx) at +w0 and -w0 (two
+    ensembles, each `realisations` x `duration` after `equilibrate`; the resumable stores
+    store/plus and store/minus), and the response of its density and temperature at k
+    (module section above). 2D or 3D from len(lengths). equilibrate=None takes
+    max(1000, 3/(nu k^2)), three times the slowest hydrodynamic time of the mode."""
+    from ..io import prepare_output_folder
+    from ..md import MDConfig, run_ensemble
+    from ..md.fields import CellFields
+    from ..theory.kinetics import DeltaModel
+    from ..validation import ensemble_run, finite, integer, lengths_for
+
+    if isinstance(lengths, str) or not hasattr(lengths, "__len__") or len(lengths) not in (2, 3):
+        raise GrainflowInputError(f"lengths must be (Lx, Ly) or (Lx, Ly, Lz), got {lengths!r}")
+    L = lengths_for("lengths", lengths, len(lengths))
+    D = len(L)
+    density = positive("density", density)
+    mode = integer("mode", mode, minimum=1)
+    w0 = finite("w0", w0)
+    if w0 == 0:
+        raise GrainflowInputError("w0 = 0: there is no response to measure")
+    duration = ensemble_run(realisations, duration, 0.0 if equilibrate is None else equilibrate, seed)
+    grid_x = int(round(L[0] / cell_size))
+    if 2 * mode >= grid_x / 2:
+        raise GrainflowInputError(f"mode {mode} and its second harmonic need 4 x mode < {grid_x} cells along x")
+    n_particles = int(round(density * math.prod(L)))
+    k = 2 * math.pi * mode / L[0]
+    model = DeltaModel(alpha, delta, n_particles / math.prod(L), dim=D)
+    nu = model.eta0 / (model.mass * model.density)
+    tau = 1.0 / (nu * k**2)
+    equilibrate_used = max(1000.0, 3.0 * tau) if equilibrate is None else float(equilibrate)
+    folder = prepare_output_folder(store, name="store")
+    t0 = time.perf_counter()
+    amplitudes, temps, events, datasets = {}, [], 0, {}
+    for sign, name in ((1.0, "plus"), (-1.0, "minus")):
+        W = _cosine(sign * w0, k)
+        config = MDConfig(n_particles=n_particles, lengths=L, alpha=alpha, delta=delta, potential=W,
+                          cell_size=cell_size, block=duration / 20)
+        res = run_ensemble(config, int(realisations), seed=int(seed), equilibrate=equilibrate_used,
+                           duration=duration, executor=executor, store=folder / name if folder else None,
+                           workers=workers, progress=progress,
+                           description=f"response M = {mode} at {'+' if sign > 0 else '-'}w0")
+        cells = CellFields.from_datasets(res.datasets, minimum=2)
+        amplitudes[name] = mode_amplitudes(cells, k)
+        temps += [float(ds.attrs["temperature"]) for ds in res.datasets]
+        events += res.events
+        datasets[name] = cells
+    plus, minus = amplitudes["plus"], amplitudes["minus"]
+    numbers: dict[str, float] = {}
+    for q in ("n", "T"):
+        odd, even = odd_even(plus[f"{q}_k"], minus[f"{q}_k"], w0)
+        numbers[f"{q}_response"], numbers[f"{q}_response_err"] = _mean_err(odd)
+        numbers[f"{q}_even"], numbers[f"{q}_even_err"] = _mean_err(even)
+        _, even2 = odd_even(plus[f"{q}_2k"], minus[f"{q}_2k"], w0)
+        numbers[f"{q}_second"], numbers[f"{q}_second_err"] = (v / w0 for v in _mean_err(even2))
+    theory = {}
+    for gas in RESPONSE_GASES:
+        try:
+            t = response_theory_mode(alpha, delta, model.density, [k], dim=D, gas=gas)
+            theory[gas] = {key: (v[0] if isinstance(v, list) else v) for key, v in t.items()}
+        except GrainflowInputError as exc:
+            theory[gas] = {"error": str(exc)}
+    x = np.asarray(datasets["plus"].coords[0])
+    profiles = xr.Dataset({f"{q}_{name}": (("realisation",), amplitudes[name][f"{q}_k"])
+                           for q in ("n", "T") for name in ("plus", "minus")}, coords={"realisation": np.arange(
+                               int(realisations))}, attrs={"k": k, "w0": w0, "cells_x": x.size})
+    T_mean, T_err = _mean_err(np.asarray(temps))
+    return ModeResponse(dim=D, lengths=list(L), density=model.density, n_particles=n_particles, alpha=float(alpha),
+                        delta=float(delta), mode=mode, k=k, k_mean_free_path=k * model.mean_free_path, w0=w0,
+                        temperature=T_mean, temperature_err=T_err, theory=theory, realisations=int(realisations),
+                        duration=duration, equilibrate=equilibrate_used, relaxation_estimate=tau, seed=int(seed),
+                        events=int(events), wall_seconds=time.perf_counter() - t0, profiles=profiles, **numbers)
+
+
+def _cosine_values(x, *rest, w0, k):
+    return w0 * np.cos(k * np.asarray(x, dtype=float)) + 0.0 * sum(np.asarray(r, dtype=float) for r in rest)
+
+
+def _cosine(w0: float, k: float):
+    """W = w0 cos(k x) of the box-corner coordinates (picklable: a worker builds its cells)."""
+    from functools import partial
+
+    return partial(_cosine_values, w0=w0, k=k)

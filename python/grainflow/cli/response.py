@@ -1,0 +1,70 @@
+"""`grainflow response`: the gas's own response to one mode W = w0 cos(2 pi M x/Lx), measured
+in MD at +w0 and -w0, beside the Navier-Stokes theory (experiments.response)."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from ._common import FINITE, JSON, NONNEGATIVE, POSITIVE, dask_executor, emit, fail, folder_option, guarded
+
+
+def response(
+    ctx: typer.Context,
+    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
+    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
+                                           callback=POSITIVE)] = 0.028,
+    box: Annotated[float, typer.Option(
+        help="the box: --box LX LY [LZ] (LX along the mode; whole numbers of MD cells)", callback=POSITIVE)] = 2654.0,
+    mode: Annotated[int, typer.Option(help="the mode M: k = 2 pi M / LX", min=1)] = 1,
+    w0: Annotated[float, typer.Option(help="the amplitude of W = w0 cos(k x) (run at +w0 and -w0)",
+                                      callback=FINITE)] = 0.2,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    realisations: Annotated[int, typer.Option(help="independent realisations per sign (>= 3)", min=3)] = 4,
+    duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 2e4,
+    equilibrate: Annotated[Optional[float], typer.Option(
+        help="transient per realisation [default: max(1000, 3/(nu k^2)), 3 times the mode's slowest "
+             "hydrodynamic time]", callback=NONNEGATIVE)] = None,
+    seed: Annotated[int, typer.Option(help="master seed (the same for both signs)", min=0)] = 0,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
+    store: Annotated[Optional[Path], typer.Option(help="folder: the resumable MD stores plus/ and minus/",
+                                                  callback=folder_option())] = None,
+    as_json: JSON = False,
+):
+    """The gas's response to one mode of W at +w0 and -w0: n1_k/W_k and T1_k/W_k (the odd
+    part), the checks (the even part at k), the second-order response at 2k, and the
+    Navier-Stokes theory beside them."""
+    from ..experiments.response import measure_response
+
+    rest = [a for a in ctx.args]
+    try:
+        lengths = (box, *(float(a) for a in rest))
+    except ValueError:
+        fail(f"--box takes {dim} lengths LX LY{' LZ' if dim == 3 else ''}, got extra arguments {rest}")
+    if len(lengths) != dim:
+        fail(f"--box takes {dim} lengths for --dim {dim}, got {len(lengths)}: {list(lengths)}")
+    if dim not in (2, 3):
+        fail(f"--dim must be 2 or 3, got {dim}")
+
+    def work():
+        with dask_executor(scheduler) as executor:
+            return measure_response(lengths, density=density, mode=mode, w0=w0, alpha=alpha, delta=delta,
+                                    realisations=realisations, duration=duration, equilibrate=equilibrate,
+                                    seed=seed, executor=executor, workers=workers, store=store,
+                                    progress=not as_json).to_dict()
+
+    result = guarded(work)
+    if as_json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return
+    flat = {k: v for k, v in result.items() if not isinstance(v, dict | list)}
+    for gas, t in result["theory"].items():
+        if "n_response" in t:
+            flat[f"theory {gas}"] = f"n {t['n_response']:.5g}, T {t['T_response']:.4g}"
+    emit(flat, False, "the gas's response to one mode")
