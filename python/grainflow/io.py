@@ -17,6 +17,7 @@ import numpy as np
 import xarray as xr
 
 from .errors import GrainflowInputError
+from .validation import path_of
 
 
 def _netcdf_safe_attrs(attrs: dict) -> dict:
@@ -51,7 +52,7 @@ def check_output_file(path: str | os.PathLike, *, name: str, suffixes: tuple[str
     """Refuse an output file path before any work is done: the path must not be a folder,
     must end in one of `suffixes` (when given), and its nearest existing ancestor must be
     a writable folder (missing folders are created when the file is written)."""
-    path = Path(path)
+    path = path_of(name or "path", path)
     if suffixes and path.suffix.lower() not in suffixes:
         raise GrainflowInputError(f"{_label(name, path)}: unsupported extension {path.suffix or '(none)'!r}; "
                                   f"use {' or '.join(suffixes)}")
@@ -64,7 +65,7 @@ def check_output_file(path: str | os.PathLike, *, name: str, suffixes: tuple[str
 def check_output_folder(path: str | os.PathLike, *, name: str) -> Path:
     """Refuse an output folder path before any work is done: it must be a folder if it
     exists, and its nearest existing ancestor a writable folder otherwise."""
-    path = Path(path)
+    path = path_of(name or "path", path)
     if path.exists() and not path.is_dir():
         raise GrainflowInputError(f"{_label(name, path)} is a file, not a folder")
     if path.is_dir():
@@ -110,6 +111,8 @@ def _make_parent(path: Path) -> None:
     except (FileExistsError, NotADirectoryError):
         raise GrainflowInputError(f"cannot write {str(path)!r}: "
                                   f"{str(_existing_ancestor(path))!r} is a file, not a folder") from None
+    except OSError as exc:  # read-only, no permission, a pseudo file system (/proc)
+        raise GrainflowInputError(f"cannot write {str(path)!r}: cannot create its folder: {exc.strerror}") from None
 
 
 def _remove_stale_temporaries(path: Path) -> None:
@@ -119,16 +122,26 @@ def _remove_stale_temporaries(path: Path) -> None:
             stale.unlink()
 
 
+def _temporary(path: Path) -> tuple[int, str]:
+    """A new temporary file beside `path` (descriptor, name); a folder that refuses it
+    (read-only, no permission, /proc) is refused by the file's name."""
+    try:
+        return tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as exc:
+        raise GrainflowInputError(f"cannot write {str(path)!r}: cannot create a file in "
+                                  f"{str(path.parent)!r}: {exc.strerror}") from None
+
+
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
     """Write `data` to `path` atomically (temp file, fsync, rename): a reader sees the old
     file or the new one, never a part; temporaries left by a killed earlier write of the
     same path are removed first."""
-    path = Path(path)
+    path = path_of("path", path)
     _make_parent(path)
     if path.is_dir():
         raise GrainflowInputError(f"cannot write {str(path)!r}: it is a folder")
     _remove_stale_temporaries(path)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = _temporary(path)
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -143,14 +156,19 @@ def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> Path:
 
 def write_json(path, obj) -> Path:
     """Standard JSON, atomically: NaN and infinities are written as null (`json_safe`)."""
-    text = json.dumps(json_safe(obj), indent=2, sort_keys=True, default=float, allow_nan=False)
+    try:
+        text = json.dumps(json_safe(obj), indent=2, sort_keys=True, default=float, allow_nan=False)
+    except (TypeError, ValueError) as exc:  # a set, a complex number, bytes, an object: no JSON
+        raise GrainflowInputError(f"obj cannot be written as JSON: {exc}") from None
     return atomic_write_bytes(path, (text + "\n").encode())
 
 
 def read_json(path: str | os.PathLike, *, keys: tuple[str, ...] = ()) -> dict:
     """A JSON object from `path`, refusing (by file name) a missing, unreadable or damaged
     file, one that is not an object, or one that lacks any of `keys`."""
-    path = Path(path)
+    path = path_of("path", path)
+    if isinstance(keys, str) or not isinstance(keys, tuple | list) or not all(isinstance(k, str) for k in keys):
+        raise GrainflowInputError(f"keys must be a tuple of key names (strings), got {keys!r}")
     try:
         obj = json.loads(path.read_text())
     except FileNotFoundError:
@@ -167,7 +185,9 @@ def read_json(path: str | os.PathLike, *, keys: tuple[str, ...] = ()) -> dict:
 
 def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     """Write `ds` as NetCDF-4 atomically (temp file + rename)."""
-    path = Path(path)
+    if not isinstance(ds, xr.Dataset):
+        raise GrainflowInputError(f"ds must be an xarray Dataset, got {type(ds).__name__}")
+    path = path_of("path", path)
     _make_parent(path)
     if path.is_dir():
         raise GrainflowInputError(f"cannot write {str(path)!r}: it is a folder")
@@ -176,7 +196,7 @@ def write_netcdf(ds: xr.Dataset, path: str | os.PathLike) -> Path:
     ds.attrs = _netcdf_safe_attrs(ds.attrs)
     for name in ds.variables:
         ds[name].attrs = _netcdf_safe_attrs(ds[name].attrs)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    fd, tmp = _temporary(path)
     os.close(fd)
     try:
         ds.to_netcdf(tmp, format="NETCDF4")
@@ -193,7 +213,9 @@ def load_potential(path: str | os.PathLike, variable: str = "W") -> tuple[np.nda
     Returns (values, lengths); lengths are inferred from NetCDF coordinates
     x, y(, z) on the grid x_i = i L/n (None for .npy files).
     """
-    path = Path(path)
+    path = path_of("potential file", path)
+    if not isinstance(variable, str):
+        raise GrainflowInputError(f"variable must be the name of a NetCDF variable (a string), got {variable!r}")
     if not path.exists():
         raise GrainflowInputError(f"potential file {str(path)!r} does not exist")
     suffix = path.suffix.lower()

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+import os
+from collections.abc import Callable, Mapping, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -107,15 +109,66 @@ def shape_of(name: str, shape, *, ndim=(2, 3), minimum: int = 2) -> tuple[int, .
 
 def increasing(name: str, values, *, positive_values: bool = True) -> np.ndarray:
     """A non-empty, strictly increasing sequence of finite (positive) numbers."""
-    if isinstance(values, str | bytes) or np.ndim(values) != 1:
-        raise GrainflowInputError(f"{name} must be a sequence of numbers, got {values!r}")
-    check = positive if positive_values else finite
-    arr = np.array([check(f"{name}[{i}]", v) for i, v in enumerate(values)], dtype=float)
-    if arr.size == 0:
-        raise GrainflowInputError(f"{name} is empty")
+    arr = numbers(name, values, positive if positive_values else finite)
     if np.any(np.diff(arr) <= 0):
         raise GrainflowInputError(f"{name} must be strictly increasing, got {values!r}")
     return arr
+
+
+def numbers(name: str, values, check=None, *, scalar: bool = False, minimum_size: int = 1) -> np.ndarray:
+    """`values` as a 1-D float array: a sequence or array of real numbers (a single number
+    too when `scalar`), each passing `check` (a scalar check of this module: `finite` by
+    default, `positive`, `nonnegative`, ...; refused by `name[i]`). A string, a mapping, a
+    nested or ragged sequence, a complex, boolean or None entry and fewer than
+    `minimum_size` entries (an empty scan) are refused."""
+    check = finite if check is None else check
+    if values is None or isinstance(values, str | bytes | Mapping):
+        raise GrainflowInputError(f"{name} must be a sequence of numbers, got {values!r}")
+    try:
+        arr = np.asarray(values)
+    except (TypeError, ValueError):  # ragged
+        raise GrainflowInputError(f"{name} must be a flat sequence of numbers, got {values!r}") from None
+    if arr.ndim == 0:
+        if not scalar:
+            raise GrainflowInputError(f"{name} must be a sequence of numbers, got {values!r}")
+        arr = arr.reshape(1)
+        values = [values]
+    if arr.ndim != 1:
+        raise GrainflowInputError(f"{name} must be a one-dimensional sequence of numbers, got shape {arr.shape}")
+    if arr.size < minimum_size:
+        raise GrainflowInputError(f"{name} is empty" if arr.size == 0 else
+                                  f"{name} needs at least {minimum_size} values, got {arr.size}")
+    accepted: dict[Callable, Callable[[np.ndarray], np.ndarray]] = {
+        finite: np.isfinite, positive: lambda a: np.isfinite(a) & (a > 0),
+        nonnegative: lambda a: np.isfinite(a) & (a >= 0)}
+    fast = accepted.get(check)
+    if fast is not None and isinstance(values, np.ndarray) and arr.dtype.kind in "iuf":
+        out = arr.astype(float)  # a numeric array: all at once, naming the first bad entry
+        bad = np.flatnonzero(~fast(out))
+        if bad.size:
+            check(f"{name}[{int(bad[0])}]", arr[bad[0]])
+        return out
+    # a list or tuple entry by entry (np.asarray would make True a 1.0 and 1 + 0j a float)
+    items = arr if isinstance(values, np.ndarray) else list(values)
+    return np.array([check(f"{name}[{i}]", v) for i, v in enumerate(items)], dtype=float)
+
+
+def callback(name: str, value):
+    """`value`, which must be None or callable (a progress or result hook)."""
+    if value is not None and not callable(value):
+        raise GrainflowInputError(f"{name} must be a callable or None, got {value!r}")
+    return value
+
+
+def path_of(name: str, value) -> Path:
+    """`value` as a Path: a non-empty string or an os.PathLike (a number, a list, None are refused)."""
+    if isinstance(value, bytes):
+        value = os.fsdecode(value)
+    if not isinstance(value, str | os.PathLike):
+        raise GrainflowInputError(f"{name} must be a file path (a string or a Path), got {value!r}")
+    if os.fspath(value) == "":  # Path("") is the current folder
+        raise GrainflowInputError(f"{name} must be a file path, got an empty string")
+    return Path(value)
 
 
 def memory_budget() -> int:

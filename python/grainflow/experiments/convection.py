@@ -443,17 +443,19 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
             r_f, r_f_err = None, None
 
     # 6. the equation of state of the well (optional): the hydrodynamics with the Enskog pressure
-    he_enskog, r_he, r_he_err = None, None, None
+    he_enskog: dict[str, Any] | None = None
+    r_he, r_he_err = None, None
     if enskog_check:
         hyd_e, status_e = hydro_results[1]
-        he_enskog = {"status": status_e}
+        enskog: dict[str, Any] = {"status": status_e}
         if hyd_e is not None:
-            he_enskog.update(_theory_estimates(hyd_e, pattern, theory_cells, hydro_shape=hyd["u"] if hyd else None))
+            enskog.update(_theory_estimates(hyd_e, pattern, theory_cells, hydro_shape=hyd["u"] if hyd else None))
             if potential.name == "two-mode":
                 assert potential.w0 is not None
-                he_enskog["response"] = _response(_theory_cells(config, W_cells, hyd_e), potential.w0,
-                                                  model.reference_state())
-            r_he, r_he_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], he_enskog["mode_amplitude"])
+                enskog["response"] = _response(_theory_cells(config, W_cells, hyd_e), potential.w0,
+                                               model.reference_state())
+            r_he, r_he_err = _ratio(md["mode_amplitude"], md["mode_amplitude_err"], enskog["mode_amplitude"])
+        he_enskog = enskog
 
     mfp = model.mean_free_path
     datasets = cells.datasets

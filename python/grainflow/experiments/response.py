@@ -382,7 +382,7 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
         events += res.events
         datasets[name] = cells
     plus, minus = amplitudes["plus"], amplitudes["minus"]
-    numbers: dict[str, float] = {}
+    numbers: dict[str, Any] = {}
     for q in ("n", "T"):
         odd, even = odd_even(plus[f"{q}_k"], minus[f"{q}_k"], w0)
         numbers[f"{q}_response"], numbers[f"{q}_response_err"] = _mean_err(odd)

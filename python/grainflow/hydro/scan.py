@@ -7,7 +7,9 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
+from ..errors import GrainflowInputError
 from ..theory.periodic import two_mode_potential, two_mode_ukin
+from ..validation import callback, lengths_for, numbers, positive, shape_of
 from .errors import SolverError
 from .steady import steady_state
 
@@ -20,8 +22,16 @@ def scan_w0(lengths, model, amplitudes, *, shape, tol: float = 1e-10, progress=N
     give the amplitudes in increasing order. A W0 whose solve fails is kept (its last state's
     u_kin, `converged` = 0) and the next one starts again from the last converged state.
     `progress`: called after each amplitude."""
-    lx, ly = (float(v) for v in lengths)
-    values = np.asarray(amplitudes, dtype=float)
+    # every argument before the first solve (a string length or an empty scan is refused by name)
+    lx, ly = lengths_for("lengths", lengths, 2)
+    values = numbers("amplitudes", amplitudes)
+    shape = shape_of("shape", shape, ndim=(2,), minimum=8)
+    tol = positive("tol", tol)
+    callback("progress", progress)
+    missing = [a for a in ("density", "alpha", "delta", "xi", "gamma", "eta0") if not hasattr(model, a)]
+    if missing:
+        raise GrainflowInputError(f"model must be a DeltaModel (scan_w0 reads its {', '.join(missing)}), got "
+                                  f"{type(model).__name__}")
     nonlinear, perturbative, converged = [], [], []
     previous = None
     for w0 in values:

@@ -9,7 +9,8 @@ import numpy as np
 import xarray as xr
 
 from ..errors import GrainflowInputError
-from ..validation import boolean, choice, in_range, integer, nonnegative, positive, shape_of
+from ..theory.kinetics import CLOSE_PACKING, packing_fraction
+from ..validation import boolean, choice, in_range, integer, lengths_for, nonnegative, positive, shape_of
 from . import newton
 from .conservative import ConservativeForm, State, initial_state
 from .march import march
@@ -62,7 +63,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     """
     from ..grids import sample_potential
 
-    lengths = tuple(positive(f"lengths[{i}]", v) for i, v in enumerate(lengths))
+    lengths = lengths_for("lengths", lengths)
     if len(lengths) != 2:
         raise GrainflowInputError("the hydrodynamic solver is 2D: lengths must be (Lx, Ly)")
     shape = shape_of("shape", shape, ndim=(2,), minimum=8)
@@ -73,6 +74,7 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
         raise GrainflowInputError(f"model is {model_dim}D but the hydrodynamic solver is 2D: use DeltaModel(..., "
                                   "dim=2)")
     n0, tol, tau0 = positive("n0", n0), positive("tol", tol), positive("tau0", tau0)
+    _check_below_close_packing(n0, model)
     if time_budget is not None:
         time_budget = positive("time_budget", time_budget)
     if t_max is not None:
@@ -85,6 +87,10 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     newton_maxiter = integer("newton_maxiter", newton_maxiter, minimum=1)
     progress, continuation = boolean("progress", progress), boolean("continuation", continuation)
     method = choice("method", method, ("newton", "march"))
+    if initial is not None and not (isinstance(initial, xr.Dataset)
+                                    and all(k in initial for k in ("n", "ux", "uy", "T"))):
+        raise GrainflowInputError(f"initial must be None or a steady_state Dataset (with n, ux, uy, T), got "
+                                  f"{type(initial).__name__}")
     if checkpoint is not None:
         from ..io import check_output_file
         check_output_file(checkpoint, name="checkpoint")
@@ -127,6 +133,17 @@ def steady_state(W, lengths, model, *, n0: float, shape, t_max: float | None = N
     y = y_resume if y_resume is not None else system.pack(state)
     return newton.solve(record, system, y, tol=tol, maxiter=newton_maxiter, tau=tau if tau is not None else tau0,
                         tau0=tau0, continuation=continuation, stage_form=stage_form, progress=progress)
+
+
+def _check_below_close_packing(n0: float, model) -> None:
+    """Refuse a mean density at or beyond the close packing of disks of the model's diameter
+    (1 when it has none): no gas has it, whatever the solver returns."""
+    diameter = positive("model.diameter", getattr(model, "diameter", 1.0))
+    phi = packing_fraction(n0, diameter, 2)
+    if phi >= CLOSE_PACKING[2]:
+        raise GrainflowInputError(
+            f"n0 = {n0:g} is an area fraction {phi:.3g} of disks of diameter {diameter:g}, at or beyond close "
+            f"packing ({CLOSE_PACKING[2]:.4f}, n0 = {CLOSE_PACKING[2] / (np.pi * diameter**2 / 4):.4g}): no gas")
 
 
 def unresolved_power(W, T0: float, keep: float = 2.0 / 3.0) -> tuple[float, float, float]:

@@ -14,7 +14,6 @@ import tomllib
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from dataclasses import fields as dc_fields
-from pathlib import Path
 
 import numpy as np
 
@@ -22,7 +21,7 @@ from ..errors import (
     GrainflowInputError,
 )
 from ..potentials import NAMED_POTENTIALS, named_potential
-from ..validation import check_memory, field_array, finite, integer, positive
+from ..validation import check_memory, field_array, finite, integer, path_of, positive
 from .cells import CellGrid, discretise_potential
 
 
@@ -90,6 +89,8 @@ class MDConfig:
             if needs is not None and needs != dim:
                 raise GrainflowInputError(f"potential {self.potential!r} is {needs}D, but lengths "
                                           f"{self.lengths} make a {dim}D box")
+        if self.potential_file is not None:  # read when the cells are filled; its type is checked now
+            object.__setattr__(self, "potential_file", str(path_of("potential_file", self.potential_file)))
         if self.obstacle is not None:
             object.__setattr__(self, "obstacle", self._checked_obstacle(self.obstacle))
         if not isinstance(self.potential, str) and not callable(self.potential):
@@ -126,16 +127,18 @@ class MDConfig:
         centre = ob.get("centre")
         if not isinstance(centre, list | tuple | np.ndarray) or len(centre) != self.dim:
             raise GrainflowInputError(f"obstacle centre must hold {self.dim} coordinates, got {centre!r}")
-        centre = [finite(f"obstacle centre[{k}]", float(c)) for k, c in enumerate(centre)]
+        centre = [finite(f"obstacle centre[{k}]", c) for k, c in enumerate(centre)]
         for k, (c, length) in enumerate(zip(centre, self.lengths, strict=True)):
             if not 0 <= c < length:
                 raise GrainflowInputError(f"obstacle centre[{k}] = {c:g} is outside the box [0, {length:g})")
-        radius = positive("obstacle radius", ob.get("radius", float("nan")))
+        if "radius" not in ob:
+            raise GrainflowInputError("obstacle needs a radius (the closest approach of a particle's centre)")
+        radius = positive("obstacle radius", ob["radius"])
         if 2 * radius + self.diameter >= min(self.lengths):
             raise GrainflowInputError(f"an obstacle of radius {radius:g} does not fit the box (need 2 radius + "
                                       f"diameter < {min(self.lengths):g})")
         rule = ob.get("rule", "bounce_back")
-        if rule not in self.OBSTACLE_RULES:
+        if not isinstance(rule, str) or rule not in self.OBSTACLE_RULES:
             raise GrainflowInputError(f"obstacle rule must be one of {self.OBSTACLE_RULES}, got {rule!r}")
         return {"centre": centre, "radius": float(radius), "rule": rule}
 
@@ -223,16 +226,22 @@ class MDConfig:
 
     @classmethod
     def from_toml(cls, path) -> "MDConfig":
-        path = Path(path)
+        path = path_of("path", path)
         if path.is_dir():
             raise GrainflowInputError(f"configuration file {str(path)!r} is a directory, not a TOML file")
         try:
             with open(path, "rb") as fh:
-                return cls.from_mapping(tomllib.load(fh))
+                data = tomllib.load(fh)
         except FileNotFoundError:
             raise GrainflowInputError(f"configuration file {str(path)!r} does not exist") from None
+        except UnicodeDecodeError as exc:  # a binary file: TOML is UTF-8 text
+            raise GrainflowInputError(f"configuration file {str(path)!r} is not a TOML text file (not UTF-8: "
+                                      f"{exc.reason} at byte {exc.start})") from None
         except tomllib.TOMLDecodeError as exc:
             raise GrainflowInputError(f"{str(path)!r} is not valid TOML: {exc}") from None
+        except OSError as exc:
+            raise GrainflowInputError(f"configuration file {str(path)!r} cannot be read: {exc.strerror}") from None
+        return cls.from_mapping(data)
 
     def to_dict(self) -> dict:
         d = asdict(self)

@@ -38,7 +38,7 @@ import xarray as xr
 from .. import __version__
 from ..errors import GrainflowInputError, GrainflowWarning
 from ..io import write_json, write_netcdf
-from ..validation import boolean, integer, nonnegative, positive, seed_value
+from ..validation import boolean, callback, integer, nonnegative, path_of, positive, seed_value
 from .simulation import MDConfig, Simulation
 
 MANIFEST = "manifest.json"
@@ -385,6 +385,12 @@ def connect(scheduler: str, timeout: float = 10.0):
                                   "Nothing was run; the store is unchanged.") from None
 
 
+#: the most realisations one call asks for (the seeds and the store's manifest list each one)
+MAX_REALISATIONS = 10**6
+#: the most local worker processes
+MAX_WORKERS = 4096
+
+
 def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int, equilibrate: float, duration: float,
                  executor: cf.Executor | None = None, store=None, add: int = 0, workers: int | None = None,
                  progress: bool = True, description: str = "realisations",
@@ -400,14 +406,24 @@ def run_ensemble(config: MDConfig, realisations: int | None = None, *, seed: int
     if realisations is None:
         raise GrainflowInputError("run_ensemble needs realisations (the number of realisations wanted)")
     # every argument is checked before the store is touched: a refused call writes nothing
-    realisations = integer("realisations", realisations, minimum=0)
-    add = integer("add", add, minimum=0)
+    realisations = integer("realisations", realisations, minimum=0, maximum=MAX_REALISATIONS,
+                           why=" (one stored NetCDF file each)")
+    add = integer("add", add, minimum=0, maximum=MAX_REALISATIONS, why=" (one stored NetCDF file each)")
     duration = positive("duration", duration)
     equilibrate = nonnegative("equilibrate", equilibrate)
     seed = seed_value("seed", seed)
     progress = boolean("progress", progress)
     if workers is not None:
-        workers = integer("workers", workers, minimum=1)
+        workers = integer("workers", workers, minimum=1, maximum=MAX_WORKERS, why=" (local worker processes)")
+    if executor is not None and not isinstance(executor, cf.Executor):
+        raise GrainflowInputError(
+            f"executor must be a concurrent.futures.Executor (for Dask: distributed.Client(...).get_executor(); "
+            f"None: a local process pool), got {executor!r}")
+    callback("on_result", on_result)
+    if not isinstance(description, str):
+        raise GrainflowInputError(f"description must be a string, got {description!r}")
+    if store is not None:
+        store = path_of("store", store)
     if realisations + add < 1 and (store is None or not (Path(store) / "manifest.json").exists()):
         raise GrainflowInputError(f"realisations must be >= 1 (an ensemble needs at least one realisation), got "
                                   f"{realisations}")

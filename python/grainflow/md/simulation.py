@@ -23,7 +23,7 @@ from ..errors import (
     GrainflowWarning,
     engine_error,
 )
-from ..validation import boolean, integer, nonnegative, positive, seed_value
+from ..validation import boolean, integer, nonnegative, path_of, positive, seed_value
 from .checkpoint import CHECKPOINT_MAGIC, read_checkpoint, write_checkpoint
 from .config import MDConfig, _check_fits_in_memory
 
@@ -346,7 +346,10 @@ class Simulation:
 
     # --- checkpoints (`md.checkpoint`) -------------------------------------------------
     def save(self, path) -> Path:
-        """Atomic checkpoint (temp file + rename): JSON header line + exact engine state."""
+        """Atomic checkpoint (temp file + rename): JSON header line + exact engine state. A path
+        that cannot be written (a folder, under a file, a read-only place) is refused by name."""
+        from ..io import check_output_file
+        path = check_output_file(path_of("path", path), name="checkpoint")
         return write_checkpoint(path, bytes(self._engine.to_bytes()), dim=self.dim, seed=self.seed,
                                 config=self.config.to_dict(), events=self.events,
                                 initial_energy=self.initial_energy, plan=self.plan)

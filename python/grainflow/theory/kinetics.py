@@ -53,7 +53,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from ..errors import GrainflowInputError
-from ..validation import choice, in_range, nonnegative, positive
+from ..validation import choice, in_range, nonnegative, numbers, positive
 from .state import HomogeneousState
 
 SQ2PI = math.sqrt(2.0 * math.pi)
@@ -160,8 +160,16 @@ def sonine_moment_factor(dim: int) -> float:
 def packing_fraction(density: float, diameter: float, dim: int) -> float:
     """Area (2D: pi n sigma^2/4) or volume (3D: pi n sigma^3/6) fraction (density a number
     or, inside the solvers, an array of local densities)."""
-    if np.ndim(density) == 0:
+    if not isinstance(density, np.ndarray | list | tuple):
         density = nonnegative("density", density)
+    else:  # the solvers' local densities: a numeric array (a string inside, a ragged list, no entry: refused)
+        try:
+            density = np.asarray(density)
+        except ValueError:
+            raise GrainflowInputError("density must be a number or a numeric array, got a ragged list") from None
+        if density.dtype.kind not in "iuf" or density.size == 0:
+            raise GrainflowInputError(f"density must be a number or a non-empty numeric array, got "
+                                      f"{'an empty array' if density.size == 0 else density.dtype}")
     diameter, dim = positive("diameter", diameter), _dimension(dim)
     return density * (math.pi * diameter**2 / 4 if dim == 2 else math.pi * diameter**3 / 6)
 
@@ -489,7 +497,7 @@ class DeltaModel:
         n0, D, m = self.density, self.dim, self.mass
         eta, kap, mu, p0 = self.eta0, self.kappa0, self.mu0, self.p(self.density, self.steady_temperature)
         out = []
-        for kk in np.atleast_1d(np.asarray(k, dtype=float)):
+        for kk in numbers("k", k, scalar=True):  # a string or a complex k is refused, by name
             M = np.array([
                 [0, -1j * n0 * kk, 0],
                 [-1j * kk * self.p_n / (m * n0), -2 * (1 - 1 / D) * eta * kk**2 / (m * n0), -1j * kk * self.p_T / (m * n0)],
@@ -560,6 +568,10 @@ class CallableGasModel:
         raise AttributeError(name)
 
 
+#: the keyword arguments of `DeltaModel` that `alpha_scan` passes on
+ALPHA_SCAN_OPTIONS = frozenset({"dim", "mass", "diameter", "approximation", "a2", "pressure", "transport"})
+
+
 def alpha_scan(alphas, delta: float, density: float, **options):
     """The numbers of `DeltaModel.as_dict` tabulated versus the restitution alpha, as an
     xarray Dataset on the coordinate "alpha" (`options`: approximation, a2, pressure, dim)."""
@@ -567,7 +579,14 @@ def alpha_scan(alphas, delta: float, density: float, **options):
 
     from .. import __version__
 
-    alphas = np.asarray(alphas, dtype=float)
+    # every argument before the first model: an empty scan, a string or a complex alpha are refused
+    alphas = numbers("alphas", alphas, lambda name, a: in_range(name, a, 0.0, 1.0, low_open=True,
+                                                                 why=" (a restitution coefficient)"))
+    delta, density = nonnegative("delta", delta), positive("density", density)
+    unknown = sorted(set(options) - ALPHA_SCAN_OPTIONS)
+    if unknown:
+        raise GrainflowInputError(f"unknown alpha_scan option(s) {', '.join(unknown)} (known: "
+                                  f"{', '.join(sorted(ALPHA_SCAN_OPTIONS))})")
     rows = [DeltaModel(float(a), delta, density, **options).as_dict() for a in alphas]
     columns = [k for k, v in rows[0].items()
                if isinstance(v, float | bool | int) and k not in ("alpha", "delta", "density", "dim")]

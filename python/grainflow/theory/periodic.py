@@ -49,7 +49,7 @@ from ..grids import (
     wavenumbers,
 )
 from ..potentials import three_mode_potential, two_mode_potential  # noqa: F401  (public here too)
-from ..validation import boolean, check_memory, finite, increasing, lengths_for, positive
+from ..validation import boolean, callback, check_memory, finite, increasing, lengths_for, numbers, positive
 from .state import coerce_state
 
 #: Warn when more than this share of W's spectral energy sits in the outer third of its modes.
@@ -271,6 +271,7 @@ def scan_xi(W, lengths, xis: Sequence[float] | np.ndarray, *, gamma: float = 1.0
     if xis.size < 2:
         raise GrainflowInputError("xis must hold at least two values")
     gamma, eta0, dealias = finite("gamma", gamma), positive("eta0", eta0), boolean("dealias", dealias)
+    callback("progress", progress)
     W_arr = sample_potential(W, lengths, shape)
     u = np.empty_like(xis)
     with warnings.catch_warnings():
@@ -350,15 +351,21 @@ def scan_aspect_ratio(ratios: Sequence[float] | np.ndarray, *, ly: float = 30.0,
                       progress: Callable | None = None) -> xr.Dataset:
     """u_kin of the two-mode potential versus Lx/Ly at fixed Ly (Fig. 1, top, theory):
     the spectral solver and the closed form Eq. (ukinpart) side by side."""
-    ratios = np.asarray(ratios, dtype=float)
-    for i, r in enumerate(ratios):
-        positive(f"ratios[{i}]", r)
+    # every argument before the first solve: an empty scan, a string or a complex ratio are refused
+    ratios = numbers("ratios", ratios, positive)
     ly = positive("ly", ly)
+    xi, gamma, eta0, W0 = positive("xi", xi), finite("gamma", gamma), positive("eta0", eta0), finite("W0", W0)
+    # nx = 8 points_per_length (at least 8): the two-mode W is band-limited, 8 points are exact
+    points_per_length = positive("points_per_length", points_per_length)
+    nx_float = max(8.0, points_per_length * 8)
+    # as `solve` counts it: its product grid holds (2 nx + 1) x 17 points (refused here by this name)
+    check_memory("points_per_length", 16.0 * 12 * (2 * nx_float + 1) * 17, f"a {nx_float:.3g} x 8 grid")
+    nx = max(8, int(round(nx_float)))
+    callback("progress", progress)
     spectral, closed = np.empty_like(ratios), np.empty_like(ratios)
     for i, r in enumerate(ratios):
         lx = r * ly
-        # The two-mode W is band-limited: a modest grid is exact; keep >= 8 points.
-        shape = (max(8, int(round(points_per_length * 8))), 8)
+        shape = (nx, 8)
         ds = solve(two_mode_potential((lx, ly), W0), (lx, ly), shape=shape, xi=xi, gamma=gamma, eta0=eta0)
         spectral[i] = ds.attrs["u_kin"]
         closed[i] = two_mode_ukin(lx, ly, xi, gamma, eta0, W0)

@@ -13,10 +13,10 @@ from typing import Any
 import numpy as np
 
 from ...boundaries import boundary as boundary_of
-from ...errors import GrainflowInputError
 from ...io import json_safe
 from ...theory.kinetics import DeltaModel
 from ...theory.phoresis import velocities
+from ...validation import boolean, choice, in_range, nonnegative
 from .intruder import GASES, _system, cell_potential, elastic_gas, is_equilibrium
 
 
@@ -81,14 +81,16 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     alpha = 1, delta = 0 is the equilibrium control: elastic grains at T_init, where detailed
     balance forbids any flow, so V = 0 exactly for every W (`is_equilibrium`)."""
     from ...theory.phoresis import heat_potential
-    from ...theory.phoresis.periodic_box import cell_prediction
+    from ...theory.phoresis.periodic_box import cell_prediction, source_count
 
     t0 = time.perf_counter()
     boundary = boundary_of(boundary).name
-    if gas not in GASES:
-        raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
-    if not isinstance(periodic, bool | np.bool_):
-        raise GrainflowInputError(f"periodic must be True or False, got {periodic!r}")
+    gas = choice("gas", gas, tuple(GASES))
+    periodic = boolean("periodic", periodic)
+    # the gas's parameters before any geometry (a string or complex alpha is refused by name)
+    alpha = in_range("alpha", alpha, 0.0, 1.0, low_open=True, why=" (a restitution coefficient)")
+    delta = nonnegative("delta", delta)
+    n_sources = source_count(n_sources)
     R, lengths, n_particles, free, inner, outer, Wt = _system(W, radius, box, density, cell_size, taper)
     values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
     geometry = {"gas": gas, "periodic": bool(periodic), "boundary": boundary, "radius": R, "box": list(lengths),

@@ -15,6 +15,7 @@ import numpy as np
 from scipy.special import sph_harm_y
 
 from ...errors import GrainflowInputError, TruncationWarning
+from ...validation import integer
 
 # --- angular algebra: Wigner 3j, Gaunt, ladder operators ----------------------------
 
@@ -138,13 +139,28 @@ class Multipoles:
 
     @classmethod
     def from_mapping(cls, coefficients: Mapping) -> "Multipoles":
+        """{(l, m): w_lm(r)}: integer degrees l >= 0 and orders |m| <= l (1.5 or True is refused,
+        not truncated), each w_lm a callable of r."""
+        if not isinstance(coefficients, Mapping):
+            raise GrainflowInputError(f"the multipoles must be a mapping {{(l, m): w_lm(r)}}, got "
+                                      f"{type(coefficients).__name__}")
         if not coefficients:
             raise GrainflowInputError("the multipole mapping is empty")
-        for key in coefficients:
-            if not (isinstance(key, tuple) and len(key) == 2 and abs(key[1]) <= key[0]):
-                raise GrainflowInputError(f"multipole keys must be (l, m) with |m| <= l, got {key!r}")
-        lm = sorted(coefficients, key=lambda k: (k[0], k[1]))
-        funcs = [coefficients[k] for k in lm]
+        checked: dict[tuple[int, int], Callable] = {}
+        for key, func in coefficients.items():
+            if not (isinstance(key, tuple) and len(key) == 2):
+                raise GrainflowInputError(f"multipole keys must be (l, m) pairs of integers, got {key!r}")
+            l = integer(f"multipole key {key!r}: l", key[0], minimum=0)  # noqa: E741
+            m = integer(f"multipole key {key!r}: m", key[1])
+            if abs(m) > l:
+                raise GrainflowInputError(f"multipole key {key!r}: |m| must be <= l")
+            if not callable(func):
+                raise GrainflowInputError(f"multipole {key!r}: w_lm must be a callable of r, got {func!r}")
+            if (l, m) in checked:
+                raise GrainflowInputError(f"multipole key {key!r} is given twice")
+            checked[(l, m)] = func
+        lm = sorted(checked)
+        funcs = [checked[k] for k in lm]
 
         def evaluate(r):
             r = np.asarray(r, dtype=float)
@@ -168,10 +184,26 @@ class Multipoles:
         def analyse(r):
             r = np.asarray(r, dtype=float)
             try:
-                vals = np.asarray(W(r[:, None, None], T[None], P[None]), dtype=float)
+                raw = W(r[:, None, None], T[None], P[None])
             except Exception as exc:  # a user's function: say whose error it is
                 raise GrainflowInputError(f"your potential raised: {type(exc).__name__}: {exc}") from exc
-            vals = np.broadcast_to(vals, (r.size,) + T.shape)
+            try:
+                raw = np.asarray(raw)
+            except (TypeError, ValueError) as exc:
+                raise GrainflowInputError(f"W must return numbers, got {type(raw).__name__} ({exc})") from None
+            if np.iscomplexobj(raw):  # casting would drop the imaginary part with a mere warning
+                if np.any(raw.imag != 0):
+                    raise GrainflowInputError("W must be real-valued (a potential energy): your W returned "
+                                              f"complex values, |imaginary part| up to {np.abs(raw.imag).max():.3g}")
+                raw = raw.real
+            if raw.dtype == object or not (np.issubdtype(raw.dtype, np.number) or raw.dtype == bool):
+                raise GrainflowInputError(f"W must return numbers, got an array of dtype {raw.dtype}")
+            vals = raw.astype(float)
+            try:
+                vals = np.broadcast_to(vals, (r.size,) + T.shape)
+            except ValueError:
+                raise GrainflowInputError(f"W(r, theta, phi) must return an array of the broadcast shape of its "
+                                          f"arguments {(r.size,) + T.shape}, got shape {vals.shape}") from None
             if not np.all(np.isfinite(vals)):
                 raise GrainflowInputError("W returned non-finite values")
             return Yc.reshape(Yc.shape[0], -1) @ vals.reshape(r.size, -1).T

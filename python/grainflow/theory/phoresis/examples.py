@@ -10,7 +10,7 @@ from collections.abc import Callable, Mapping
 import numpy as np
 
 from ...errors import GrainflowInputError
-from ...validation import finite, integer, positive
+from ...validation import callback, finite, increasing, integer, positive
 from .angular import Multipoles
 from .heat import RadialGrid, _scaled_bessel
 from .velocity import LMAX_LIMIT, PhoreticResult, _assemble, velocities
@@ -102,11 +102,14 @@ def speed_scan(example: str, xi_over_R, *, progress: Callable[[], None] | None =
 
     from ...asymptotics import end_slopes, refined_maximum
 
-    if example not in SCAN_EXAMPLES:
+    if not isinstance(example, str) or example not in SCAN_EXAMPLES:
         raise GrainflowInputError(f"example must be one of {', '.join(SCAN_EXAMPLES)}, got {example!r}")
-    xis = np.asarray(xi_over_R, dtype=float)
-    if xis.ndim != 1 or xis.size < 3 or not np.all(np.isfinite(xis)) or xis[0] <= 0 or np.any(np.diff(xis) <= 0):
-        raise GrainflowInputError("xi_over_R must be at least 3 increasing positive finite values")
+    # a string, a complex or an empty xi_over_R is refused by name before the first solve
+    xis = increasing("xi_over_R", xi_over_R)
+    if xis.size < 3:
+        raise GrainflowInputError(f"xi_over_R must hold at least 3 increasing positive finite values (the end "
+                                  f"slopes and the maximum need them), got {xis.size}")
+    callback("progress", progress)
     fn = SCAN_EXAMPLES[example]
     speeds = []
     for x in xis:

@@ -14,7 +14,7 @@ from scipy.sparse import csr_matrix
 from scipy.special import ive, kve, sph_harm_y
 
 from ...errors import GrainflowInputError
-from ...validation import finite, positive
+from ...validation import finite, numbers, positive
 from .angular import Multipoles
 
 # --- W's expansion and its radial extent ---------------------------------------------
@@ -59,7 +59,8 @@ QUADRATURE_TOL = 1e-3
 def _kinks_of(W, breakpoints) -> tuple[float, ...]:
     """The radii where W is not smooth: those given, and a `breakpoints` attribute of W
     (set by `phoresis_md.taper_to_zero`)."""
-    given = () if breakpoints is None else tuple(breakpoints)
+    given = () if breakpoints is None else tuple(numbers("breakpoints", breakpoints, positive, scalar=True,
+                                                         minimum_size=0))
     own = tuple(getattr(W, "breakpoints", ()) or ())
     out = []
     for k, b in enumerate(given + own):

@@ -40,7 +40,7 @@ import numpy as np
 from scipy.special import erfc, sph_harm_y
 
 from ...errors import GrainflowInputError
-from ...validation import positive
+from ...validation import check_memory, integer, positive
 from .angular import sphere_quadrature
 from .heat import HeatPotential, RadialGrid, _scaled_bessel
 
@@ -209,14 +209,23 @@ def _traction_rows(kernel: PeriodicStokeslet, x: np.ndarray, n: np.ndarray, y: n
     return t - n[:, :, None, None] * np.einsum("aibj,ai->abj", t, n)[:, None]
 
 
+def source_count(n_sources) -> int:
+    """`n_sources` checked: an integer >= 1 whose fit fits in memory (its collocation matrix
+    holds 18 n_sources^2 numbers, and the Ewald sums a few times that)."""
+    n = integer("n_sources", n_sources, minimum=1)
+    check_memory("n_sources", 8.0 * 18 * 4 * float(n) ** 2, f"the fit of {n} Stokeslet sources")
+    return n
+
+
 def array_flow(lengths, radius: float, *, boundary: str = "no-slip", n_sources: int = 120, eta: float = 1.0,
                source_radius: float = 0.5, tol: float = 1e-9, oseen_only: bool = False) -> ArrayFlow:
     """Fit the method-of-fundamental-solutions representation of the held-array flow
     (module docstring). `oseen_only` replaces the periodic tensor by the plain Oseen tensor
     (an isolated sphere in a uniform stream: the exact answer is known, a test)."""
     R = positive("radius", radius)
-    if boundary not in ("no-slip", "slip"):
+    if not isinstance(boundary, str) or boundary not in ("no-slip", "slip"):
         raise GrainflowInputError(f"boundary must be 'no-slip' or 'slip', got {boundary!r}")
+    n_sources = source_count(n_sources)
     kernel = PeriodicStokeslet(lengths, tol=tol, oseen_only=oseen_only)
     if 2 * R >= kernel.lengths.min():
         raise GrainflowInputError(f"a sphere of radius {R:g} does not fit the cell {tuple(kernel.lengths)}")

@@ -125,6 +125,8 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
                            "at this lmax)" if isinstance(lmax, int) and not isinstance(lmax, bool) else "")
     if quadrature_tol is not None:
         quadrature_tol = positive("quadrature_tol", quadrature_tol)
+    if r_max is not None:  # before W's analysis, which takes a while
+        r_max = positive("r_max", r_max)
     if xi / R < XI_OVER_R_MIN:
         raise GrainflowInputError(
             f"xi/R = {xi / R:.3g} is below {XI_OVER_R_MIN:g}: the radial quadrature does not resolve the "
@@ -133,7 +135,7 @@ def velocities(W, *, radius: float, xi: float, gamma: float, eta: float, lmax: i
             f"at xi/R = 1e-4 and scale")
     kinks = _kinks_of(W, breakpoints)
     mp = _as_multipoles(W, R, lmax, tol)
-    rmax = _radial_extent(mp, R, tol) if r_max is None else positive("r_max", r_max)
+    rmax = _radial_extent(mp, R, tol) if r_max is None else r_max
     grid = RadialGrid(R, rmax, xi, breakpoints=kinks)
     rho, drho, w = solve_rho(mp, radius=R, xi=xi, gamma=gamma, grid=grid)
     result = _assemble(mp.lm, w, rho, drho, grid, R, eta, mp.truncation, rmax, boundary)
