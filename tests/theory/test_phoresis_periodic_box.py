@@ -64,7 +64,7 @@ def small_heat(W, R=3.0, outer=6.0, gas=None):
 def test_the_cell_quadrature_reproduces_the_unbounded_solver(boundary):
     W = taper_to_zero(janus_potential(1.0, 1.0, 3.0), inner=4.5, outer=6.0)
     m, s, heat = small_heat(W)
-    cell = pc.cell_prediction(W, heat, lengths=(14.0,) * 3, boundary=boundary, eta=m.eta0, n_sources=60, angular=6)
+    cell = pc.box_prediction(W, heat, lengths=(14.0,) * 3, boundary=boundary, eta=m.eta0, n_sources=60, angular=6)
     unb = ph.velocities(W, radius=3.0, xi=s.xi, gamma=s.gamma, eta=m.eta0, boundary=boundary, r_max=6.0).V
     np.testing.assert_allclose(cell.velocity_unbounded_quadrature, unb, rtol=1e-4, atol=1e-6 * abs(unb[2]))
     # the images slow the intruder down, and leave it on its axis
@@ -78,7 +78,7 @@ def test_the_periodic_velocity_tends_to_the_unbounded_one_as_the_box_grows():
     unb = ph.velocities(W, radius=3.0, xi=s.xi, gamma=s.gamma, eta=m.eta0, r_max=6.0).V[2]
     gaps = []
     for L in (14.0, 21.0, 32.0):
-        cell = pc.cell_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, n_sources=50, angular=6, radial_order=4)
+        cell = pc.box_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, n_sources=50, angular=6, radial_order=4)
         gaps.append(1 - cell.velocity[2] / unb)
     assert gaps[0] > gaps[1] > gaps[2] > 0
     # the leading image correction of a force-free cluster falls off at least as 1/L
@@ -207,7 +207,7 @@ def test_the_field_estimator_gives_the_theory_its_own_velocity():
     W = taper_to_zero(janus_potential(4.0, 1.0, R), inner=5.5, outer=7.0)
     heat = ph.heat_potential(W, radius=R, xi=s.xi, gamma=s.gamma, r_max=7.0)
     flow = pc.array_flow((L,) * 3, R, n_sources=50, eta=m.eta0)
-    cell = pc.cell_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, flow=flow, angular=6)
+    cell = pc.box_prediction(W, heat, lengths=(L,) * 3, eta=m.eta0, flow=flow, angular=6)
     geom = CellGeometry([np.arange(16) + 0.5] * 3, 1.0, [8.0] * 3, R)
     est = FieldVelocity(W, flow, geom, exclude_layer=0.0)
     n = s.n0 + theory_cell_fields(heat, W, s, geom, lengths=(L,) * 3)["n"]

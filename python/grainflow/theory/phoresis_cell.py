@@ -3,19 +3,19 @@ Its home is `grainflow.theory.phoresis.periodic_box`; this module re-exports its
 
 from .phoresis.periodic_box import (
     ArrayFlow,
-    CellPrediction,
+    BoxPrediction,
     PeriodicStokeslet,
     W_at,
     array_drag,
     array_flow,
-    cell_prediction,
-    cell_rho,
-    cell_velocity,
+    box_prediction,
+    box_rho,
+    box_velocity,
     fibonacci_sphere,
     grad_W,
     sangani_acrivos_drag,
     translation_flow,
 )
 
-__all__ = ["ArrayFlow", "CellPrediction", "PeriodicStokeslet", "W_at", "array_drag", "array_flow", "cell_prediction",
-           "cell_rho", "cell_velocity", "fibonacci_sphere", "grad_W", "sangani_acrivos_drag", "translation_flow"]
+__all__ = ["ArrayFlow", "BoxPrediction", "PeriodicStokeslet", "W_at", "array_drag", "array_flow", "box_prediction",
+           "box_rho", "box_velocity", "fibonacci_sphere", "grad_W", "sangani_acrivos_drag", "translation_flow"]

@@ -132,14 +132,14 @@ def legendre_profiles(fields: dict[str, np.ndarray], geom: CellGeometry, *, shel
 
 def theory_cell_fields(heat, W: Callable, state, geom: CellGeometry, *, lengths) -> dict[str, np.ndarray]:
     """The theory's first-order fields at the cells: n1 = rho - (n0 kappa0/(p_n kappa0 - p_T mu0)) W
-    (Eq. rhodef; rho of the periodic cell, `theory.phoresis_cell.cell_rho`), shifted so that the
+    (Eq. rhodef; rho of the periodic cell, `theory.phoresis.periodic_box.box_rho`), shifted so that the
     fluid holds the same number of grains (<n1> = 0), and T1 from the first-order hydrostatic
     balance p_n n1 + p_T T1 = -n0 W + const (the constant drops out of T1(r) - T1(far))."""
-    from ...theory.phoresis.periodic_box import cell_rho
+    from ...theory.phoresis.periodic_box import box_rho
 
     x = geom.position
     Wc = W_at(W, x, geom.centre)
-    rho = cell_rho(heat, x, np.asarray(lengths, dtype=float), correction=True)
+    rho = box_rho(heat, x, np.asarray(lengths, dtype=float), correction=True)
     if heat.hat:
         rho = rho - heat.gamma * Wc
     n1 = rho - state.rho_shift * Wc

@@ -81,7 +81,7 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     alpha = 1, delta = 0 is the equilibrium control: elastic grains at T_init, where detailed
     balance forbids any flow, so V = 0 exactly for every W (`is_equilibrium`)."""
     from ...theory.phoresis import heat_potential
-    from ...theory.phoresis.periodic_box import cell_prediction, source_count
+    from ...theory.phoresis.periodic_box import box_prediction, source_count
 
     t0 = time.perf_counter()
     boundary = boundary_of(boundary).name
@@ -119,7 +119,7 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
                              **common)
     if periodic:
         heat = heat_potential(Wt, radius=R, xi=state.xi, gamma=state.gamma, r_max=outer)
-        cell = cell_prediction(Wt, heat, lengths=lengths, boundary=boundary, eta=model.eta0, n_sources=n_sources)
+        cell = box_prediction(Wt, heat, lengths=lengths, boundary=boundary, eta=model.eta0, n_sources=n_sources)
         out.velocity = cell.velocity.tolist()
         out.velocity_unbounded_quadrature = cell.velocity_unbounded_quadrature.tolist()
         out.drag_ratio, out.flow_residual, out.image_rho_weight = cell.drag_ratio, cell.flow_residual, \

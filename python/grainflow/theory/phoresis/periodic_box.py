@@ -1,4 +1,4 @@
-"""Self-phoresis of an intruder in a periodic cell: the theory for the box that MD simulates.
+"""Self-phoresis of an intruder in a periodic box: the theory for the box that MD simulates.
 
 The MD holds the intruder at the centre of a periodic box; its estimate is V = -<u>, the
 mean gas velocity (`phoresis_md`). The unbounded theory (`theory.phoresis`) is the limit of
@@ -18,14 +18,14 @@ M/|D| -> (I - T)/zeta, T the flow of the translating sphere per unit velocity, a
 M is computed by the method of fundamental solutions: N_s periodic Stokeslets (Ewald sum
 of the Oseen tensor with Hasimoto's splitting) on a sphere of radius 0.5 R inside the
 intruder, plus a uniform velocity U_0, fitted in least squares to the boundary condition on
-2 N_s surface points, with the total force fixed by momentum balance (sum F = -g V_cell).
+2 N_s surface points, with the total force fixed by momentum balance (sum F = -g V_box).
 No slip: u = 0; perfect slip: u.n = 0 and zero tangential traction. Validated against the
 Sangani-Acrivos drag of a simple cubic array (`array_drag`), against the exact unbounded
 sphere when the Oseen tensor replaces the periodic one, and (as L grows) against the
 unbounded velocity.
 
-rho in the cell: the unbounded rho of the intruder plus those of its periodic images (W is
-tapered to zero inside the cell, so the images' W do not overlap it; beyond the taper rho_lm
+rho in the box: the unbounded rho of the intruder plus those of its periodic images (W is
+tapered to zero inside the box, so the images' W do not overlap it; beyond the taper rho_lm
 is the decaying k_l(r/xi) solution), with the Neumann condition on the central sphere
 restored by a decaying Helmholtz correction (the images' own corrections are smaller by
 another e^{-L/xi} and are left out; their size is reported as `image_rho_weight`).
@@ -45,7 +45,7 @@ from .angular import sphere_quadrature
 from .heat import HeatPotential, RadialGrid, _scaled_bessel
 
 __all__ = ["PeriodicStokeslet", "ArrayFlow", "array_flow", "array_drag", "sangani_acrivos_drag",
-           "fibonacci_sphere", "cell_velocity", "CellPrediction", "cell_prediction", "cell_rho", "translation_flow",
+           "fibonacci_sphere", "box_velocity", "BoxPrediction", "box_prediction", "box_rho", "translation_flow",
            "W_at", "grad_W"]
 
 
@@ -186,8 +186,8 @@ class ArrayFlow:
         same superficial velocity U_s (zeta = 6 pi eta R no slip, 4 pi eta R slip)."""
         zeta = (6 if self.boundary == "no-slip" else 4) * math.pi * self.eta * self.radius
         # Sangani & Acrivos drive the array by a mean pressure gradient G, whose force on a
-        # sphere, G V_cell, includes the G V_sphere that a body force on the fluid (our g,
-        # the same flow) leaves out: the comparable force is g V_cell.
+        # sphere, G V_box, includes the G V_sphere that a body force on the fluid (our g,
+        # the same flow) leaves out: the comparable force is g V_box.
         force = self.kernel.volume
         return float(force / (zeta * np.mean(np.diag(self.mean_velocity))))
 
@@ -228,7 +228,7 @@ def array_flow(lengths, radius: float, *, boundary: str = "no-slip", n_sources: 
     n_sources = source_count(n_sources)
     kernel = PeriodicStokeslet(lengths, tol=tol, oseen_only=oseen_only)
     if 2 * R >= kernel.lengths.min():
-        raise GrainflowInputError(f"a sphere of radius {R:g} does not fit the cell {tuple(kernel.lengths)}")
+        raise GrainflowInputError(f"a sphere of radius {R:g} does not fit the box {tuple(kernel.lengths)}")
     centre = kernel.lengths / 2
     ys = centre + source_radius * R * fibonacci_sphere(n_sources)
     nc = fibonacci_sphere(2 * n_sources)
@@ -245,7 +245,7 @@ def array_flow(lengths, radius: float, *, boundary: str = "no-slip", n_sources: 
         tang = _traction_rows(kernel, xc, nc, ys, eta, 1e-4 * R).reshape(3 * len(xc), 3 * ns)
         tang = np.hstack([tang * R, np.zeros((3 * len(xc), 3))])        # traction x R: a velocity scale
         A = np.vstack([normal, tang])
-    # the force balance sum F_j = -g V_cell, enforced with weight
+    # the force balance sum F_j = -g V_box, enforced with weight
     weight = 1e3 * np.abs(A).max()
     C = np.hstack([np.tile(np.eye(3), (1, ns)), np.zeros((3, 3))]) * weight / ns
     zeta = (6 if boundary == "no-slip" else 4) * math.pi * eta * R
@@ -282,7 +282,7 @@ def array_drag(lengths, radius: float, **options) -> float:
     return array_flow(lengths, radius, **options).drag_ratio
 
 
-def cell_velocity(flow: ArrayFlow, points: np.ndarray, weights: np.ndarray, body_force: np.ndarray) -> np.ndarray:
+def box_velocity(flow: ArrayFlow, points: np.ndarray, weights: np.ndarray, body_force: np.ndarray) -> np.ndarray:
     """V = -(1/|D|) sum_x w_x M(x)^T b(x) (module docstring) on a quadrature of the fluid."""
     M = flow.M(points)
     return -np.einsum("n,nia,ni->a", weights, M, body_force) / flow.fluid_volume
@@ -302,14 +302,14 @@ def translation_flow(x: np.ndarray, centre, radius: float, boundary: str) -> np.
 
 
 @dataclass
-class CellPrediction:
-    """The phoretic velocity in the periodic cell and the checks of its computation."""
+class BoxPrediction:
+    """The phoretic velocity in the periodic box and the checks of its computation."""
 
     velocity: np.ndarray
     #: the same quadrature with the unbounded kernel (I - T)/zeta and the unbounded rho:
     #: must equal `theory.phoresis.velocities` (a check of the quadrature)
     velocity_unbounded_quadrature: np.ndarray
-    #: Sangani-Acrivos-comparable drag ratio of the cell's sphere array
+    #: Sangani-Acrivos-comparable drag ratio of the box's sphere array
     drag_ratio: float
     #: largest boundary-condition error of the array flow on unfitted surface points
     flow_residual: float
@@ -347,9 +347,9 @@ def grad_W(W, x: np.ndarray, centre, h: float) -> np.ndarray:
     return g
 
 
-def cell_rho(heat: HeatPotential, x: np.ndarray, lengths: np.ndarray, *, correction: bool = True,
+def box_rho(heat: HeatPotential, x: np.ndarray, lengths: np.ndarray, *, correction: bool = True,
              angular: int | None = None) -> np.ndarray:
-    """rho in the periodic cell at points x (module docstring): the intruder's own rho, its 26
+    """rho in the periodic box at points x (module docstring): the intruder's own rho, its 26
     nearest images' (the next shell is e^{-L/xi} smaller again), and, with `correction`, the
     decaying Helmholtz field that restores d rho/dr = 0 on the central sphere."""
     R, xi = heat.grid.R, heat.xi
@@ -382,19 +382,19 @@ def cell_rho(heat: HeatPotential, x: np.ndarray, lengths: np.ndarray, *, correct
     return total
 
 
-def cell_prediction(W, heat: HeatPotential, *, lengths, boundary: str = "no-slip", eta: float = 1.0,
+def box_prediction(W, heat: HeatPotential, *, lengths, boundary: str = "no-slip", eta: float = 1.0,
                     flow: ArrayFlow | None = None, n_sources: int = 120, angular: int | None = None,
-                    radial_order: int = 6) -> CellPrediction:
-    """V of the intruder held at the centre of the periodic cell `lengths` (module docstring),
+                    radial_order: int = 6) -> BoxPrediction:
+    """V of the intruder held at the centre of the periodic box `lengths` (module docstring),
     from the heat potential `heat` of `theory.phoresis.heat_potential` for the same W.
 
     W must vanish beyond heat.grid.r_max (a tapered W: `phoresis_md.taper_to_zero`), which must
-    lie within the cell. `angular`: degree of the angular quadrature (default 2 lmax(W) + 8;
+    lie within the box. `angular`: degree of the angular quadrature (default 2 lmax(W) + 8;
     measured: 10 and 14 agree to 1e-6 for the Janus W; 120 and 200 sources to 2e-5)."""
     lengths = np.array([positive(f"lengths[{k}]", v) for k, v in enumerate(lengths)], dtype=float)
     R, r_max, xi = heat.grid.R, heat.grid.r_max, heat.xi
     if r_max > lengths.min() / 2 + 1e-12:
-        raise GrainflowInputError(f"W must vanish inside the cell: r_max = {r_max:g} > L/2 = {lengths.min() / 2:g}")
+        raise GrainflowInputError(f"W must vanish inside the box: r_max = {r_max:g} > L/2 = {lengths.min() / 2:g}")
     centre = lengths / 2
     if flow is None:
         flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)
@@ -402,14 +402,14 @@ def cell_prediction(W, heat: HeatPotential, *, lengths, boundary: str = "no-slip
     L_ang = 2 * lmax + 8 if angular is None else int(angular)
     x, w, _n_hat, _wa, _T, _P = _points(R, r_max, xi, heat.grid.kinks, L_ang, radial_order, centre)
     own = heat.at(x, centre)
-    image = cell_rho(heat, x, lengths, correction=True) - own
+    image = box_rho(heat, x, lengths, correction=True) - own
     gradW = grad_W(W, x, centre, 1e-5 * R)
-    b_cell = -(own + image)[:, None] * gradW
+    b_box = -(own + image)[:, None] * gradW
     b_own = -own[:, None] * gradW
-    V = cell_velocity(flow, x, w, b_cell)
+    V = box_velocity(flow, x, w, b_box)
     zeta = (6 if boundary == "no-slip" else 4) * math.pi * eta * R
     Tm = translation_flow(x, centre, R, boundary)
     V_unb = -np.einsum("n,nia,ni->a", w, np.eye(3)[None] - Tm, b_own) / zeta
     weight_grad = w * (gradW**2).sum(1)
     rms = float(np.sqrt(np.sum(weight_grad * image**2) / max(np.sum(weight_grad * own**2), 1e-300)))
-    return CellPrediction(V, V_unb, flow.drag_ratio, flow.residual, rms, int(x.shape[0]), flow)
+    return BoxPrediction(V, V_unb, flow.drag_ratio, flow.residual, rms, int(x.shape[0]), flow)
