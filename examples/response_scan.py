@@ -11,6 +11,7 @@ mode (out/M<m>/plus, minus); each finished mode's record is out/M<m>.json.
 
     python examples/response_scan.py --out runs/response2d --workers 1
     python examples/response_scan.py --modes 33,25,19 --max-duration 1e5 --out runs/response2d
+    python examples/response_scan.py --table --out runs/response2d   # the Markdown table of what is stored
 """
 
 from __future__ import annotations
@@ -34,13 +35,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--modes", default=",".join(map(str, MODES)))
     parser.add_argument("--w0", type=float, default=0.2)
+    parser.add_argument("--alpha", type=float, default=0.85, help="1 with --delta 0: the elastic control")
+    parser.add_argument("--delta", type=float, default=0.1643)
     parser.add_argument("--realisations", type=int, default=4)
     parser.add_argument("--max-duration", type=float, default=1e5)
     parser.add_argument("--seed", type=int, default=35)
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--out", type=Path, default=Path("response2d"))
+    parser.add_argument("--table", action="store_true", help="print the table of the finished modes and stop")
     args = parser.parse_args()
+    if args.table:
+        print(table(args.out))
+        return
     n_particles = round(DENSITY * LENGTHS[0] * LENGTHS[1])
+    # the driven gas's viscosity sets the durations of both (the elastic gas's is within 2 %)
     gas = DeltaModel(0.85, 0.1643, n_particles / (LENGTHS[0] * LENGTHS[1]))
     nu = gas.eta0 / (gas.mass * gas.density)
     for mode in (int(m) for m in args.modes.split(",")):
@@ -48,7 +56,8 @@ def main() -> None:
         tau = 1.0 / (nu * k * k)
         duration = float(min(args.max_duration, round(690 * tau, -3)))
         t0 = time.perf_counter()
-        r = measure_response(LENGTHS, density=DENSITY, mode=mode, w0=args.w0, realisations=args.realisations,
+        r = measure_response(LENGTHS, density=DENSITY, mode=mode, w0=args.w0, alpha=args.alpha, delta=args.delta,
+                             realisations=args.realisations,
                              duration=duration, seed=args.seed + mode, workers=args.workers,
                              store=args.out / f"M{mode}")
         d = r.to_dict()
@@ -60,6 +69,21 @@ def main() -> None:
                           "T_response_err": d["T_response_err"], "T_ns": ns["T_response"],
                           "n_even": d["n_even"], "n_even_err": d["n_even_err"], "events": d["events"],
                           "seconds": round(time.perf_counter() - t0)}), flush=True)
+
+
+def table(folder: Path) -> str:
+    """The finished modes of a scan as a Markdown table: MD against the NS theories."""
+    rows = sorted((json.loads(p.read_text()) for p in folder.glob("M*.json")), key=lambda d: d["k"])
+    out = ["| M | k lambda | n1/W MD | NS ideal | NS Enskog | T1/W MD | NS ideal | NS Enskog | even part at k | "
+           "second order at 2k | events |", "|" + " --- |" * 11]
+    for d in rows:
+        ideal, enskog = d["theory"]["ideal"], d["theory"]["enskog"]
+        out.append(f"| {d['mode']} | {d['k_mean_free_path']:.3f} | {d['n_response']:.5f} +- {d['n_response_err']:.5f} | "
+                   f"{ideal['n_response']:.5f} | {enskog['n_response']:.5f} | {d['T_response']:.4f} +- "
+                   f"{d['T_response_err']:.4f} | {ideal['T_response']:.4f} | {enskog['T_response']:.4f} | "
+                   f"{d['n_even']:.5f} +- {d['n_even_err']:.5f} | {d['n_second']:.4f} +- {d['n_second_err']:.4f} | "
+                   f"{d['events']:.3g} |")
+    return "\n".join(out)
 
 
 if __name__ == "__main__":

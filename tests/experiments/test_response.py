@@ -138,3 +138,17 @@ def test_measure_response_runs_both_signs_and_the_cli_prints_the_contract(tmp_pa
     assert cli["n_response"] == d["n_response"]  # the store resumed: the same realisations
     bad = CliRunner().invoke(app, ["response", "--dim", "3", "--box", "20", "10", "--json"])
     assert bad.exit_code == 2 and "3 lengths" in bad.output
+
+
+def test_the_elastic_control_is_the_equilibrium_compressibility():
+    # alpha = 1, delta = 0: an equilibrium gas, n1_k/W_k = -n0/p_n at its own temperature, with
+    # the Enskog (dense) p_n: a test of the whole measurement that does not depend on a theory
+    # of the driven gas (here 5 % of the ideal gas's compressibility is excluded volume)
+    from grainflow.experiments.response import measure_response
+
+    r = measure_response((120.0, 10.0), density=0.05, mode=2, w0=0.4, alpha=1.0, delta=0.0, realisations=3,
+                         duration=300.0, equilibrate=100.0, seed=3, workers=1)
+    enskog, ideal = r.theory["enskog"]["n_response"], r.theory["ideal"]["n_response"]
+    assert abs(r.n_response - enskog) < 3 * r.n_response_err, (r.n_response, r.n_response_err, enskog)
+    assert abs(r.n_response - ideal) > 3 * r.n_response_err
+    assert abs(r.T_response) < 3 * r.T_response_err and r.theory["enskog"]["T0"] == r.temperature

@@ -301,9 +301,12 @@ class ModeResponse:
         return json_safe({f.name: getattr(self, f.name) for f in fields(self) if f.name != "profiles"})
 
 
-def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: int, gas: str = "enskog") -> dict:
+def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: int, gas: str = "enskog",
+                         temperature: float = 1.0) -> dict:
     """The Navier-Stokes, first-Sonine response n1_k/W_k and T1_k/W_k of `gas` in `dim`
-    dimensions (module docstring; Eqs. rhobvp, rhodef and the first-order hydrostatic balance)."""
+    dimensions (module docstring; Eqs. rhobvp, rhodef and the first-order hydrostatic balance).
+    For the elastic gas (alpha = 1, delta = 0) the exact equilibrium response at `temperature`
+    (its temperature is set by its initial energy, not by a balance): n1_k/W_k = -n0/p_n, T1 = 0."""
     from ..theory.kinetics import DeltaModel
     from .phoresis import GASES, is_equilibrium
 
@@ -311,10 +314,10 @@ def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: 
         raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
     k = np.asarray(k, dtype=float)
     if is_equilibrium(alpha, delta):
-        n0 = float(density)
-        p_n = 1.0 if GASES[gas]["pressure"] == "ideal" else _elastic_p_n(n0, dim)
+        n0, T = float(density), positive("temperature", temperature)
+        p_n = T if GASES[gas]["pressure"] == "ideal" else _elastic_p_n(n0, dim, T)
         return {"n_response": (-n0 / p_n * np.ones_like(k)).tolist(), "T_response": np.zeros_like(k).tolist(),
-                "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": 1.0, "a2": 0.0}
+                "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": T, "a2": 0.0}
     model = DeltaModel(alpha, delta, density, dim=dim, **GASES[gas])
     s = model.reference_state()
     n_resp = -(s.gamma / (1 + s.xi**2 * k**2) + s.rho_shift)
@@ -323,12 +326,12 @@ def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: 
             "shift": s.rho_shift, "T0": model.steady_temperature, "a2": model.a2}
 
 
-def _elastic_p_n(n0: float, dim: int) -> float:
+def _elastic_p_n(n0: float, dim: int, T: float = 1.0) -> float:
     from ..theory.kinetics import enskog_pressure
 
     h = 1e-6 * n0
-    return float(enskog_pressure(n0 + h, 1.0, alpha=1.0, delta=0.0, dim=dim)
-                 - enskog_pressure(n0 - h, 1.0, alpha=1.0, delta=0.0, dim=dim)) / (2 * h)
+    return float(enskog_pressure(n0 + h, T, alpha=1.0, delta=0.0, dim=dim)
+                 - enskog_pressure(n0 - h, T, alpha=1.0, delta=0.0, dim=dim)) / (2 * h)
 
 
 def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2, alpha: float = 0.85,
@@ -345,6 +348,7 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
     from ..md.fields import CellFields
     from ..theory.kinetics import DeltaModel
     from ..validation import ensemble_run, finite, integer, lengths_for
+    from .phoresis import is_equilibrium
 
     if isinstance(lengths, str) or not hasattr(lengths, "__len__") or len(lengths) not in (2, 3):
         raise GrainflowInputError(f"lengths must be (Lx, Ly) or (Lx, Ly, Lz), got {lengths!r}")
@@ -361,8 +365,13 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
         raise GrainflowInputError(f"mode {mode} and its second harmonic need 4 x mode < {grid_x} cells along x")
     n_particles = int(round(density * math.prod(L)))
     k = 2 * math.pi * mode / L[0]
-    model = DeltaModel(alpha, delta, n_particles / math.prod(L), dim=D)
-    nu = model.eta0 / (model.mass * model.density)
+    n0 = n_particles / math.prod(L)
+    if is_equilibrium(alpha, delta):
+        eta, mean_free_path = _elastic_dilute(n0, D)  # the elastic control: T = T_init = 1
+    else:
+        model = DeltaModel(alpha, delta, n0, dim=D)
+        eta, mean_free_path = model.eta0, model.mean_free_path
+    nu = eta / n0  # m = 1
     tau = 1.0 / (nu * k**2)
     equilibrate_used = max(1000.0, 3.0 * tau) if equilibrate is None else float(equilibrate)
     folder = prepare_output_folder(store, name="store")
@@ -389,10 +398,11 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
         numbers[f"{q}_even"], numbers[f"{q}_even_err"] = _mean_err(even)
         _, even2 = odd_even(plus[f"{q}_2k"], minus[f"{q}_2k"], w0)
         numbers[f"{q}_second"], numbers[f"{q}_second_err"] = (v / w0 for v in _mean_err(even2))
+    T_mean, T_err = _mean_err(np.asarray(temps))
     theory = {}
     for gas in RESPONSE_GASES:
         try:
-            t = response_theory_mode(alpha, delta, model.density, [k], dim=D, gas=gas)
+            t = response_theory_mode(alpha, delta, n0, [k], dim=D, gas=gas, temperature=T_mean)
             theory[gas] = {key: (v[0] if isinstance(v, list) else v) for key, v in t.items()}
         except GrainflowInputError as exc:
             theory[gas] = {"error": str(exc)}
@@ -400,12 +410,20 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
     profiles = xr.Dataset({f"{q}_{name}": (("realisation",), amplitudes[name][f"{q}_k"])
                            for q in ("n", "T") for name in ("plus", "minus")}, coords={"realisation": np.arange(
                                int(realisations))}, attrs={"k": k, "w0": w0, "cells_x": x.size})
-    T_mean, T_err = _mean_err(np.asarray(temps))
-    return ModeResponse(dim=D, lengths=list(L), density=model.density, n_particles=n_particles, alpha=float(alpha),
-                        delta=float(delta), mode=mode, k=k, k_mean_free_path=k * model.mean_free_path, w0=w0,
+    return ModeResponse(dim=D, lengths=list(L), density=n0, n_particles=n_particles, alpha=float(alpha),
+                        delta=float(delta), mode=mode, k=k, k_mean_free_path=k * mean_free_path, w0=w0,
                         temperature=T_mean, temperature_err=T_err, theory=theory, realisations=int(realisations),
                         duration=duration, equilibrate=equilibrate_used, relaxation_estimate=tau, seed=int(seed),
                         events=int(events), wall_seconds=time.perf_counter() - t0, profiles=profiles, **numbers)
+
+
+def _elastic_dilute(n0: float, dim: int) -> tuple[float, float]:
+    """(shear viscosity, mean free path) of dilute elastic hard disks or spheres at T = m = sigma = 1
+    (Chapman-Enskog, first approximation): eta = sqrt(1/pi)/2 and lambda = 1/(2 sqrt(2) n) in 2D,
+    eta = (5/16) sqrt(1/pi) and lambda = 1/(sqrt(2) pi n) in 3D."""
+    if dim == 2:
+        return 0.5 / math.sqrt(math.pi), 1.0 / (2 * math.sqrt(2) * n0)
+    return 5.0 / 16.0 / math.sqrt(math.pi), 1.0 / (math.sqrt(2) * math.pi * n0)
 
 
 def _cosine_values(x, *rest, w0, k):
