@@ -34,6 +34,8 @@ MODES = (33, 25, 19, 14, 10, 7, 5, 3, 2, 1)
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--modes", default=",".join(map(str, MODES)))
+    parser.add_argument("--box", default=",".join(f"{v:g}" for v in LENGTHS), help="LX,LY[,LZ] (3D: spheres)")
+    parser.add_argument("--density", type=float, default=DENSITY)
     parser.add_argument("--w0", type=float, default=0.2)
     parser.add_argument("--alpha", type=float, default=0.85, help="1 with --delta 0: the elastic control")
     parser.add_argument("--delta", type=float, default=0.1643)
@@ -47,16 +49,17 @@ def main() -> None:
     if args.table:
         print(table(args.out))
         return
-    n_particles = round(DENSITY * LENGTHS[0] * LENGTHS[1])
-    # the driven gas's viscosity sets the durations of both (the elastic gas's is within 2 %)
-    gas = DeltaModel(0.85, 0.1643, n_particles / (LENGTHS[0] * LENGTHS[1]))
+    lengths = tuple(float(v) for v in args.box.split(","))
+    n_particles = round(args.density * math.prod(lengths))
+    # the driven gas's viscosity sets the durations of both (the elastic gas's is within a few %)
+    gas = DeltaModel(0.85, 0.1643, n_particles / math.prod(lengths), dim=len(lengths))
     nu = gas.eta0 / (gas.mass * gas.density)
     for mode in (int(m) for m in args.modes.split(",")):
-        k = 2 * math.pi * mode / LENGTHS[0]
+        k = 2 * math.pi * mode / lengths[0]
         tau = 1.0 / (nu * k * k)
         duration = float(min(args.max_duration, round(690 * tau, -3)))
         t0 = time.perf_counter()
-        r = measure_response(LENGTHS, density=DENSITY, mode=mode, w0=args.w0, alpha=args.alpha, delta=args.delta,
+        r = measure_response(lengths, density=args.density, mode=mode, w0=args.w0, alpha=args.alpha, delta=args.delta,
                              realisations=args.realisations,
                              duration=duration, seed=args.seed + mode, workers=args.workers,
                              store=args.out / f"M{mode}")

@@ -14,9 +14,8 @@ import math
 
 import numpy as np
 
-from ..estimators.flow import ensemble_fields, flow_estimates, reflection_symmetrize  # noqa: F401  (their home moved)
 from ..md import MDConfig, Simulation
-from ..theory.kinetics import DeltaModel, contact_value
+from ..theory.kinetics import DeltaModel, contact_value, packing_fraction
 
 
 def henderson_chi(phi: float) -> float:
@@ -27,7 +26,11 @@ def henderson_chi(phi: float) -> float:
 def homogeneous_comparison(*, alpha: float = 0.85, delta: float = 0.1643, n_particles: int = 100,
                            lengths=(120.0, 30.0), seeds=range(4), equilibrate: float = 2e3,
                            duration: float = 5e4) -> dict:
-    """MD of the homogeneous gas vs kinetic theory (issue "kinetic theory": against simulation)."""
+    """MD of the homogeneous (W = 0) driven gas against the kinetic theory, disks or spheres
+    (the dimension is len(lengths)): the temperature, the kurtosis a2 and the collision
+    frequency, with standard errors from the spread between seeds, beside the first-Sonine
+    theory (dilute, and with the Enskog factors: the Delta model's T_st does not depend on the
+    density in Enskog's theory, the collision rate does)."""
     temps, a2s, freqs = [], [], []
     for seed in seeds:
         cfg = MDConfig(n_particles=n_particles, lengths=tuple(lengths), alpha=alpha, delta=delta, potential="none")
@@ -40,9 +43,11 @@ def homogeneous_comparison(*, alpha: float = 0.85, delta: float = 0.1643, n_part
         temps.append(m["temperature"])
         a2s.append(m["a2"])
         freqs.append(2 * (sim.counts()["collisions"] - before) / (n_particles * duration))
-    density = n_particles / (lengths[0] * lengths[1])
-    theory = DeltaModel(alpha, delta, density)
-    phi = math.pi * density / 4
+    D = len(lengths)
+    density = n_particles / math.prod(float(v) for v in lengths)
+    theory = DeltaModel(alpha, delta, density, dim=D)
+    enskog = DeltaModel(alpha, delta, density, dim=D, pressure="enskog", transport="enskog")
+    phi = packing_fraction(density, 1.0, D)
     k = len(temps)
 
     def mean_err(v):
@@ -51,17 +56,20 @@ def homogeneous_comparison(*, alpha: float = 0.85, delta: float = 0.1643, n_part
     T, T_err = mean_err(temps)
     a2, a2_err = mean_err(a2s)
     nu, nu_err = mean_err(freqs)
-    # the Boltzmann collision frequency at the measured temperature, and its Enskog correction
-    nu_boltzmann = math.sqrt(2 * math.pi) * density * math.sqrt(2 * T) * (1 - a2 / 16)
+    # the Boltzmann collision frequency at the measured temperature and a2 (2D: 2 sqrt(pi) n sqrt(T),
+    # 3D: 4 sqrt(pi) n sqrt(T), times 1 - a2/16), and its Enskog correction chi
+    nu_boltzmann = (2 if D == 2 else 4) * math.sqrt(math.pi) * density * math.sqrt(T) * (1 - a2 / 16)
+    chi = contact_value(phi, D)
     return {
-        "seeds": k, "density": density, "area_fraction": phi,
+        "dim": D, "seeds": k, "density": density, "packing_fraction": phi, "area_fraction": phi,
         "T_md": T, "T_md_err": T_err, "T_theory": theory.steady_temperature,
-        "T_theory_with_md_a2": DeltaModel(alpha, delta, density, a2=a2).steady_temperature,
-        "a2_md": a2, "a2_md_err": a2_err, "a2_theory": theory.a2,
+        "T_theory_enskog": enskog.steady_temperature,
+        "T_theory_with_md_a2": DeltaModel(alpha, delta, density, dim=D, a2=a2).steady_temperature,
+        "a2_md": a2, "a2_md_err": a2_err, "a2_theory": theory.a2, "a2_theory_enskog": enskog.a2,
         "collision_frequency_md": nu, "collision_frequency_md_err": nu_err,
         "collision_frequency_boltzmann": nu_boltzmann,
-        "collision_frequency_enskog": nu_boltzmann * henderson_chi(phi),
-        "enskog_chi": henderson_chi(phi),
+        "collision_frequency_enskog": nu_boltzmann * chi,
+        "enskog_chi": chi,
     }
 
 
