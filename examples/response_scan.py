@@ -77,13 +77,14 @@ def main() -> None:
 def table(folder: Path) -> str:
     """The finished modes of a scan as a Markdown table: MD against the NS theories."""
     rows = sorted((json.loads(p.read_text()) for p in folder.glob("M*.json")), key=lambda d: d["k"])
-    out = ["| M | k lambda | n1/W MD | NS ideal | NS Enskog | T1/W MD | NS ideal | NS Enskog | even part at k | "
-           "second order at 2k | events |", "|" + " --- |" * 11]
+    out = ["| M | k lambda | n1/W MD | NS ideal | NS Enskog | T1/W MD | NS ideal | NS Enskog | free streaming (a2) | "
+           "even part at k | second order at 2k | events |", "|" + " --- |" * 12]
     for d in rows:
         ideal, enskog = d["theory"]["ideal"], d["theory"]["enskog"]
         out.append(f"| {d['mode']} | {d['k_mean_free_path']:.3f} | {d['n_response']:.5f} +- {d['n_response_err']:.5f} | "
                    f"{ideal['n_response']:.5f} | {enskog['n_response']:.5f} | {d['T_response']:.4f} +- "
                    f"{d['T_response_err']:.4f} | {ideal['T_response']:.4f} | {enskog['T_response']:.4f} | "
+                   f"{ideal['a2']:.4f} | "
                    f"{d['n_even']:.5f} +- {d['n_even_err']:.5f} | {d['n_second']:.4f} +- {d['n_second_err']:.4f} | "
                    f"{d['events']:.3g} |")
     return "\n".join(out)

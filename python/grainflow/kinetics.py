@@ -11,6 +11,7 @@ from .theory.kinetics import (
     CollisionIntegrals,
     DeltaModel,
     HomogeneousState,
+    Response,
     SteadyState,
     alpha_scan,
     contact_value,
@@ -23,13 +24,14 @@ from .theory.kinetics import (
     nu_kappa_star,
     nu_kappa_star_3d,
     packing_fraction,
+    response,
     sonine_moment_factor,
     zeta_star,
     zeta_star_3d,
 )
 
-__all__ = ["CLOSE_PACKING", "COLLISION_INTEGRALS", "PHI_CLOSE_PACKING", "SQ2PI", "SQPI2", "CallableGasModel",
+__all__ = ["CLOSE_PACKING", "COLLISION_INTEGRALS", "PHI_CLOSE_PACKING", "Response", "SQ2PI", "SQPI2", "CallableGasModel",
            "CollisionIntegrals", "DeltaModel", "HomogeneousState", "SteadyState", "alpha_scan", "contact_value",
            "enskog_factors", "enskog_pressure", "mu4_star", "mu4_star_3d", "nu_eta_star", "nu_eta_star_3d",
-           "nu_kappa_star", "nu_kappa_star_3d", "packing_fraction", "sonine_moment_factor", "zeta_star",
+           "nu_kappa_star", "nu_kappa_star_3d", "packing_fraction", "response", "sonine_moment_factor", "zeta_star",
            "zeta_star_3d"]

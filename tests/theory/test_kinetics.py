@@ -290,3 +290,80 @@ def test_the_old_name_reference_state_is_gone():
 
     assert not hasattr(kinetics, "ReferenceState") and not hasattr(face, "ReferenceState")
     assert face.CallableGasModel is kinetics.CallableGasModel is CallableGasModel
+
+
+# --- the gas's first-order response to W (issue 35) ---------------------------------------------
+
+def test_response_limits_elastic_maxwellian_and_small_k():
+    import numpy as np
+
+    from grainflow.kinetics import response
+
+    # the elastic limit (alpha -> 1 at fixed T): the equilibrium compressibility, T1 -> 0
+    near = DeltaModel(0.9999, 0.000164, 0.028)
+    r = response([0.01, 0.1, 1.0], near)
+    s = near.reference_state()
+    assert np.allclose(r.n1, -s.n0 / s.p_n, rtol=2e-4) and np.all(np.abs(r.T1) < 2e-3 * s.n0 / s.p_T)
+    # a2 = 0 (a Maxwellian homogeneous state): free streaming is barometric, no filtration
+    maxwell = response([0.1], DeltaModel(0.85, 0.1643, 0.028, approximation="maxwellian"))
+    assert maxwell.T1_free_streaming == 0.0
+    assert maxwell.n1_free_streaming == pytest.approx(-0.028 / maxwell.gas.steady_temperature, rel=1e-12)
+    # k -> 0: n1 -> -(gamma + s), the flux vanishes linearly
+    gas = DeltaModel(0.85, 0.1643, 0.028)
+    st = gas.reference_state()
+    small = response([1e-7, 2e-7], gas)
+    assert small.n1[0] == pytest.approx(-(st.gamma + st.rho_shift), rel=1e-9)
+    assert small.q[1] == pytest.approx(2 * small.q[0], rel=1e-6)
+    with pytest.raises(GrainflowInputError, match="gas"):
+        response([0.1], {"alpha": 0.85})
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_navier_stokes_response_solves_the_first_order_heat_equation(dim):
+    # kappa lap T1 + mu lap n1 = (D/2) n0 (G_n n1 + G_T T1) (Eq. heatlin) in Fourier space: the
+    # response's n1, T1 satisfy it at every k, to round-off
+    import numpy as np
+
+    from grainflow.kinetics import response
+
+    gas = DeltaModel(0.85, 0.1643, 0.028 if dim == 2 else 0.2, dim=dim)
+    s = gas.reference_state()
+    r = response(np.geomspace(1e-3, 3.0, 9), gas)
+    residual = r.k**2 * (s.kappa0 * r.T1 + s.mu0 * r.n1) + dim / 2 * s.n0 * (s.G_n * r.n1 + s.G_T * r.T1)
+    scale = dim / 2 * s.n0 * s.G_T * np.abs(r.T1).max()
+    assert np.all(np.abs(residual) < 1e-9 * scale)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_free_streaming_limit_is_the_moments_of_f_of_the_energy(dim):
+    # an independent check of the velocity-filtration formulas: f = F(v^2/2 + W) with the
+    # first-Sonine F, integrated numerically over speeds: n1 = -(n0/T)(1 + a2), T1 = a2 per unit W
+    import math
+
+    import numpy as np
+    from scipy.integrate import quad
+
+    from grainflow.kinetics import response
+
+    gas = DeltaModel(0.85, 0.1643, 0.05, dim=dim)
+    T, a2, n0 = gas.steady_temperature, gas.a2, gas.density
+
+    def F(v2):  # the homogeneous distribution as a function of v^2, normalised to n0
+        x = v2 / (2 * T)
+        S2 = x * x / 2 - (dim + 2) / 2 * x + dim * (dim + 2) / 8
+        return n0 * (2 * math.pi * T) ** (-dim / 2) * math.exp(-x) * (1 + a2 * S2)
+
+    shell = 2 * math.pi if dim == 2 else 4 * math.pi  # the surface of the unit sphere in D dimensions
+    W = 1e-5
+
+    def moment(p, w):
+        return quad(lambda v: shell * v ** (dim - 1) * v**p * F(v * v + 2 * w), 0, 40, limit=200)[0]
+
+    n_plus, n_minus = moment(0, W), moment(0, -W)
+    e_plus, e_minus = moment(2, W) / 2, moment(2, -W) / 2  # kinetic energy densities
+    n1 = (n_plus - n_minus) / (2 * W)
+    T_of = lambda n, e: 2 * e / (dim * n)  # noqa: E731
+    T1 = (T_of(n_plus, e_plus) - T_of(n_minus, e_minus)) / (2 * W)
+    r = response([0.1], gas)
+    assert n1 == pytest.approx(r.n1_free_streaming, rel=1e-6)
+    assert T1 == pytest.approx(r.T1_free_streaming, rel=1e-5)

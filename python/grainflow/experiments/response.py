@@ -307,7 +307,7 @@ def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: 
     dimensions (module docstring; Eqs. rhobvp, rhodef and the first-order hydrostatic balance).
     For the elastic gas (alpha = 1, delta = 0) the exact equilibrium response at `temperature`
     (its temperature is set by its initial energy, not by a balance): n1_k/W_k = -n0/p_n, T1 = 0."""
-    from ..theory.kinetics import DeltaModel
+    from ..theory.kinetics import DeltaModel, response
     from .phoresis import GASES, is_equilibrium
 
     if gas not in GASES:
@@ -320,10 +320,10 @@ def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: 
                 "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": T, "a2": 0.0}
     model = DeltaModel(alpha, delta, density, dim=dim, **GASES[gas])
     s = model.reference_state()
-    n_resp = -(s.gamma / (1 + s.xi**2 * k**2) + s.rho_shift)
-    T_resp = -(s.n0 + s.p_n * n_resp) / s.p_T
-    return {"n_response": n_resp.tolist(), "T_response": T_resp.tolist(), "gamma": s.gamma, "xi": s.xi,
-            "shift": s.rho_shift, "T0": model.steady_temperature, "a2": model.a2}
+    r = response(k, model)  # the Navier-Stokes response and the free-streaming limit
+    return {"n_response": r.n1.tolist(), "T_response": r.T1.tolist(), "q": r.q.tolist(), "gamma": s.gamma,
+            "xi": s.xi, "shift": s.rho_shift, "T0": model.steady_temperature, "a2": model.a2,
+            "n_free_streaming": r.n1_free_streaming, "T_free_streaming": r.T1_free_streaming}
 
 
 def _elastic_p_n(n0: float, dim: int, T: float = 1.0) -> float:

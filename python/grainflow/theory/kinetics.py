@@ -596,3 +596,49 @@ def alpha_scan(alphas, delta: float, density: float, **options):
                              "approximation": rows[0]["approximation"], "pressure": rows[0]["pressure"],
                              "grainflow_version": __version__})
 
+
+
+# --- the gas's first-order response to W (issue 35) -------------------------------------------
+
+@dataclass(frozen=True)
+class Response:
+    """The first-order response of the homogeneous driven gas to W = W_k cos(k x), per unit
+    W_k, at the wavenumbers k (`response`).
+
+    n1, T1: Navier-Stokes, first Sonine, the response every solver of grainflow uses:
+    n1 = -(gamma/(1 + xi^2 k^2) + s) (Eqs. rhobvp, rhodef; s = `HomogeneousState.rho_shift`) and
+    T1 = -(n0 + p_n n1)/p_T (the first-order hydrostatic balance p1 = -n0 W).
+    q: the heat flux q = -kappa grad T - mu grad n (Eq. heatfull), the amplitude of its
+    sin(k x) part: k (kappa0 T1 + mu0 n1).
+    n1_free_streaming, T1_free_streaming: the collisionless (Knudsen) limit. Free streaming in a
+    static W keeps f a function of the energy, f = F(v^2/2 + W) with F the homogeneous state's
+    distribution, so f1 = W dF/d(v^2/2); for the first-Sonine F = F_M (1 + a2 S2) its moments give
+    n1 = -(n0/T0)(1 + a2) and T1 = a2 ("velocity filtration": the fast and slow grains climb a
+    potential differently from a Maxwellian's; derivation in docs/physics.md). Both limits hold
+    for the ideal gas; the Navier-Stokes one carries the gas's equation of state."""
+
+    k: np.ndarray
+    n1: np.ndarray
+    T1: np.ndarray
+    q: np.ndarray
+    n1_free_streaming: float
+    T1_free_streaming: float
+    gas: DeltaModel
+
+
+def response(k, gas: DeltaModel) -> Response:
+    """The first-order response of `gas` to one mode of W (`Response`; Eqs. rhobvp, rhodef,
+    heatfull and the hydrostatic balance)."""
+    if not isinstance(gas, DeltaModel):
+        raise GrainflowInputError(f"gas must be a DeltaModel, got {type(gas).__name__}")
+    from ..validation import numbers
+
+    k = numbers("k", k)
+    if np.any(k < 0):
+        raise GrainflowInputError("k must be non-negative (a wavenumber)")
+    s = gas.reference_state()
+    n1 = -(s.gamma / (1 + s.xi**2 * k**2) + s.rho_shift)  # Eqs. (rhobvp), (rhodef)
+    T1 = -(s.n0 + s.p_n * n1) / s.p_T  # the first-order hydrostatic balance
+    q = k * (s.kappa0 * T1 + s.mu0 * n1)  # Eq. (heatfull): q = -kappa grad T - mu grad n
+    return Response(k=k, n1=n1, T1=T1, q=q, n1_free_streaming=-(s.n0 / s.T0) * (1 + gas.a2),
+                    T1_free_streaming=gas.a2, gas=gas)
