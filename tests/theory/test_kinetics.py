@@ -340,7 +340,6 @@ def test_the_free_streaming_limit_is_the_moments_of_f_of_the_energy(dim):
     # first-Sonine F, integrated numerically over speeds: n1 = -(n0/T)(1 + a2), T1 = a2 per unit W
     import math
 
-    import numpy as np
     from scipy.integrate import quad
 
     from grainflow.kinetics import response

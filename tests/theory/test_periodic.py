@@ -295,3 +295,54 @@ def test_coarse_grid_warns_with_tail_energy():
     with pytest.warns(ResolutionWarning, match="spectral energy"):
         ds = P.solve(W, (20.0, 20.0), xi=1.0, gamma=1.0, eta0=1.0)
     assert ds.attrs["W_spectral_tail"] > 1e-6
+
+
+# --- the theory fed a response (issue 35) ------------------------------------------------------
+
+def _two_mode_case():
+    from grainflow.kinetics import DeltaModel
+    from grainflow.theory.periodic import two_mode_potential
+
+    gas = DeltaModel(0.85, 0.1643, 0.028)
+    L = (120.0, 30.0)
+    return gas, L, two_mode_potential(L, 0.5)
+
+
+def test_the_ns_response_as_a_table_or_a_callable_reproduces_the_default():
+    import numpy as np
+
+    from grainflow.kinetics import response
+    from grainflow.theory.periodic import solve
+
+    gas, L, W = _two_mode_case()
+    base = solve(W, L, shape=(64, 16), state=gas.reference_state())
+    k = np.array([2 * np.pi / L[0], 2 * np.pi / L[1]])  # the |k| of the two-mode W
+    r = response(k, gas)
+    for given in (r, {"k": k, "n1": r.n1}, lambda q: response(q, gas).n1, "ns"):
+        ds = solve(W, L, shape=(64, 16), state=gas.reference_state(), response=given)
+        for name in ("ux", "uy", "n1", "T1", "rho"):
+            assert np.allclose(ds[name].values, base[name].values, rtol=0, atol=1e-10 * np.abs(base[name]).max()), name
+        assert ds.attrs["u_kin"] == pytest.approx(base.attrs["u_kin"], rel=1e-10)
+
+
+def test_only_the_k_dependence_of_the_response_drives_the_flow():
+    # rho -> rho + c W adds c grad W x grad W = 0: a constant shift of n1/W leaves the flow, and
+    # scaling n1(kx) - n1(ky) by f scales the two-mode flow by f (Eq. ukinpart)
+    import numpy as np
+
+    from grainflow.kinetics import response
+    from grainflow.theory.periodic import solve
+
+    gas, L, W = _two_mode_case()
+    k = np.array([2 * np.pi / L[0], 2 * np.pi / L[1]])
+    n1 = response(k, gas).n1
+    base = solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k, "n1": n1})
+    shifted = solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k, "n1": n1 + 0.003})
+    assert shifted.attrs["u_kin"] == pytest.approx(base.attrs["u_kin"], rel=1e-10)
+    doubled = solve(W, L, shape=(64, 16), state=gas.reference_state(),
+                    response={"k": k, "n1": np.array([n1[0], n1[0] + 2 * (n1[1] - n1[0])])})
+    assert doubled.attrs["u_kin"] == pytest.approx(2 * base.attrs["u_kin"], rel=1e-10)
+    with pytest.raises(GrainflowInputError, match="outside the response table"):
+        solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k[:1], "n1": n1[:1]})
+    with pytest.raises(GrainflowInputError, match="response"):
+        solve(W, L, shape=(64, 16), state=gas.reference_state(), response="kinetic-someday")

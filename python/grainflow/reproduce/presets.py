@@ -1,9 +1,11 @@
 """The reproduction's parameters, every preset in one place: the paper's gas and boxes, and
 how much MD each figure runs (`PRESETS` for the aspect-ratio ensembles of Figs. 1, B, C;
-`KNUDSEN_PRESETS` for the box-size scan of Fig. K; `PHORESIS_PRESETS` for the held intruder)."""
+`KNUDSEN_PRESETS` for the box-size scan of Fig. K; `PHORESIS_PRESETS` for the held intruder;
+`RESPONSE_PRESETS` for the gas's own response to one mode of W, Fig. R)."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 from ..experiments.knudsen import Box, ScanPreset
@@ -81,6 +83,66 @@ PHORESIS_PRESETS = {
     "paper": PhoresisPreset(1.0, 1.0, 6.0, 24.0, 64, 4e5,
                             tuple((n, b) for b in ("no-slip", "slip") for n in (0.36, 0.2, 0.113, 0.06)),
                             "xi/R = 0.5 .. 3 (n = 0.36 .. 0.06), both surfaces, W0 = 1, 64 x 4e5 per point"),
+}
+
+
+# --- Fig. R: the gas's own response to one mode of W (experiments.response) ----------------
+
+#: the measured duration per mode, in units of the mode's slowest hydrodynamic time
+#: tau = 1/(nu k^2) (nu = eta0/(m n0)): 690 tau aims at a few parts in 1e3 of n1_k/W_k
+#: (examples/response_scan.py; the per-realisation error ~ sqrt(2 n0/V) sqrt(2 tau/D))
+DURATION_PER_TAU = 690.0
+
+
+@dataclass(frozen=True)
+class ResponsePreset:
+    """Fig. R: W = +-w0 cos(2 pi M x/Lx) for each mode M of `modes` in one box of the paper's
+    gas (alpha, Delta of ALPHA, DELTA) at `density`, `realisations` per sign; the duration of
+    mode M is min(max_duration, 690 tau rounded to 1000) (`duration`), its seed seed_base + M
+    (`seed`), its equilibration `equilibrate` (None: measure_response's rule, max(1000, 3 tau))."""
+
+    lengths: tuple[float, ...]
+    density: float
+    w0: float
+    modes: tuple[int, ...]
+    realisations: int
+    max_duration: float
+    seed_base: int
+    description: str
+    equilibrate: float | None = None
+
+    def tau(self, mode: int) -> float:
+        """The mode's slowest hydrodynamic time 1/(nu k^2) of the driven gas at N/V."""
+        from ..theory.kinetics import DeltaModel
+
+        volume = math.prod(self.lengths)
+        gas = DeltaModel(ALPHA, DELTA, round(self.density * volume) / volume, dim=len(self.lengths))
+        k = 2 * math.pi * mode / self.lengths[0]
+        return 1.0 / (gas.eta0 / (gas.mass * gas.density) * k * k)
+
+    def duration(self, mode: int) -> float:
+        """min(max_duration, 690 tau rounded to 1000), at least 1000 (examples/response_scan.py's rule)."""
+        return float(min(self.max_duration, max(1000.0, round(DURATION_PER_TAU * self.tau(mode), -3))))
+
+    def seed(self, mode: int) -> int:
+        return self.seed_base + int(mode)
+
+
+#: examples/response_scan.py's box: k lambda = 0.03 M (lambda = 12.67, the mean free path)
+RESPONSE_BOX = (2654.0, 30.0)
+RESPONSE_PRESETS = {
+    # seconds: the pipeline only (67 grains; the numbers are noise)
+    "smoke": ResponsePreset((240.0, 10.0), 0.028, 0.2, (2, 5), 3, 400.0, 35,
+                            "pipeline check: a 240 x 10 box, modes 2 and 5, 3 x 400 per sign", equilibrate=100.0),
+    # exactly examples/response_scan.py's ensembles (same seeds 35 + M, durations, equilibrations):
+    # k lambda 0.09 - 0.99, ~1.3e11 events (hours on 2 cores)
+    "quick": ResponsePreset(RESPONSE_BOX, 0.028, 0.2, (33, 25, 19, 14, 10, 7, 5, 3), 4, 1e5, 35,
+                            "2654 x 30 box, W0 = 0.2, modes 33 .. 3 (k lambda 0.99 .. 0.09), 4 x min(1e5, 690 tau) "
+                            "per sign"),
+    # the example's full mode list down to k lambda = 0.03, 690 tau everywhere (for a Dask cluster)
+    "paper": ResponsePreset(RESPONSE_BOX, 0.028, 0.2, (33, 25, 19, 14, 10, 7, 5, 3, 2, 1), 4, 1e6, 35,
+                            "2654 x 30 box, W0 = 0.2, modes 33 .. 1 (k lambda 0.99 .. 0.03), 4 x min(1e6, 690 tau) "
+                            "per sign"),
 }
 
 

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import math
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 import scipy.fft as sfft
@@ -103,6 +103,7 @@ def solve(
     state=None,
     dealias: bool = True,
     shape: Sequence[int] | None = None,
+    response=None,
 ) -> xr.Dataset:
     """Density, heat potential and flow induced by a weak potential on a periodic box.
 
@@ -119,6 +120,14 @@ def solve(
         with n0, T0, p_n, p_T, G_n, G_T, eta0, kappa0, mu0, m): xi and gamma are
         then computed from it and `n1`, `T1` are returned as well.
     dealias : form the baroclinic product alias-free (exact for band-limited W).
+    response : the gas's first-order density response n1_k/W_k that drives the flow (issue
+        35): None or "ns" (default: the Navier-Stokes screened response of Eq. (rhonm)), a
+        `kinetics.Response` or a mapping {"k": [...], "n1": [...]} (e.g. measured in MD;
+        interpolated linearly in |k|, and every |k| at which W has a mode must lie within the
+        table), or a callable n1_over_W(|k|). Only n1(k) up to an additive constant matters for
+        the flow (a term c W in rho adds c grad W x grad W = 0), so the shift s of Eq. (rhodef)
+        needs no table; with `state`, rho = n1 + s W is reported, and T1 follows from the
+        hydrostatic balance.
 
     Returns
     -------
@@ -148,7 +157,13 @@ def solve(
     k = wavenumbers(L, m_shape)
     k2 = sum(ki**2 for ki in k)
 
-    rho_hat_m = -gamma * W_hat_m / (1.0 + xi**2 * k2)  # Eq. (rhonm)
+    n1_of_k = _response_function(response)
+    if n1_of_k is None:
+        rho_hat_m = -gamma * W_hat_m / (1.0 + xi**2 * k2)  # Eq. (rhonm)
+    else:
+        # rho = n1 + s W (Eq. rhodef) with the given n1(k); s W is baroclinically inert
+        shift = state.rho_shift if state is not None else 0.0
+        rho_hat_m = (_response_on_modes(n1_of_k, np.sqrt(k2), W_hat_m) + shift) * W_hat_m
 
     grad_rho, grad_W = spectral_gradient(rho_hat_m, k), spectral_gradient(W_hat_m, k)
     if dim == 2:
@@ -224,6 +239,7 @@ def solve(
         "W_spectral_tail": tail,
         "units": "lengths in sigma; W in energy units; u in length/time of the inputs",
         "equations": "heatlin, rhonm, Bsource, omeganm, Snm, unm, totalK, ukin",
+        "response": "navier-stokes (Eq. rhonm)" if n1_of_k is None else "given n1(k) (response=)",
     }
     if state is not None:
         # Eqs. (rhodef), (hydrostatic1). The additive constant of W is fixed so
@@ -378,3 +394,48 @@ def scan_aspect_ratio(ratios: Sequence[float] | np.ndarray, *, ly: float = 30.0,
         attrs={"grainflow_version": __version__, "ly": ly, "xi": float(xi), "gamma": float(gamma),
                "eta0": float(eta0), "W0": float(W0)},
     )
+
+
+def _response_function(response):
+    """The callable n1_over_W(|k|) of solve's `response` argument, or None for the default."""
+    if response is None or (isinstance(response, str) and response.lower() in ("ns", "navier-stokes")):
+        return None
+    if isinstance(response, str):
+        raise GrainflowInputError(f"response must be None, 'ns', a kinetics.Response, a mapping {{'k', 'n1'}} "
+                                  f"or a callable of |k|, got {response!r}")
+    if callable(response):
+        return response
+    table = response if isinstance(response, Mapping) else {"k": getattr(response, "k", None),
+                                                            "n1": getattr(response, "n1", None)}
+    if table.get("k") is None or table.get("n1") is None:
+        raise GrainflowInputError("response must have arrays k and n1 (a kinetics.Response or {'k': ..., 'n1': ...})")
+    from ..validation import increasing, numbers
+
+    ks = increasing("response k", numbers("response k", table["k"], minimum_size=1))
+    n1 = numbers("response n1", table["n1"], minimum_size=1)
+    if n1.shape != ks.shape:
+        raise GrainflowInputError(f"response k and n1 have different lengths: {ks.size} and {n1.size}")
+
+    def interpolated(kabs: np.ndarray) -> np.ndarray:
+        lo, hi = float(ks[0]), float(ks[-1])
+        outside = (kabs < lo * (1 - 1e-12)) | (kabs > hi * (1 + 1e-12))
+        if np.any(outside):
+            bad = np.unique(kabs[outside])
+            raise GrainflowInputError(f"W has modes at |k| = {', '.join(f'{v:.4g}' for v in bad[:5])} outside the "
+                                      f"response table's [{lo:.4g}, {hi:.4g}]")
+        return np.interp(kabs, ks, n1)
+
+    return interpolated
+
+
+def _response_on_modes(n1_of_k, kabs: np.ndarray, W_hat: np.ndarray) -> np.ndarray:
+    """n1(|k|)/W at every mode of the grid where W has power (elsewhere 0: it multiplies no W),
+    the mean mode excluded (a constant W drives nothing)."""
+    out = np.zeros(kabs.shape)
+    active = (np.abs(W_hat) > 1e-14 * max(float(np.abs(W_hat).max()), 1e-300)) & (kabs > 0)
+    if np.any(active):
+        values = np.asarray(n1_of_k(kabs[active]), dtype=float)
+        if values.shape != (int(active.sum()),) or not np.all(np.isfinite(values)):
+            raise GrainflowInputError("the response must give one finite n1/W per wavenumber")
+        out[active] = values
+    return out
