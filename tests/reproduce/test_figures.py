@@ -88,6 +88,74 @@ def test_fig2md_smoke(tmp_path):
     json.dumps(summary, allow_nan=False)
 
 
+FIGR_LISTS = ("modes", "k", "k_lambda", "n_response", "n_response_err", "T_response", "T_response_err",
+              "n_theory_ideal", "T_theory_ideal", "n_theory_enskog", "T_theory_enskog", "ratio_n_md_enskog",
+              "ratio_n_md_enskog_err", "ratio_T_md_enskog", "ratio_T_md_enskog_err", "hydrostatic", "hydrostatic_err",
+              "n_even", "n_even_err", "T_even", "T_even_err", "n_second", "n_second_err", "temperature_md",
+              "temperature_md_err", "duration", "equilibrate", "seed", "events")
+
+
+def test_figR_smoke(tmp_path, monkeypatch):
+    """Fig. R through the CLI on the smoke preset: the summary entry's lists (one value per
+    mode, sorted by k), the theory beside MD, the files; a rerun resumes every store and
+    simulates nothing."""
+    import xarray as xr
+
+    from grainflow.reproduce.presets import RESPONSE_PRESETS
+
+    rp = RESPONSE_PRESETS["smoke"]
+    result = CliRunner().invoke(app, ["reproduce", "figR", "--preset", "smoke", "--out", str(tmp_path),
+                                      "--workers", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    f = json.loads(result.stdout)["figR"]
+    assert all(len(f[k]) == len(rp.modes) for k in FIGR_LISTS), {k: len(f[k]) for k in FIGR_LISTS}
+    assert f["modes"] == sorted(rp.modes) and f["k_lambda"] == sorted(f["k_lambda"])
+    assert f["seed"] == [rp.seed(m) for m in f["modes"]] and f["equilibrate"] == [rp.equilibrate] * len(rp.modes)
+    assert f["duration"] == [rp.max_duration] * len(rp.modes)
+    assert all(n < 0 for n in f["n_theory_enskog"] + f["n_theory_ideal"])  # W raises: fewer grains
+    assert f["n_free_streaming"] < 0 and f["T_free_streaming"] == pytest.approx(-0.0528, abs=1e-3)  # = a2
+    assert all(0.5 < h < 1.5 for h in f["hydrostatic"])  # noise, but the balance's order
+    assert f["events_total"] == sum(f["events"]) > 0
+    for ext in (".png", ".pdf"):
+        assert (tmp_path / f"figR_response{ext}").stat().st_size > 1000
+    table = xr.open_dataset(tmp_path / "figR" / "response.nc")
+    assert table["mode"].values.tolist() == f["modes"]
+    assert table["n_response"].values.tolist() == pytest.approx(f["n_response"])
+    for m in rp.modes:
+        assert (tmp_path / "figR" / f"M{m}.json").exists()
+        assert len(list((tmp_path / "figR" / f"M{m}" / "plus").glob("realization_*.nc"))) == rp.realisations
+    assert "Fig. R" in (tmp_path / "summary.md").read_text()
+    page = check_page(tmp_path)
+    assert page.sections == ["figR"] and "figR/response.nc" in page.links
+    stored = {p: p.stat().st_mtime_ns for p in (tmp_path / "figR").rglob("realization_*.nc")}
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a resumed figR simulated again")
+
+    monkeypatch.setattr("grainflow.md.ensemble._default_executor", refuse)
+    again = reproduce("figR", preset="smoke", out=tmp_path, progress=False, workers=1)["figR"]
+    assert {p: p.stat().st_mtime_ns for p in (tmp_path / "figR").rglob("realization_*.nc")} == stored
+    assert again["n_response"] == f["n_response"] and again["hydrostatic"] == f["hydrostatic"]
+    json.dumps(again, allow_nan=False)
+
+
+def test_the_response_presets_repeat_the_example():
+    """The quick preset's schedule is examples/response_scan.py's: the durations, seeds and
+    equilibrations of its records (runs/response2d/M*.json), so its stores are the same ensembles."""
+    from grainflow.reproduce.presets import RESPONSE_PRESETS
+
+    quick = RESPONSE_PRESETS["quick"]
+    assert quick.lengths == (2654.0, 30.0) and quick.density == 0.028 and quick.w0 == 0.2
+    assert quick.realisations == 4 and quick.equilibrate is None  # measure_response's rule: max(1000, 3 tau)
+    assert quick.modes == (33, 25, 19, 14, 10, 7, 5, 3)
+    assert [quick.duration(m) for m in quick.modes] == [12000.0, 20000.0, 35000.0, 65000.0] + [1e5] * 4
+    assert [quick.seed(m) for m in quick.modes] == [68, 60, 54, 49, 45, 42, 40, 38]
+    assert [round(3 * quick.tau(m), 2) for m in (7, 5, 3)] == [1126.13, 2207.21, 6131.15]  # the records' equilibrations
+    paper = RESPONSE_PRESETS["paper"]
+    assert set(paper.modes) > set(quick.modes) and min(paper.modes) == 1 and max(paper.modes) == 33
+    assert paper.duration(33) == 12000.0 and paper.duration(5) == 508000.0 and paper.duration(1) == 1e6
+
+
 def test_a_preset_with_another_duration_gets_its_own_stores(tmp_path, monkeypatch):
     """Rerunning into an old results folder after a preset's duration changed (as the
     quick preset's did) runs new ensembles beside the old ones, not an error."""

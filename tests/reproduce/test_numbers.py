@@ -13,7 +13,7 @@ import pytest
 
 from grainflow.reproduce import write_report
 from grainflow.reproduce.numbers import format_value, format_with_error, rounded, value_and_error
-from grainflow.reproduce.presets import PHORESIS_PRESETS, PRESETS
+from grainflow.reproduce.presets import PHORESIS_PRESETS, PRESETS, RESPONSE_PRESETS
 from grainflow.reproduce.report import ENTRIES
 from grainflow.reproduce.summary import markdown
 
@@ -152,8 +152,46 @@ def _fig2md(ratio, err):
             "box": [24.0, 24.0, 24.0], "realisations": 4, "duration": 7e4, "events": 2.5e9, "gas": "enskog"}
 
 
+#: Fig. R's MD / Enskog ratios and their errors at k lambda = 0.09, 0.3, 0.99, by the verdict they make
+FIGR_CASES = {
+    "disagrees": ([0.9904, 0.97498, 0.9582], [0.0017, 0.00081, 0.0036], [1.53, 1.544, 1.827], [0.16, 0.023, 0.085]),
+    "agrees": ([1.001, 0.9991, 1.0023], [0.0017, 0.0011, 0.0036], [1.05, 0.98, 1.1], [0.16, 0.05, 0.085]),
+    "noisy": ([0.8, 1.2, 0.92], [0.13, 0.3, 0.076], [2.9, 0.5, 2.0], [1.71, 0.9, 1.17]),
+    "no errors": ([0.99, 0.98, 0.97], [None] * 3, [1.5, 1.5, 1.8], [None] * 3),
+    "one mode": ([0.9582], [0.0036], [1.827], [0.085]),
+}
+
+
+def _figR(case="disagrees"):
+    n_ratio, n_err, T_ratio, T_err = FIGR_CASES[case]
+    m = len(n_ratio)
+    pick = (lambda v: v[-m:])  # noqa: E731  (the one-mode case: the largest k)
+    n_enskog, T_enskog = pick([-0.02538, -0.02476, -0.02449]), pick([-0.0085, -0.0316, -0.0417])
+    return {"modes": pick([3, 10, 33]), "k": pick([0.0071, 0.0237, 0.0781]), "k_lambda": pick([0.09, 0.3, 0.99]),
+            "n_response": [r * t for r, t in zip(n_ratio, n_enskog, strict=True)],
+            "n_response_err": [None if e is None else e * abs(t) for e, t in zip(n_err, n_enskog, strict=True)],
+            "T_response": [r * t for r, t in zip(T_ratio, T_enskog, strict=True)],
+            "T_response_err": [None if e is None else e * abs(t) for e, t in zip(T_err, T_enskog, strict=True)],
+            "n_theory_ideal": pick([-0.02775, -0.02702, -0.0267]), "n_theory_enskog": n_enskog,
+            "T_theory_ideal": pick([-0.0097, -0.0358, -0.0472]), "T_theory_enskog": T_enskog,
+            "ratio_n_md_enskog": n_ratio, "ratio_n_md_enskog_err": n_err,
+            "ratio_T_md_enskog": T_ratio, "ratio_T_md_enskog_err": T_err,
+            "hydrostatic": pick([0.9952, 0.99373, 0.9961]), "hydrostatic_err": pick([0.00047, 0.00094, 0.002]),
+            "n_even": pick([-1.6e-5, 1.1e-5, -5.2e-5]), "n_even_err": pick([2.7e-5, 2.6e-5, 8.7e-5]),
+            "T_even": pick([0.001, 0.002, 0.0035]), "T_even_err": pick([0.003, 0.002, 0.0033]),
+            "n_second": pick([0.004, 0.0039, 0.0039]), "n_second_err": pick([0.0003, 0.0003, 0.0003]),
+            "temperature_md": pick([0.9988] * 3), "temperature_md_err": pick([0.0003] * 3),
+            "duration": pick([1e5, 1e5, 12000.0]), "equilibrate": pick([6131.15, 1000.0, 1000.0]),
+            "seed": pick([38, 45, 68]), "events": pick([3.15e9, 3.0e9, 3.85e8]),
+            "n_free_streaming": -0.02654, "T_free_streaming": -0.05284,
+            "pressure_derivatives_enskog": {"p_n": 1.0933, "p_T": 0.02923}, "lengths": [2654.0, 30.0],
+            "density": 0.028, "n_particles": 2229, "w0": 0.2, "alpha": 0.85, "delta": 0.1643, "realisations": 4,
+            "mean_free_path": 12.67, "response_preset": {"name": "quick", "description": "2654 x 30 box, modes 33 .. 3"},
+            "events_total": 1.6e10, "wall_seconds": 1941.0, "figures": []}
+
+
 def summary(preset="quick", fig1=(1.0, 0.1, True), ok_slopes=True, law=3.0, converged=False, quiet=True,
-            fig2md=((1.2, 0.3),)) -> dict:
+            fig2md=((1.2, 0.3),), figR="disagrees") -> dict:
     """A summary with every figure, its verdict-deciding numbers as given."""
     paper_gas = {"T_st": 0.99911, "a2": 0.0123, "xi": 3.1, "gamma": 0.51, "eta0": 0.21}
     s = {"preset": preset, "preset_description": {"description": PRESETS[preset].description},
@@ -180,7 +218,7 @@ def summary(preset="quick", fig1=(1.0, 0.1, True), ok_slopes=True, law=3.0, conv
                                                 "gamma_kinetic": 0.51}},
                   "figures": []},
          "kinetics": {"paper_gas": paper_gas, "figures": []},
-         "fig2md": [_fig2md(*r) for r in fig2md]}
+         "fig2md": [_fig2md(*r) for r in fig2md], "figR": _figR(figR)}
     return s
 
 
@@ -188,7 +226,8 @@ VARIANTS = [dict(preset=p) for p in PRESETS] + [
     dict(fig1=f, ok_slopes=ok, law=law, converged=c, quiet=q, fig2md=m)
     for f, ok, law, c, q, m in itertools.product(
         [(1.0, 0.1, True), (2.0, 0.1, False), (1.0, 0.8, True), (None, None, True)], [True, False], [3.0, 2.0],
-        [True, False], [True, False], [((1.2, 0.3),), ((3.0, 0.3), (1.0, 0.9)), ((None, None),)])]
+        [True, False], [True, False], [((1.2, 0.3),), ((3.0, 0.3), (1.0, 0.9)), ((None, None),)])] + [
+    dict(figR=case) for case in FIGR_CASES]
 
 #: a word or a two-word phrase said twice in a row ("of the the", "The paper: The paper")
 DOUBLED = re.compile(r"\b([A-Za-z]+(?:\s+[A-Za-z]+)?)[\s:,;]+\1\b", re.IGNORECASE)
@@ -262,6 +301,22 @@ def test_the_page_shows_no_doubled_word_and_every_number_to_its_error(tmp_path):
     # and in the verdicts
     assert "MD / theory at Lx/Ly = 4 is 1.382 +- 0.038" in text
     assert "MD / theory along the axis (1 = agreement): 1.20 +- 0.30." in text
+    assert page.cells["figR/ratio_n_md_enskog/0"] == "0.9904" and page.cells["figR/ratio_n_md_enskog_err/0"] == "0.0017"
+    assert page.cells["figR/n_response/2"] == "-0.023466" and page.cells["figR/n_response_err/2"] == "0.000088"
+    assert "n1/W: MD / Enskog is 0.9904 +- 0.0017 at k lambda = 0.09 and 0.9582 +- 0.0036 at k lambda = 0.99" in text
+    assert "the largest deviation +82.7% (10 errors) at k lambda = 0.99" in text  # T1/W
+
+
+@pytest.mark.parametrize(("case", "status", "words"), [
+    ("disagrees", "disagrees", "beyond 2 errors of 1 at 3 of 3 modes, the largest deviation -4.2% (12 errors)"),
+    ("agrees", "agrees", "within 2 errors of 1 at all 3 modes."),
+    ("noisy", "open", "too noisy to tell"),
+    ("no errors", "open", "without errors to judge by"),
+    ("one mode", "disagrees", "MD / Enskog is 0.9582 +- 0.0036 at k lambda = 0.99; beyond 2 errors of 1 at 1 of 1"),
+])
+def test_the_response_verdict_comes_from_the_data(case, status, words):
+    entry = ENTRIES["figR"](summary(figR=case))
+    assert entry.status == status and words in entry.verdict, entry.verdict
 
 
 def test_summary_md_prints_every_number_to_its_error():
@@ -276,11 +331,12 @@ def test_summary_md_prints_every_number_to_its_error():
     assert "gamma = 0.512 +- 0.041" in text and "xi = 3.40 +- 0.37" in text
     assert "- MD / hydro, W0 = 2, Kn -> 0: 1.020 +- 0.071 (linear in Kn)" in text
     # no number with an error left in the old form (a value with more digits than its error)
+    assert "| 3 | 0.090 | 100000 | -0.025136 +- 0.000043 | -0.02775 | -0.02538 | 0.9904 +- 0.0017 |" in text  # Fig. R
     assert not re.search(r"\d\.\d{3,}e?-?\d* \+- \d\.\de", text)
 
 
 def test_the_phoresis_presets_are_worded_without_doubles():
-    for p in list(PRESETS.values()) + list(PHORESIS_PRESETS.values()):
+    for p in list(PRESETS.values()) + list(PHORESIS_PRESETS.values()) + list(RESPONSE_PRESETS.values()):
         assert not _doubled(p.description), p.description
     s = summary()
     for preset in PRESETS:

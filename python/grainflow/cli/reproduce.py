@@ -29,6 +29,7 @@ class Figure(str, Enum):
     figO = "figO"
     figK = "figK"
     fig2md = "fig2md"
+    figR = "figR"
     all = "all"
 
 

@@ -11,7 +11,9 @@ Figures (PNG and PDF), data (NetCDF) and `summary.json` + `summary.md` under `ou
 - fig2, figE: self-phoretic speed of the Janus intruder and of the active particle;
 - kinetics: the Delta model's steady state and transport coefficients versus alpha;
 - figK: the hydrodynamic limit, MD against both theories as the box grows (Kn 0.4 to
-  0.03), with the MD/theory ratios extrapolated to Kn -> 0 (`knudsen_scan`).
+  0.03), with the MD/theory ratios extrapolated to Kn -> 0 (`knudsen_scan`);
+- fig2md, figR (not in "all"): the held Janus intruder in MD, and the gas's own response
+  n1_k/W_k, T1_k/W_k to one mode of W in MD against the Navier-Stokes response.
 
 MD ensembles are stored under `out/md/` (one resumable store per aspect ratio): a
 rerun skips finished realisations, so an interrupted `--preset paper` continues.
@@ -33,10 +35,11 @@ from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, Preset, md_co
 from .report import write_report
 from .summary import markdown
 
-FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figO", "figK", "fig2md")
-#: what "all" makes: every figure but fig2md, whose MD (~8 min of the quick preset here) would
-#: take `make demo` past 20 minutes; `reproduce fig2md` adds it to the same summary
-ALL = tuple(f for f in FIGURES if f != "fig2md")
+FIGURES = ("fig1", "fig2", "figA", "figB", "figC", "figE", "kinetics", "figO", "figK", "fig2md", "figR")
+#: what "all" makes: every figure but fig2md and figR, whose MD (~8 and ~30 min of the quick
+#: preset here) would take `make demo` past 20 minutes; `reproduce fig2md` (figR) adds it to
+#: the same summary
+ALL = tuple(f for f in FIGURES if f not in ("fig2md", "figR"))
 
 __all__ = ["ALL", "ALPHA", "ASPECT_RATIOS", "DELTA", "FIGURES", "LY", "PRESETS", "W0", "EnsembleRecord", "Ensembles",
            "Preset", "Reproduction", "md_config", "reproduce", "run_ensembles", "write_report"]

@@ -4,6 +4,7 @@ writing its PNG/PDF and NetCDF and returning its entry of summary.json."""
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -348,6 +349,107 @@ class Reproduction:
         for rec in records:
             rec["figures"] = figs
         return records
+
+    def figR(self) -> dict:
+        """Fig. R, the gas's own response to W: n1_k/W_k and T1_k/W_k measured in MD one mode at a
+        time at +-w0 (`experiments.response.measure_response`, one resumable store per mode under
+        out/figR/M<mode>) against k lambda, beside the Navier-Stokes, first-Sonine response of the
+        ideal and the Enskog gas (`kinetics.response`) and the free-streaming limit, and the
+        hydrostatic balance p1 = -n0 W checked with the Enskog equation of state. The seeds are the
+        preset's (seed_base + mode), shifted by 100 (seed - 1): --seed 1 gives the example's ensembles."""
+        from ..experiments.phoresis import GASES
+        from ..experiments.response import measure_response, odd_even
+        from ..io import json_safe, write_json
+        from ..theory.kinetics import response
+        from .plotting import plot_response
+        from .presets import RESPONSE_PRESETS
+
+        rp = RESPONSE_PRESETS[self.preset_name]
+        folder = self.out / "figR"
+        measured = []
+        for mode in rp.modes:
+            m = measure_response(rp.lengths, density=rp.density, mode=mode, w0=rp.w0, alpha=ALPHA, delta=DELTA,
+                                 realisations=rp.realisations, duration=rp.duration(mode),
+                                 equilibrate=rp.equilibrate, seed=rp.seed(mode) + 100 * (self.seed - 1),
+                                 executor=self.executor, workers=self.workers, store=folder / f"M{mode}",
+                                 progress=self.progress)
+            write_json(folder / f"M{mode}.json", m.to_dict())  # the record, as examples/response_scan.py writes it
+            measured.append(m)
+            self.say(f"figR M = {mode} (k lambda = {m.k_mean_free_path:.3g}): n1/W = {m.n_response:.5f} +- "
+                     f"{m.n_response_err:.1e} (Enskog {m.theory['enskog']['n_response']:.5f}), T1/W = "
+                     f"{m.T_response:.4f} +- {m.T_response_err:.1e} (Enskog {m.theory['enskog']['T_response']:.4f})")
+        measured.sort(key=lambda m: m.k)
+        records = [m.to_dict() for m in measured]  # JSON-safe: a missing error is None
+        n0, dim = records[0]["density"], len(rp.lengths)
+        # the hydrostatic balance p1 = p_n n1 + p_T T1 = -n0 W with the Enskog equation of state,
+        # per realisation (the n1 and T1 of one realisation are correlated)
+        eos = DeltaModel(ALPHA, DELTA, n0, dim=dim, pressure="enskog").reference_state()
+        hydrostatic, hydrostatic_err = [], []
+        for m in measured:
+            p = m.profiles
+            n_odd, _ = odd_even(p["n_plus"].values, p["n_minus"].values, m.w0)
+            T_odd, _ = odd_even(p["T_plus"].values, p["T_minus"].values, m.w0)
+            h = -(eos.p_n * n_odd + eos.p_T * T_odd) / n0
+            hydrostatic.append(float(h.mean()))
+            hydrostatic_err.append(float(h.std(ddof=1) / math.sqrt(h.size)) if h.size > 1 else None)
+
+        def ratio(q: str, gas: str) -> tuple[list, list]:
+            values, errors = [], []
+            for rec in records:
+                md, err, theory = rec[f"{q}_response"], rec[f"{q}_response_err"], rec["theory"][gas][f"{q}_response"]
+                values.append(md / theory if theory and md is not None else None)
+                errors.append(err / abs(theory) if theory and md is not None and err is not None else None)
+            return values, errors
+
+        get = lambda key: [rec[key] for rec in records]  # noqa: E731
+        table: dict[str, Any] = {
+            "modes": get("mode"), "k": get("k"), "k_lambda": get("k_mean_free_path"),
+            "n_response": get("n_response"), "n_response_err": get("n_response_err"),
+            "T_response": get("T_response"), "T_response_err": get("T_response_err")}
+        for gas in ("ideal", "enskog"):
+            table[f"n_theory_{gas}"] = [rec["theory"][gas]["n_response"] for rec in records]
+            table[f"T_theory_{gas}"] = [rec["theory"][gas]["T_response"] for rec in records]
+        for q in ("n", "T"):
+            table[f"ratio_{q}_md_enskog"], table[f"ratio_{q}_md_enskog_err"] = ratio(q, "enskog")
+        table |= {"hydrostatic": hydrostatic, "hydrostatic_err": hydrostatic_err,
+                  "n_even": get("n_even"), "n_even_err": get("n_even_err"),
+                  "T_even": get("T_even"), "T_even_err": get("T_even_err"),
+                  "n_second": get("n_second"), "n_second_err": get("n_second_err"),
+                  "temperature_md": get("temperature"), "temperature_md_err": get("temperature_err"),
+                  "duration": get("duration"), "equilibrate": get("equilibrate"), "seed": get("seed"),
+                  "events": get("events")}
+        # the theory's lines on a fine k grid and the free-streaming (collisionless) limit
+        mean_free_path = records[0]["k_mean_free_path"] / records[0]["k"]
+        k_fine = np.geomspace(min(table["k"]) / 1.5, max(table["k"]) * 1.5, 200)
+        curves = {}
+        for gas in ("ideal", "enskog"):
+            r = response(k_fine, DeltaModel(ALPHA, DELTA, n0, dim=dim, **GASES[gas]))
+            curves[gas] = (k_fine * mean_free_path, r.n1, r.T1)
+        ideal = response(k_fine[:1], DeltaModel(ALPHA, DELTA, n0, dim=dim))  # the limit holds for the ideal gas
+        free_streaming = (ideal.n1_free_streaming, ideal.T1_free_streaming)
+        events = int(sum(table["events"]))
+        entry = json_safe(table | {
+            "n_free_streaming": free_streaming[0], "T_free_streaming": free_streaming[1],
+            "pressure_derivatives_enskog": {"p_n": eos.p_n, "p_T": eos.p_T},
+            "lengths": list(rp.lengths), "density": n0, "n_particles": records[0]["n_particles"], "w0": rp.w0,
+            "alpha": ALPHA, "delta": DELTA, "realisations": rp.realisations, "mean_free_path": mean_free_path,
+            "response_preset": {"name": self.preset_name, **asdict(rp)}, "events_total": events,
+            "wall_seconds": float(sum(rec["wall_seconds"] for rec in records))})
+        lists = [k for k, v in table.items() if isinstance(v, list)]
+        write_netcdf(xr.Dataset(
+            {k: ("mode", np.array([none_to_nan(v) for v in entry[k]], dtype=float)) for k in lists if k != "modes"},
+            coords={"mode": ("mode", np.asarray(entry["modes"], dtype=int))},
+            attrs={"grainflow_version": __version__, "preset": self.preset_name, "lengths": list(rp.lengths),
+                   "density": n0, "w0": rp.w0, "alpha": ALPHA, "delta": DELTA, "mean_free_path": mean_free_path,
+                   "n_free_streaming": free_streaming[0], "T_free_streaming": free_streaming[1],
+                   "p_n_enskog": eos.p_n, "p_T_enskog": eos.p_T}), folder / "response.nc")
+        box = " x ".join(f"{v:g}" for v in rp.lengths)
+        title = (f"Fig. R ({self.preset_name} preset): the gas's own response to one mode W = +-{rp.w0:g} cos(k x) "
+                 f"(odd part), {box} box of the Delta-model gas (alpha {ALPHA}, Delta {DELTA}, N = "
+                 f"{entry['n_particles']}), {rp.realisations} realisations per sign per mode, {events:.2g} events")
+        entry["figures"] = _save_both(plot_response, entry, curves, free_streaming, stem=self.out / "figR_response",
+                                      title=title)
+        return entry
 
     def kinetics(self) -> dict:
         from ..theory.kinetics import alpha_scan

@@ -135,11 +135,12 @@ RESPONSE_PRESETS = {
     "smoke": ResponsePreset((240.0, 10.0), 0.028, 0.2, (2, 5), 3, 400.0, 35,
                             "pipeline check: a 240 x 10 box, modes 2 and 5, 3 x 400 per sign", equilibrate=100.0),
     # exactly examples/response_scan.py's ensembles (same seeds 35 + M, durations, equilibrations):
-    # k lambda 0.09 - 0.99, ~1.3e11 events (hours on 2 cores)
+    # k lambda 0.09 - 0.99, 1.6e10 events (the example took 32 min of wall time here)
     "quick": ResponsePreset(RESPONSE_BOX, 0.028, 0.2, (33, 25, 19, 14, 10, 7, 5, 3), 4, 1e5, 35,
                             "2654 x 30 box, W0 = 0.2, modes 33 .. 3 (k lambda 0.99 .. 0.09), 4 x min(1e5, 690 tau) "
                             "per sign"),
-    # the example's full mode list down to k lambda = 0.03, 690 tau everywhere (for a Dask cluster)
+    # the example's full mode list, down to k lambda = 0.03; 690 tau but for modes 3, 2, 1 (capped at 1e6):
+    # ~1.2e11 events, for a Dask cluster
     "paper": ResponsePreset(RESPONSE_BOX, 0.028, 0.2, (33, 25, 19, 14, 10, 7, 5, 3, 2, 1), 4, 1e6, 35,
                             "2654 x 30 box, W0 = 0.2, modes 33 .. 1 (k lambda 0.99 .. 0.03), 4 x min(1e6, 690 tau) "
                             "per sign"),

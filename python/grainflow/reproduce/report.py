@@ -341,9 +341,77 @@ def _fig2md(s: dict) -> Entry:
                              for r in records) + ".", status)
 
 
+#: below this error a ratio MD / theory within 2 errors of 1 is an agreement (above it: too noisy to tell)
+RESOLVED = 0.25
+
+
+def _figR_sentence(f: dict, name: str, values: list, errors: list, against: str) -> tuple[str, bool | None]:
+    """One sentence on the ratios `values` (with `errors`) against 1, and the verdict: False if
+    any lies beyond 2 errors of 1, True if all lie within and some error is at most RESOLVED,
+    None otherwise (too noisy, or no errors)."""
+    kl = f["k_lambda"]
+    ends = " and ".join(f"{format_with_error(values[i], errors[i])} at k lambda = {kl[i]:.3g}"
+                        for i in sorted({0, len(kl) - 1}))
+    rows = [(i, v, e) for i, (v, e) in enumerate(zip(values, errors, strict=True))
+            if v is not None and e is not None and math.isfinite(v) and math.isfinite(e) and e > 0]
+    if not rows:
+        return f"{name}: {against} is {ends}, without errors to judge by.", None
+    beyond = [(i, v, e) for i, v, e in rows if abs(v - 1) > 2 * e]
+    if beyond:
+        i, v, e = max(beyond, key=lambda r: abs(r[1] - 1))
+        return (f"{name}: {against} is {ends}; beyond 2 errors of 1 at {len(beyond)} of {len(rows)} modes, the "
+                f"largest deviation {v - 1:+.1%} ({abs(v - 1) / e:.0f} errors) at k lambda = {kl[i]:.3g}."), False
+    if not any(e <= RESOLVED for _, _, e in rows):
+        return (f"{name}: {against} is {ends}; within 2 errors of 1 at all {len(rows)} modes, but every error "
+                f"exceeds {RESOLVED:.0%}: too noisy to tell."), None
+    return f"{name}: {against} is {ends}; within 2 errors of 1 at all {len(rows)} modes.", True
+
+
+def _figR(s: dict) -> Entry:
+    f = s["figR"]
+    kl = f["k_lambda"]
+    numbers = []
+    for i in sorted({0, len(kl) - 1}):
+        tag = f"M = {f['modes'][i]}, k lambda = {kl[i]:.3g}"
+        for q, name in (("n", "n1/W"), ("T", "T1/W")):
+            numbers += [Number(f"{name} MD ({tag})", f"figR/{q}_response/{i}", f"figR/{q}_response_err/{i}"),
+                        Number(f"{name} Navier-Stokes, Enskog gas ({tag})", f"figR/{q}_theory_enskog/{i}"),
+                        Number(f"{name} Navier-Stokes, ideal gas ({tag})", f"figR/{q}_theory_ideal/{i}"),
+                        Number(f"{name} MD / Enskog ({tag})", f"figR/ratio_{q}_md_enskog/{i}",
+                               f"figR/ratio_{q}_md_enskog_err/{i}")]
+        numbers.append(Number(f"hydrostatic balance p1/(-n0 W), Enskog pressure ({tag})", f"figR/hydrostatic/{i}",
+                              f"figR/hydrostatic_err/{i}"))
+    numbers += [Number("n1/W, free streaming (the collisionless limit)", "figR/n_free_streaming"),
+                Number("T1/W, free streaming (= a2)", "figR/T_free_streaming")]
+    n_text, n_ok = _figR_sentence(f, "n1/W", f["ratio_n_md_enskog"], f["ratio_n_md_enskog_err"], "MD / Enskog")
+    T_text, T_ok = _figR_sentence(f, "T1/W", f["ratio_T_md_enskog"], f["ratio_T_md_enskog_err"], "MD / Enskog")
+    h_text, _ = _figR_sentence(f, "The hydrostatic balance p1 = -n0 W with the Enskog pressure (p1 = p_n n1 + p_T T1)",
+                               f["hydrostatic"], f["hydrostatic_err"], "p1/(-n0 W)")
+    # both responses must agree for an agreement; either one off is a disagreement
+    status = "disagrees" if False in (n_ok, T_ok) else ("agrees" if n_ok and T_ok else "open")
+    rp = f.get("response_preset") or {}
+    durations = sorted(set(f["duration"]))
+    durations_text = " to ".join(format_value(d) for d in sorted({durations[0], durations[-1]}))
+    box = " x ".join(f"{v:g}" for v in f["lengths"])
+    return Entry("Fig. R (no counterpart in the paper): the gas's own response to W",
+                 f"How the density and the temperature of the driven gas (alpha {f['alpha']:g}, Delta {f['delta']:g}, "
+                 f"N = {f['n_particles']} grains in a {box} periodic box, n0 = {f['density']:.4g}) follow one Fourier "
+                 f"mode of the potential, W = +-{f['w0']:g} cos(k x), one mode per pair of MD ensembles: n1_k/W_k and "
+                 f"T1_k/W_k are the parts of the measured cosine coefficients odd in the sign of W, plotted against "
+                 f"k lambda (lambda = {f['mean_free_path']:.3g}, the mean free path). Points: MD with standard errors "
+                 f"from {f['realisations']} realisations per sign, {durations_text} time units each; lines: the "
+                 f"Navier-Stokes, first-Sonine response of the ideal and of the Enskog gas; dashed: the "
+                 f"free-streaming (collisionless) limit. {f['events_total']:.3g} events; preset "
+                 f"{rp.get('name', s.get('preset', '?'))} ({rp.get('description', '')}).",
+                 numbers, "Every theory of the paper and of grainflow uses the Navier-Stokes, first-Sonine "
+                 "response of the gas, n1_k/W_k = -(gamma/(1 + xi^2 k^2) + s) and T1_k/W_k = -(n0 + p_n n1_k/W_k)/p_T "
+                 "(Eqs. rhobvp, rhodef and the hydrostatic balance); no figure measures it.",
+                 " ".join((n_text, T_text, h_text)), status)
+
+
 ENTRIES: dict[str, Callable[[dict], Entry]] = {
     "fig1": _fig1, "figB": _figB, "figC": _figC, "figA": _figA, "fig2": _fig2, "figE": _figE, "figO": _figO,
-    "fig2md": _fig2md, "figK": _figK, "kinetics": _kinetics,
+    "fig2md": _fig2md, "figR": _figR, "figK": _figK, "kinetics": _kinetics,
 }
 
 
@@ -361,6 +429,8 @@ def _files(out: Path, entry_key: str, value: Any) -> tuple[list[str], list[str]]
         data += sorted(p.name for p in out.glob("md_fields_*.nc"))
     if entry_key == "fig2md":
         data += sorted(str(p.relative_to(out)) for p in (out / "fig2md").glob("fields_*.nc"))
+    if entry_key == "figR" and (out / "figR" / "response.nc").exists():
+        data.append("figR/response.nc")
     return pngs, data
 
 

@@ -88,6 +88,30 @@ def _figK_markdown(fk: dict) -> list[str]:
     return lines
 
 
+def _figR_markdown(fr: dict) -> list[str]:
+    def pm(key, i):
+        return format_with_error(fr[key][i], fr[key + "_err"][i])
+
+    box = " x ".join(f"{v:g}" for v in fr["lengths"])
+    lines = ["## Fig. R: the gas's own response to one mode of W", "",
+             f"W = +-{fr['w0']:g} cos(k x) in a {box} box (N = {fr['n_particles']}, n0 = {fr['density']:.4g}, "
+             f"lambda = {fr['mean_free_path']:.4g}); the odd part of the measured cosine coefficients, "
+             f"{fr['realisations']} realisations per sign; NS = Navier-Stokes, first Sonine. Free streaming: "
+             f"n1/W = {fr['n_free_streaming']:.5f}, T1/W = {fr['T_free_streaming']:.4f}. p1/(-n0 W) with the Enskog "
+             "pressure (1: the hydrostatic balance). Even part at k: zero for one mode (a check).", "",
+             "| M | k lambda | duration | n1/W MD | NS ideal | NS Enskog | MD/Enskog | T1/W MD | NS ideal | NS Enskog "
+             "| MD/Enskog | p1/(-n0 W) | n even part at k | events |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for i, m in enumerate(fr["modes"]):
+        lines.append(f"| {m} | {fr['k_lambda'][i]:.3f} | {fr['duration'][i]:g} | {pm('n_response', i)} | "
+                     f"{fr['n_theory_ideal'][i]:.5f} | {fr['n_theory_enskog'][i]:.5f} | {pm('ratio_n_md_enskog', i)} | "
+                     f"{pm('T_response', i)} | {fr['T_theory_ideal'][i]:.4f} | {fr['T_theory_enskog'][i]:.4f} | "
+                     f"{pm('ratio_T_md_enskog', i)} | {pm('hydrostatic', i)} | {pm('n_even', i)} | "
+                     f"{fr['events'][i]:.3g} |")
+    lines.append("")
+    return lines
+
+
 def markdown(summary: dict) -> str:
     """summary.md: the summary's numbers as tables and lines, figure by figure."""
     lines = [f"# grainflow reproduce ({summary['preset']} preset, grainflow {summary['grainflow_version']})", ""]
@@ -154,6 +178,8 @@ def markdown(summary: dict) -> str:
                          f"{format_with_error(r.get('ratio'), r.get('ratio_err'))} | "
                          f"{format_with_error(r['force'][2], r['force_err'][2])} |")
         lines.append("")
+    if summary.get("figR"):
+        lines += _figR_markdown(summary["figR"])
     if summary.get("figK"):
         lines += _figK_markdown(summary["figK"])
     lines += [f"Total wall time {summary['wall_seconds']:.0f} s.", ""]
