@@ -183,3 +183,17 @@ def test_the_scans_behind_the_cli_are_library_functions():
     assert "slope_small_xi_fit" in scan.attrs  # two decades: fitted too
     with pytest.raises(GrainflowInputError, match="example"):
         speed_scan("nope", [1, 2, 3])
+
+
+def test_kinetics_response_prints_the_theory_of_the_gas_response():
+    import json as _json
+
+    from grainflow.kinetics import DeltaModel, response
+
+    result = CliRunner().invoke(app, ["kinetics", "--response", "0.01,0.1", "--json"])
+    assert result.exit_code == 0, result.output
+    d = _json.loads(result.stdout)
+    r = response([0.01, 0.1], DeltaModel(0.85, 0.1643, 0.028))
+    assert d["n1"] == r.n1.tolist() and d["T1_free_streaming"] == r.T1_free_streaming
+    bad = CliRunner().invoke(app, ["kinetics", "--response", "0.1,x"])
+    assert bad.exit_code == 2 and "--response" in bad.output

@@ -68,6 +68,9 @@ def kinetics(
     pressure: Annotated[str, typer.Option(help="ideal (dilute) or enskog (Henderson contact value)")] = "ideal",
     alpha_scan_range: Annotated[Optional[str], typer.Option("--alpha-scan",
                                                             help="tabulate versus alpha: START:STOP:COUNT")] = None,
+    response_k: Annotated[Optional[str], typer.Option(
+        "--response", help="the first-order response to W = W_k cos(k x) at these wavenumbers, e.g. 0.01,0.1 "
+                           "(kinetics.response: n1, T1, q per unit W_k and the free-streaming limit)")] = None,
     plot: PLOT = None,
     out: OUT = None,
     as_json: JSON = False,
@@ -77,6 +80,18 @@ def kinetics(
     from ..theory.kinetics import DeltaModel, alpha_scan
 
     def work():
+        if response_k is not None:
+            from ..theory.kinetics import response
+
+            try:
+                ks = [float(v) for v in response_k.split(",")]
+            except ValueError:
+                raise GrainflowInputError(f"--response takes wavenumbers separated by commas, got {response_k!r}") from None
+            gas = DeltaModel(alpha, delta, density, approximation=approximation, a2=a2, pressure=pressure)
+            r = response(ks, gas)
+            return {"k": r.k.tolist(), "n1": r.n1.tolist(), "T1": r.T1.tolist(), "q": r.q.tolist(),
+                    "n1_free_streaming": r.n1_free_streaming, "T1_free_streaming": r.T1_free_streaming,
+                    "mean_free_path": gas.mean_free_path}
         if alpha_scan_range is None:
             if out is not None or plot is not None:
                 raise GrainflowInputError("--out and --plot write the table of --alpha-scan: give --alpha-scan "
