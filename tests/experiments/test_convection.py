@@ -343,3 +343,38 @@ def test_compare_cli_takes_a_potential_file(tmp_path):
     assert d["potential"]["kind"] == "file" and d["w0"] is None and math.isfinite(d["ratio_md_perturbative"])
     bad = CliRunner().invoke(app, ["compare", "--potential", str(tmp_path / "missing.npy"), "--json"])
     assert bad.exit_code == 2 and "missing.npy" in bad.output
+
+
+def test_an_array_potential_on_the_cell_centres_or_the_nodes(tmp_path):
+    # the same W given at the MD cell centres (grid="cells", or a NetCDF whose coordinates start
+    # at h/2) and on the nodes x_i = i L/n makes the same cell values and the same theory
+    import xarray as xr
+
+    from grainflow.experiments.convection import perturbative_fields, resolve_potential
+    from grainflow.md import MDConfig
+    from grainflow.potentials import two_mode_potential
+
+    L = (LX, LY)
+    W = two_mode_potential(L, 1.0)
+    xc, yc = np.arange(40) + 0.5, np.arange(10) + 0.5
+    xn, yn = np.arange(40) * 1.0, np.arange(10) * 1.0
+    on_cells = W(*np.meshgrid(xc, yc, indexing="ij"))
+    on_nodes = W(*np.meshgrid(xn, yn, indexing="ij"))
+    named = MDConfig(n_particles=40, lengths=L, potential="two-mode", w0=1.0).cell_values()
+    gas = DeltaModel(0.85, 0.1643, 0.1)
+    u_named = perturbative_fields(gas, resolve_potential("two-mode", L, w0=1.0),
+                                  MDConfig(n_particles=40, lengths=L, potential="two-mode", w0=1.0))["u_kin_closed_form"]
+    path = tmp_path / "cells.nc"
+    xr.Dataset({"W": (("x", "y"), on_cells)}, coords={"x": xc, "y": yc}).to_netcdf(path)
+    for given, grid in ((on_cells, "cells"), (on_nodes, "nodes"), (on_nodes, None), (str(path), None)):
+        pot = resolve_potential(given, L, grid=grid)
+        cfg = MDConfig(n_particles=40, lengths=L, **pot.md_options)
+        assert np.allclose(cfg.cell_values(), named, rtol=0, atol=1e-12), grid
+        assert perturbative_fields(gas, pot, cfg)["u_kin_closed_form"] == pytest.approx(u_named, rel=1e-9)
+    # the cell values read as nodes are W shifted by half a cell: a different potential
+    wrong = MDConfig(n_particles=40, lengths=L, **resolve_potential(on_cells, L).md_options).cell_values()
+    assert not np.allclose(wrong, named, atol=1e-3)
+    with pytest.raises(GrainflowInputError, match="cell centres, not the nodes|not the nodes"):
+        resolve_potential(str(path), L, grid="nodes")
+    with pytest.raises(GrainflowInputError, match="grid must be"):
+        resolve_potential(on_cells, L, grid="corners")

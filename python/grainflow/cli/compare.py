@@ -40,6 +40,9 @@ def compare(
         help="amplitude of a named potential [default 2.0]; a potential file carries its own strength",
         callback=FINITE)] = None,
     variable: Annotated[str, typer.Option(help="the NetCDF variable of a potential file")] = "W",
+    potential_grid: Annotated[Optional[str], typer.Option(
+        help="where a .npy file's values sit: nodes (x_i = i L/n) or cells (the MD cell centres); "
+             "a NetCDF file's coordinates say it [default: nodes]")] = None,
     realisations: Annotated[int, typer.Option(help="independent MD realisations (>= 3)", min=3)] = 4,
     duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 1e4,
     equilibrate: Annotated[Optional[float], typer.Option(
@@ -78,6 +81,7 @@ def compare(
                     realisations=realisations, duration=duration, equilibrate=equilibrate, seed=seed,
                     executor=executor, workers=workers, out=out, progress=not as_json, target_error=target_error,
                     max_realisations=max(max_realisations, realisations), variable=variable,
+                    grid=potential_grid,
                     hydro_shape=(hydro_nx, hydro_ny) if hydro_nx is not None else None)
         return c.to_dict()
 

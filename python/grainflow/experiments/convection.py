@@ -148,8 +148,20 @@ class Potential:
         return self.label if self.kind == "named" else None
 
 
-def resolve_potential(W, lengths: tuple[float, ...], *, w0: float | None = None, variable: str = "W") -> Potential:
-    """The potential of `compare` from a name, an array, a callable or a file (module docstring)."""
+#: where the values of an array potential sit: on the grid x_i = i L/n (conventions), or at the
+#: MD cell centres x_i = (i + 1/2) L/n
+POTENTIAL_GRIDS = ("nodes", "cells")
+
+
+def resolve_potential(W, lengths: tuple[float, ...], *, w0: float | None = None, variable: str = "W",
+                      grid: str | None = None) -> Potential:
+    """The potential of `compare` from a name, an array, a callable or a file (module docstring).
+
+    grid: where an array's values sit, "nodes" (x_i = i L/n, the default) or "cells" (the MD cell
+    centres, x_i = (i + 1/2) L/n); a NetCDF file's coordinates say it themselves (x[0] = 0 or
+    half a spacing), and a `grid` that contradicts them is refused."""
+    if grid is not None and grid not in POTENTIAL_GRIDS:
+        raise GrainflowInputError(f"grid must be one of {', '.join(POTENTIAL_GRIDS)}, got {grid!r}")
     D = len(lengths)
     if isinstance(W, str) and W in NAMED_POTENTIALS:
         if W == "none":
@@ -174,7 +186,13 @@ def resolve_potential(W, lengths: tuple[float, ...], *, w0: float | None = None,
         if file_lengths is not None and not np.allclose(file_lengths, lengths, rtol=1e-9, atol=0):
             raise GrainflowInputError(f"the potential file {str(path)!r} is on a box {list(file_lengths)}, "
                                       f"not lengths {list(lengths)}")
-        resolved = resolve_potential(values, lengths)
+        if file_lengths is not None:  # NetCDF: the coordinates say where the values sit
+            found = _grid_of_file(path, values.shape, lengths)
+            if grid is not None and grid != found:
+                raise GrainflowInputError(f"the coordinates of {str(path)!r} put its values on the {found}, "
+                                          f"not the {grid}")
+            grid = found
+        resolved = resolve_potential(values, lengths, grid=grid)
         return Potential(resolved.W, resolved.md_options, str(path), "file", None)
     if callable(W):
         return Potential(W, {"potential": W}, getattr(W, "__name__", "callable"), "callable", None)
@@ -182,7 +200,38 @@ def resolve_potential(W, lengths: tuple[float, ...], *, w0: float | None = None,
     if values.ndim != D:
         raise GrainflowInputError(f"W has {values.ndim} dimensions, lengths {list(lengths)} have {D}")
     interpolant = spectral_interpolant(values, lengths)
-    return Potential(interpolant, {"potential": interpolant}, f"array {list(values.shape)}", "array", None)
+    if grid == "cells":  # the values sit half a spacing in: W(x) = interpolant(x - h/2)
+        interpolant = _shifted(interpolant, tuple(-0.5 * L / n for L, n in zip(lengths, values.shape, strict=True)))
+    return Potential(interpolant, {"potential": interpolant}, f"array {list(values.shape)} on the {grid or 'nodes'}",
+                     "array", None)
+
+
+def _shifted(W: Callable, offsets: tuple[float, ...]) -> Callable:
+    """W(x + offsets) (picklable)."""
+    return partial(_evaluate_shifted, W=W, offsets=offsets)
+
+
+def _evaluate_shifted(*X, W, offsets):
+    return W(*(x + o for x, o in zip(X, offsets, strict=True)))
+
+
+def _grid_of_file(path: Path, shape: tuple[int, ...], lengths) -> str:
+    """"nodes" or "cells" from a NetCDF potential's coordinates (x[0] = 0 or half a spacing)."""
+    with xr.open_dataset(path) as ds:
+        found = set()
+        for a, n, L in zip(AXES, shape, lengths, strict=False):
+            if a in ds.coords and ds[a].size:
+                first, h = float(ds[a].values[0]), float(L) / n
+                if abs(first) < 1e-9 * h:
+                    found.add("nodes")
+                elif abs(first - h / 2) < 1e-9 * h:
+                    found.add("cells")
+                else:
+                    raise GrainflowInputError(f"{str(path)!r}: its {a} coordinate starts at {first:g}, neither 0 (the "
+                                              f"grid x_i = i L/n) nor {h / 2:g} (the cell centres)")
+    if len(found) > 1:
+        raise GrainflowInputError(f"{str(path)!r}: its coordinates mix the grid nodes and the cell centres")
+    return found.pop() if found else "nodes"
 
 
 def _box(lengths, density, n_particles, cell_size: float = 1.0) -> tuple[tuple[float, ...], int]:
@@ -335,7 +384,7 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
             equilibrate: float | None = None, seed: int = 0, executor: cf.Executor | None = None,
             hydro_shape=None, out=None, workers: int | None = None, progress: bool = False,
             block: float | None = None, target_error: float | None = None, max_realisations: int = 64,
-            enskog_check: bool = False, variable: str = "W") -> Comparison:
+            enskog_check: bool = False, variable: str = "W", grid: str | None = None) -> Comparison:
     """MD against the perturbative theory, the nonlinear hydrodynamics (2D) and the
     local-density law for the potential W in the box `lengths` (module docstring).
 
@@ -344,12 +393,12 @@ def compare(W, lengths, *, w0: float | None = None, alpha: float = 0.85, delta: 
     or `max_realisations` is reached; the achieved value is `md["mode_amplitude_relative_err"]`.
     enskog_check (2D): also solve the hydrodynamics with the Enskog hard-disk pressure and
     report it as `hydro_enskog` with `ratio_md_hydro_enskog`. variable: the NetCDF variable of
-    a potential file."""
+    a potential file; grid: where an array's values sit (`resolve_potential`)."""
     t_start = time.perf_counter()
     L, N = _box(lengths, density, n_particles)
     D = len(L)
     alpha, delta = finite("alpha", alpha), finite("delta", delta)
-    potential = resolve_potential(W, L, w0=w0, variable=variable)
+    potential = resolve_potential(W, L, w0=w0, variable=variable, grid=grid)
     if potential.kind == "named" and D == 2 and not potential.w0 <= HYDRO_W0_MAX:  # type: ignore[operator]
         raise GrainflowInputError(f"w0 must lie in (0, {HYDRO_W0_MAX}] (the nonlinear solver's reach for the "
                                   f"Delta-model gas), got {potential.w0:g}")
