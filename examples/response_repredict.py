@@ -1,9 +1,12 @@
 """Issue 35, item 3: the O(W^2) flow of Fig. K's W0 = 0.5 boxes re-predicted with the response
 measured one mode at a time (`examples/response_scan.py`), through `solve(..., response=)`,
-beside the Navier-Stokes prediction (dilute and Enskog). Nothing is fitted: the measured table
-n1(k) is interpolated in k; a box whose modes lie outside it is said so.
+beside the Navier-Stokes prediction (dilute and Enskog) and the kinetic (BGK) response of the
+Enskog gas, with the first-Sonine distribution and with MD's own (`grainflow distribution`).
+Nothing is fitted: the measured table n1(k) is interpolated in k; a box whose modes lie outside it
+is said so.
 
-    python examples/response_repredict.py --scan runs/response2d
+    python examples/response_repredict.py --scan docs/data/response/response2d \
+        --distribution docs/data/response/distribution2d.json
 """
 
 from __future__ import annotations
@@ -16,7 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from grainflow.errors import GrainflowInputError
-from grainflow.kinetics import DeltaModel
+from grainflow.kinetics import DeltaModel, response
 from grainflow.theory.periodic import solve, two_mode_potential
 
 BOXES = ((480.0, 120.0), (960.0, 240.0), (240.0, 60.0))
@@ -26,7 +29,10 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--scan", type=Path, default=Path("response2d"))
     parser.add_argument("--w0", type=float, default=0.5)
+    parser.add_argument("--distribution", type=Path, default=None,
+                        help="the homogeneous gas's measured distribution (grainflow distribution --json)")
     args = parser.parse_args()
+    distribution = json.loads(args.distribution.read_text()) if args.distribution else None
     rows = sorted((json.loads(p.read_text()) for p in args.scan.glob("M*.json")), key=lambda d: d["k"])
     k = np.array([d["k"] for d in rows])
     n1 = np.array([d["n_response"] for d in rows])
@@ -39,6 +45,14 @@ def main() -> None:
         ens = solve(W, L, shape=(64, 16), state=enskog.reference_state()).attrs["u_kin"]
         out = {"lengths": list(L), "k_lambda": [2 * math.pi / Li * gas.mean_free_path for Li in L],
                "enskog_over_ns": ens / ns}
+        kinetic = {"kinetic_over_ns": (enskog, None)}
+        if distribution is not None:
+            md_gas = DeltaModel(0.85, 0.1643, 0.028, pressure="enskog", transport="enskog", a2=distribution["a2"])
+            kinetic["kinetic_md_over_ns"] = (md_gas, {p: distribution[f"a{p}"] for p in (3, 4)})
+        for key, (model, sonine) in kinetic.items():
+            def n1_of(q, model=model, sonine=sonine):
+                return response(q, model, sonine=sonine).n1
+            out[key] = solve(W, L, shape=(64, 16), state=gas.reference_state(), response=n1_of).attrs["u_kin"] / ns
         try:
             md = solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k, "n1": n1}).attrs["u_kin"]
         except GrainflowInputError as exc:

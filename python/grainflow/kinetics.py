@@ -1,5 +1,6 @@
 """The Delta model's kinetic theory, disks and spheres: the import path `grainflow.kinetics`.
-Its home is `grainflow.theory.kinetics`; this module re-exports its public names."""
+Its home is `grainflow.theory.kinetics`, and `grainflow.theory.response` for the gas's response to W
+(Navier-Stokes and kinetic); this module re-exports their public names."""
 
 from .theory.kinetics import (
     CLOSE_PACKING,
@@ -11,7 +12,6 @@ from .theory.kinetics import (
     CollisionIntegrals,
     DeltaModel,
     HomogeneousState,
-    Response,
     SteadyState,
     alpha_scan,
     contact_value,
@@ -24,13 +24,14 @@ from .theory.kinetics import (
     nu_kappa_star,
     nu_kappa_star_3d,
     packing_fraction,
-    response,
     sonine_moment_factor,
     zeta_star,
     zeta_star_3d,
 )
+from .theory.response import ElasticGas, Response, contact_form_factor, response, sonine_coefficient, sonine_polynomial
 
-__all__ = ["CLOSE_PACKING", "COLLISION_INTEGRALS", "PHI_CLOSE_PACKING", "Response", "SQ2PI", "SQPI2", "CallableGasModel",
+__all__ = ["ElasticGas", "contact_form_factor", "sonine_coefficient", "sonine_polynomial",
+           "CLOSE_PACKING", "COLLISION_INTEGRALS", "PHI_CLOSE_PACKING", "Response", "SQ2PI", "SQPI2", "CallableGasModel",
            "CollisionIntegrals", "DeltaModel", "HomogeneousState", "SteadyState", "alpha_scan", "contact_value",
            "enskog_factors", "enskog_pressure", "mu4_star", "mu4_star_3d", "nu_eta_star", "nu_eta_star_3d",
            "nu_kappa_star", "nu_kappa_star_3d", "packing_fraction", "response", "sonine_moment_factor", "zeta_star",

@@ -194,6 +194,15 @@ def test_kinetics_response_prints_the_theory_of_the_gas_response():
     assert result.exit_code == 0, result.output
     d = _json.loads(result.stdout)
     r = response([0.01, 0.1], DeltaModel(0.85, 0.1643, 0.028))
-    assert d["n1"] == r.n1.tolist() and d["T1_free_streaming"] == r.T1_free_streaming
+    assert d["n1"] == r.n1.tolist() and d["T1_free_streaming"] == r.T1_free_streaming and d["closure"] == "kinetic"
     bad = CliRunner().invoke(app, ["kinetics", "--response", "0.1,x"])
     assert bad.exit_code == 2 and "--response" in bad.output
+    # the Navier-Stokes closure, and the kinetic one with measured Sonine coefficients
+    ns = _json.loads(CliRunner().invoke(app, ["kinetics", "--response", "0.1", "--closure", "navier-stokes",
+                                              "--json"]).stdout)
+    assert ns["n1"] == response([0.1], DeltaModel(0.85, 0.1643, 0.028), closure="navier-stokes").n1.tolist()
+    md = CliRunner().invoke(app, ["kinetics", "--response", "0.1", "--sonine", "3:-0.026,4:-0.0065", "--json"])
+    expected = response([0.1], DeltaModel(0.85, 0.1643, 0.028), sonine={3: -0.026, 4: -0.0065})
+    assert _json.loads(md.stdout)["T1"] == expected.T1.tolist()
+    wrong = CliRunner().invoke(app, ["kinetics", "--response", "0.1", "--sonine", "3=-0.02"])
+    assert wrong.exit_code == 2 and "--sonine" in wrong.output

@@ -317,8 +317,8 @@ def test_the_ns_response_as_a_table_or_a_callable_reproduces_the_default():
     gas, L, W = _two_mode_case()
     base = solve(W, L, shape=(64, 16), state=gas.reference_state())
     k = np.array([2 * np.pi / L[0], 2 * np.pi / L[1]])  # the |k| of the two-mode W
-    r = response(k, gas)
-    for given in (r, {"k": k, "n1": r.n1}, lambda q: response(q, gas).n1, "ns"):
+    r = response(k, gas, closure="navier-stokes")
+    for given in (r, {"k": k, "n1": r.n1}, lambda q: response(q, gas, closure="navier-stokes").n1, "ns"):
         ds = solve(W, L, shape=(64, 16), state=gas.reference_state(), response=given)
         for name in ("ux", "uy", "n1", "T1", "rho"):
             assert np.allclose(ds[name].values, base[name].values, rtol=0, atol=1e-10 * np.abs(base[name]).max()), name
@@ -335,7 +335,7 @@ def test_only_the_k_dependence_of_the_response_drives_the_flow():
 
     gas, L, W = _two_mode_case()
     k = np.array([2 * np.pi / L[0], 2 * np.pi / L[1]])
-    n1 = response(k, gas).n1
+    n1 = response(k, gas, closure="navier-stokes").n1
     base = solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k, "n1": n1})
     shifted = solve(W, L, shape=(64, 16), state=gas.reference_state(), response={"k": k, "n1": n1 + 0.003})
     assert shifted.attrs["u_kin"] == pytest.approx(base.attrs["u_kin"], rel=1e-10)

@@ -32,6 +32,8 @@ app.command()(theory.kinetics)
 app.command()(compare.compare)
 app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(
     response.response)
+app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(
+    response.distribution)
 app.command()(reproduce.reproduce)
 app.command()(reproduce.demo)
 

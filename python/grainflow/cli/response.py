@@ -42,15 +42,7 @@ def response(
     Navier-Stokes theory beside them."""
     from ..experiments.response import measure_response
 
-    rest = [a for a in ctx.args]
-    try:
-        lengths = (box, *(float(a) for a in rest))
-    except ValueError:
-        fail(f"--box takes {dim} lengths LX LY{' LZ' if dim == 3 else ''}, got extra arguments {rest}")
-    if len(lengths) != dim:
-        fail(f"--box takes {dim} lengths for --dim {dim}, got {len(lengths)}: {list(lengths)}")
-    if dim not in (2, 3):
-        fail(f"--dim must be 2 or 3, got {dim}")
+    lengths = _lengths(ctx, box, dim)
 
     def work():
         with dask_executor(scheduler) as executor:
@@ -68,3 +60,48 @@ def response(
         if "n_response" in t:
             flat[f"theory {gas}"] = f"n {t['n_response']:.5g}, T {t['T_response']:.4g}"
     emit(flat, False, "the gas's response to one mode")
+
+
+def distribution(
+    ctx: typer.Context,
+    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
+    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
+                                           callback=POSITIVE)] = 0.028,
+    box: Annotated[float, typer.Option(help="the periodic box: --box LX LY [LZ]", callback=POSITIVE)] = 267.0,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    seeds: Annotated[int, typer.Option(help="independent realisations, seeds 0..SEEDS-1 (>= 2)", min=2)] = 4,
+    duration: Annotated[float, typer.Option(help="sampled time per seed", callback=POSITIVE)] = 2e4,
+    equilibrate: Annotated[float, typer.Option(help="transient per seed", callback=NONNEGATIVE)] = 2000.0,
+    interval: Annotated[float, typer.Option(help="time between velocity snapshots", callback=POSITIVE)] = 5.0,
+    as_json: JSON = False,
+):
+    """The homogeneous driven gas's velocity distribution in MD: its Sonine coefficients a2, a3,
+    a4 and the free-streaming response of the measured F (n1/W, T1/W: the velocity filtration's
+    collisionless limit) beside the first-Sonine theory; feed the a_p to `kinetics --response
+    --sonine`."""
+    from ..experiments.homogeneous import velocity_distribution
+
+    lengths = _lengths(ctx, box, dim)
+    result = guarded(lambda: velocity_distribution(lengths, density=density, alpha=alpha, delta=delta,
+                                                   seeds=range(seeds), equilibrate=equilibrate, duration=duration,
+                                                   interval=interval))
+    if as_json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return
+    emit({k: v for k, v in result.items() if not isinstance(v, dict | list)}, False,
+         "the homogeneous gas's velocity distribution")
+
+
+def _lengths(ctx: typer.Context, box: float, dim: int) -> tuple[float, ...]:
+    """--box LX and the extra box lengths typer leaves in ctx.args, checked against --dim."""
+    rest = list(ctx.args)
+    try:
+        lengths = (box, *(float(a) for a in rest))
+    except ValueError:
+        fail(f"--box takes {dim} lengths LX LY{' LZ' if dim == 3 else ''}, got extra arguments {rest}")
+    if dim not in (2, 3):
+        fail(f"--dim must be 2 or 3, got {dim}")
+    if len(lengths) != dim:
+        fail(f"--box takes {dim} lengths for --dim {dim}, got {len(lengths)}: {list(lengths)}")
+    return lengths

@@ -71,6 +71,12 @@ def kinetics(
     response_k: Annotated[Optional[str], typer.Option(
         "--response", help="the first-order response to W = W_k cos(k x) at these wavenumbers, e.g. 0.01,0.1 "
                            "(kinetics.response: n1, T1, q per unit W_k and the free-streaming limit)")] = None,
+    closure: Annotated[str, typer.Option(help="--response's closure: kinetic (BGK, exact in k) or navier-stokes")] = "kinetic",
+    relaxation: Annotated[str, typer.Option(
+        help="the kinetic closure's rate: kappa (nu_kappa), eta (nu_eta) or hard-sphere (speed-dependent)")] = "kappa",
+    sonine: Annotated[Optional[str], typer.Option(
+        help="the kinetic closure's higher Sonine coefficients, e.g. 3:-0.026,4:-0.0065 (grainflow distribution)")] = None,
+    transport: Annotated[str, typer.Option(help="dilute (Boltzmann) or enskog transport coefficients")] = "dilute",
     plot: PLOT = None,
     out: OUT = None,
     as_json: JSON = False,
@@ -81,15 +87,24 @@ def kinetics(
 
     def work():
         if response_k is not None:
-            from ..theory.kinetics import response
+            from ..theory.response import response
 
             try:
                 ks = [float(v) for v in response_k.split(",")]
             except ValueError:
                 raise GrainflowInputError(f"--response takes wavenumbers separated by commas, got {response_k!r}") from None
-            gas = DeltaModel(alpha, delta, density, approximation=approximation, a2=a2, pressure=pressure)
-            r = response(ks, gas)
+            coefficients = None
+            if sonine:
+                try:
+                    coefficients = {int(p): float(a) for p, a in (item.split(":") for item in sonine.split(","))}
+                except ValueError:
+                    raise GrainflowInputError(f"--sonine takes ORDER:VALUE pairs separated by commas, e.g. "
+                                              f"3:-0.026,4:-0.0065, got {sonine!r}") from None
+            gas = DeltaModel(alpha, delta, density, approximation=approximation, a2=a2, pressure=pressure,
+                             transport=transport)
+            r = response(ks, gas, closure=closure, relaxation=relaxation, sonine=coefficients)
             return {"k": r.k.tolist(), "n1": r.n1.tolist(), "T1": r.T1.tolist(), "q": r.q.tolist(),
+                    "stress_anisotropy": r.stress_anisotropy.tolist(), "closure": r.closure,
                     "n1_free_streaming": r.n1_free_streaming, "T1_free_streaming": r.T1_free_streaming,
                     "mean_free_path": gas.mean_free_path}
         if alpha_scan_range is None:

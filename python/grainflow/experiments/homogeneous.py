@@ -14,6 +14,7 @@ import math
 
 import numpy as np
 
+from ..errors import GrainflowInputError
 from ..md import MDConfig, Simulation
 from ..theory.kinetics import DeltaModel, contact_value, packing_fraction
 
@@ -87,4 +88,105 @@ def dimensionless_numbers(u_kin: float, *, model: DeltaModel, length: float, den
     if density_field is not None:
         n = np.asarray(density_field, dtype=float)
         out["density_contrast"] = float((n.max() - n.min()) / n.mean())
+    return out
+
+
+# --- the homogeneous state's velocity distribution (issue 35) ---------------------------------
+
+def free_streaming_moments(c2, dim: int, *, cut: float = 0.3) -> dict[str, float]:
+    """The free-streaming response of a gas whose reduced squared speeds c^2 = m v^2/(2T) are the
+    samples `c2`: f = F(v^2/2 + W) gives, per unit W/T, n1/n0 = -F(0)/F_M(0) in 2D (the
+    distribution at rest) and n1/n0 = -<1/c^2>/2 in 3D; T1/W = -1 - (T/n0) n1/W (the kinetic-energy
+    moment of f1 = W dF/d(eps)). A Maxwellian gives n1/n0 = -W/T, T1 = 0. The slow grains set both:
+    F/F_M is fitted linear in c^2 on [0, cut] (15 bins of the histogram of c^2 over the Maxwellian
+    density x^(D/2-1) e^(-x)/Gamma(D/2)); in 3D that fit integrates <1/c^2> below sqrt(cut) (where
+    the samples' 1/c^2 has an infinite variance) and the samples above it."""
+    c2 = np.asarray(c2, dtype=float)
+    edges = np.linspace(0.0, cut, 16)
+    counts, _ = np.histogram(c2, bins=edges)
+    mid = 0.5 * (edges[1:] + edges[:-1])
+    # the Maxwellian's probability of each bin, exactly (the regularised incomplete gamma)
+    from scipy.special import gammainc
+
+    maxwellian = np.diff(gammainc(dim / 2, edges))
+    ratio = counts / c2.size / maxwellian  # F/F_M per bin
+    slope, g0 = np.polyfit(mid, ratio, 1)
+    if dim == 2:
+        n1 = -float(g0)
+    else:
+        # <1/c^2> = int_0^inf 4 pi F(c) dc: below sqrt(cut) the fit F = F_M (g0 + slope c^2)
+        from scipy.integrate import quad
+
+        inner = quad(lambda c: 4 / math.sqrt(math.pi) * math.exp(-c * c) * (g0 + slope * c * c), 0,
+                     math.sqrt(cut))[0]
+        outer = float(np.sum(1.0 / c2[c2 >= cut])) / c2.size
+        n1 = -0.5 * (inner + outer)
+    return {"n1_free_streaming": n1, "T1_free_streaming": -1.0 - n1, "distribution_at_rest": float(g0)}
+
+
+def velocity_distribution(lengths, *, density: float, alpha: float = 0.85, delta: float = 0.1643,
+                          seeds=range(2), equilibrate: float = 2000.0, duration: float = 2e4,
+                          interval: float = 5.0, orders=(2, 3, 4)) -> dict:
+    """The homogeneous (W = 0) driven gas's velocity distribution in MD, disks or spheres (the
+    dimension is len(lengths)): per seed, the speeds of every grain every `interval` for
+    `duration` after `equilibrate`, reduced by that seed's temperature; the Sonine coefficients
+    a_p (`theory.response.sonine_coefficient`) and the free-streaming response of the measured F
+    (`free_streaming_moments`) beside the first-Sonine values, with standard errors from the
+    spread between seeds. The kinetic response takes the measured a_p
+    (`kinetics.response(..., sonine=)`)."""
+    from ..theory.response import sonine_coefficient
+    from ..validation import integer, lengths_for, positive
+
+    L = lengths_for("lengths", lengths)
+    D = len(L)
+    density, interval = positive("density", density), positive("interval", interval)
+    duration = positive("duration", duration)
+    equilibrate = float(equilibrate)
+    if equilibrate < 0:
+        raise GrainflowInputError(f"equilibrate must be >= 0, got {equilibrate}")
+    seeds = [integer("seed", s, minimum=0) for s in seeds]
+    if len(seeds) < 2:
+        raise GrainflowInputError("seeds: give at least two (the errors are their spread)")
+    orders = [integer("Sonine order", p, minimum=2) for p in orders]
+    steps = int(round(duration / interval))
+    if steps < 1:
+        raise GrainflowInputError(f"duration {duration} is shorter than one interval {interval}")
+    n_particles = int(round(density * math.prod(L)))
+    config = MDConfig(n_particles=n_particles, lengths=L, alpha=alpha, delta=delta, potential=None, w0=0.0)
+    rows = []
+    for seed in seeds:
+        sim = Simulation(config, seed)
+        sim.run(equilibrate, progress=False)
+        samples = []
+        for _ in range(steps):
+            sim.run(interval, progress=False)
+            state = sim.state()
+            samples.append(sum(state[f"v{a}"] ** 2 for a in config.grid.axes))
+        v2 = np.concatenate(samples)
+        T = config.mass * float(v2.mean()) / D
+        c2 = config.mass * v2 / (2 * T)
+        row = {"seed": seed, "temperature": T, "samples": int(v2.size), "events": int(sim.events)}
+        row |= {f"a{p}": sonine_coefficient(c2, p, D) for p in orders}
+        row |= free_streaming_moments(c2, D)
+        rows.append(row)
+    out: dict = {"dim": D, "lengths": list(L), "density": n_particles / math.prod(L), "n_particles": n_particles,
+                 "alpha": alpha, "delta": delta, "seeds": seeds, "equilibrate": equilibrate, "duration": duration,
+                 "interval": interval, "rows": rows}
+    keys = ["temperature", *(f"a{p}" for p in orders), "n1_free_streaming", "T1_free_streaming",
+            "distribution_at_rest"]
+    for key in keys:
+        values = np.array([r[key] for r in rows])
+        out[key], out[f"{key}_err"] = float(values.mean()), float(values.std(ddof=1) / math.sqrt(values.size))
+    theory = DeltaModel(alpha, delta, out["density"], dim=D)
+    out["a2_theory"] = theory.a2
+    out["T_theory"] = theory.steady_temperature
+    # the free-streaming response of the measured Sonine series (what the kinetic model uses)
+    # beside the direct estimate: their difference is the series' truncation
+    from ..theory.response import response
+
+    gas = DeltaModel(alpha, delta, out["density"], dim=D, a2=out["a2"])
+    r = response([1.0], gas, sonine={p: out[f"a{p}"] for p in orders if p > 2})
+    out["n1_free_streaming_sonine"] = float(r.n1_free_streaming * gas.steady_temperature / gas.density)
+    out["T1_free_streaming_sonine"] = float(r.T1_free_streaming)
+    out["events"] = int(sum(r["events"] for r in rows))
     return out

@@ -32,7 +32,7 @@ from ..io import json_safe
 from ..validation import positive
 
 __all__ = ["GasResponse", "ModeResponse", "RESPONSE_GASES", "measure_gas_response", "measure_response", "mode_amplitudes",
-           "odd_even", "response_theory", "response_theory_mode"]
+           "odd_even", "response_theory", "response_theory_mode", "theory_lines", "THEORY_LINES"]
 
 
 @dataclass
@@ -302,12 +302,16 @@ class ModeResponse:
 
 
 def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: int, gas: str = "enskog",
-                         temperature: float = 1.0) -> dict:
-    """The Navier-Stokes, first-Sonine response n1_k/W_k and T1_k/W_k of `gas` in `dim`
-    dimensions (module docstring; Eqs. rhobvp, rhodef and the first-order hydrostatic balance).
-    For the elastic gas (alpha = 1, delta = 0) the exact equilibrium response at `temperature`
-    (its temperature is set by its initial energy, not by a balance): n1_k/W_k = -n0/p_n, T1 = 0."""
-    from ..theory.kinetics import DeltaModel, response
+                         temperature: float = 1.0, sonine: dict | None = None, a2: float | None = None) -> dict:
+    """The response n1_k/W_k, T1_k/W_k and q_k/W_k of `gas` in `dim` dimensions: the Navier-Stokes,
+    first-Sonine one (n_response, T_response, q; Eqs. rhobvp, rhodef, heatfull and the first-order
+    hydrostatic balance) and the kinetic one (n_response_kinetic, T_response_kinetic, q_kinetic,
+    stress_anisotropy_kinetic: `kinetics.response`, optionally with a measured `a2` and higher
+    Sonine coefficients `sonine`). For the elastic gas (alpha = 1, delta = 0) the equilibrium at
+    `temperature` (its temperature is set by its initial energy, not by a balance): n1_k/W_k =
+    -n0/p_n, T1 = 0, and kinetically the Enskog static structure (`kinetics.ElasticGas`)."""
+    from ..theory.kinetics import DeltaModel
+    from ..theory.response import ElasticGas, response
     from .phoresis import GASES, is_equilibrium
 
     if gas not in GASES:
@@ -316,14 +320,48 @@ def response_theory_mode(alpha: float, delta: float, density: float, k, *, dim: 
     if is_equilibrium(alpha, delta):
         n0, T = float(density), positive("temperature", temperature)
         p_n = T if GASES[gas]["pressure"] == "ideal" else _elastic_p_n(n0, dim, T)
+        kinetic = response(k, ElasticGas(n0, T, dim=dim, pressure=GASES[gas]["pressure"],
+                                         transport=GASES[gas]["transport"]))
         return {"n_response": (-n0 / p_n * np.ones_like(k)).tolist(), "T_response": np.zeros_like(k).tolist(),
-                "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": T, "a2": 0.0}
-    model = DeltaModel(alpha, delta, density, dim=dim, **GASES[gas])
+                "gamma": 0.0, "xi": None, "shift": n0 / p_n, "T0": T, "a2": 0.0,
+                "n_response_kinetic": kinetic.n1.tolist(), "T_response_kinetic": kinetic.T1.tolist()}
+    model = DeltaModel(alpha, delta, density, dim=dim, a2=a2, **GASES[gas])
     s = model.reference_state()
-    r = response(k, model)  # the Navier-Stokes response and the free-streaming limit
+    r = response(k, model, closure="navier-stokes")
+    kinetic = response(k, model, sonine=sonine)
     return {"n_response": r.n1.tolist(), "T_response": r.T1.tolist(), "q": r.q.tolist(), "gamma": s.gamma,
             "xi": s.xi, "shift": s.rho_shift, "T0": model.steady_temperature, "a2": model.a2,
-            "n_free_streaming": r.n1_free_streaming, "T_free_streaming": r.T1_free_streaming}
+            "n_free_streaming": kinetic.n1_free_streaming, "T_free_streaming": kinetic.T1_free_streaming,
+            "n_response_kinetic": kinetic.n1.tolist(), "T_response_kinetic": kinetic.T1.tolist(),
+            "q_kinetic": kinetic.q.tolist(), "stress_anisotropy_kinetic": kinetic.stress_anisotropy.tolist()}
+
+
+#: the lines of Fig. R: name -> (gas options, closure, whether MD's distribution is used)
+THEORY_LINES = {"ideal": ("ideal", "navier-stokes", False), "enskog": ("enskog", "navier-stokes", False),
+                "kinetic": ("enskog", "kinetic", False), "kinetic-md": ("enskog", "kinetic", True)}
+
+
+def theory_lines(k, *, density: float, dim: int, distribution: dict | None = None, alpha: float = 0.85,
+                 delta: float = 0.1643) -> dict:
+    """The theories' responses at wavenumbers k (`THEORY_LINES`): the Navier-Stokes, first-Sonine
+    response of the ideal and the Enskog gas, and the kinetic (BGK) response of the Enskog gas with
+    the first-Sonine distribution ("kinetic") and, given the homogeneous gas's measured
+    `distribution` (`experiments.homogeneous.velocity_distribution`: its a2, a3, a4), with MD's
+    own ("kinetic-md"). name -> `kinetics.Response`."""
+    from ..theory.kinetics import DeltaModel
+    from ..theory.response import response
+    from .phoresis import GASES
+
+    out = {}
+    for name, (gas, closure, measured) in THEORY_LINES.items():
+        if measured and distribution is None:
+            continue
+        a2 = distribution["a2"] if measured and distribution is not None else None
+        sonine = ({p: distribution[f"a{p}"] for p in (3, 4) if f"a{p}" in distribution}
+                  if measured and distribution is not None else None)
+        model = DeltaModel(alpha, delta, density, dim=dim, a2=a2, **GASES[gas])
+        out[name] = response(k, model, closure=closure, sonine=sonine)
+    return out
 
 
 def _elastic_p_n(n0: float, dim: int, T: float = 1.0) -> float:

@@ -357,10 +357,9 @@ class Reproduction:
         ideal and the Enskog gas (`kinetics.response`) and the free-streaming limit, and the
         hydrostatic balance p1 = -n0 W checked with the Enskog equation of state. The seeds are the
         preset's (seed_base + mode), shifted by 100 (seed - 1): --seed 1 gives the example's ensembles."""
-        from ..experiments.phoresis import GASES
-        from ..experiments.response import measure_response, odd_even
+        from ..experiments.response import measure_response, odd_even, theory_lines
         from ..io import json_safe, write_json
-        from ..theory.kinetics import response
+        from ..theory.response import response
         from .plotting import plot_response
         from .presets import RESPONSE_PRESETS
 
@@ -401,6 +400,14 @@ class Reproduction:
                 errors.append(err / abs(theory) if theory and md is not None and err is not None else None)
             return values, errors
 
+        def ratio_to(q: str, theory: list) -> tuple[list, list]:
+            values, errors = [], []
+            for rec, t in zip(records, theory, strict=True):
+                md, err = rec[f"{q}_response"], rec[f"{q}_response_err"]
+                values.append(md / t if t and md is not None else None)
+                errors.append(err / abs(t) if t and md is not None and err is not None else None)
+            return values, errors
+
         get = lambda key: [rec[key] for rec in records]  # noqa: E731
         table: dict[str, Any] = {
             "modes": get("mode"), "k": get("k"), "k_lambda": get("k_mean_free_path"),
@@ -418,30 +425,48 @@ class Reproduction:
                   "temperature_md": get("temperature"), "temperature_md_err": get("temperature_err"),
                   "duration": get("duration"), "equilibrate": get("equilibrate"), "seed": get("seed"),
                   "events": get("events")}
-        # the theory's lines on a fine k grid and the free-streaming (collisionless) limit
+        # the homogeneous gas's velocity distribution (its Sonine coefficients feed the kinetic line
+        # "kinetic, MD's F"), measured once and kept (a rerun reads it back)
+        distribution = self._response_distribution(rp, folder, records[0]["n_particles"])
+        # the theory's lines on a fine k grid and the free-streaming (collisionless) limits
         mean_free_path = records[0]["k_mean_free_path"] / records[0]["k"]
         k_fine = np.geomspace(min(table["k"]) / 1.5, max(table["k"]) * 1.5, 200)
-        curves = {}
-        for gas in ("ideal", "enskog"):
-            r = response(k_fine, DeltaModel(ALPHA, DELTA, n0, dim=dim, **GASES[gas]))
-            curves[gas] = (k_fine * mean_free_path, r.n1, r.T1)
-        ideal = response(k_fine[:1], DeltaModel(ALPHA, DELTA, n0, dim=dim))  # the limit holds for the ideal gas
-        free_streaming = (ideal.n1_free_streaming, ideal.T1_free_streaming)
+        k_md = np.asarray(table["k"], dtype=float)
+        fine = theory_lines(k_fine, density=n0, dim=dim, distribution=distribution, alpha=ALPHA, delta=DELTA)
+        curves = {name: (k_fine * mean_free_path, r.n1, r.T1) for name, r in fine.items()}
+        for name, at in theory_lines(k_md, density=n0, dim=dim, distribution=distribution, alpha=ALPHA,
+                                     delta=DELTA).items():
+            if at.closure != "kinetic":
+                continue
+            key = name.replace("-", "_")
+            table[f"n_theory_{key}"], table[f"T_theory_{key}"] = at.n1.tolist(), at.T1.tolist()
+            table[f"q_theory_{key}"] = at.q.tolist()
+            table[f"stress_anisotropy_{key}"] = at.stress_anisotropy.tolist()
+            for q in ("n", "T"):
+                table[f"ratio_{q}_md_{key}"], table[f"ratio_{q}_md_{key}_err"] = ratio_to(q, table[f"{q}_theory_{key}"])
+        ideal = response(k_fine[:1], DeltaModel(ALPHA, DELTA, n0, dim=dim))  # the first-Sonine limit, ideal gas
+        free_streaming = {"first Sonine": (ideal.n1_free_streaming, ideal.T1_free_streaming),
+                          "MD's F": (distribution["n1_free_streaming"] * n0 / distribution["temperature"],
+                                     distribution["T1_free_streaming"])}
+        table |= {"n_free_streaming_md": free_streaming["MD's F"][0], "T_free_streaming_md": free_streaming["MD's F"][1],
+                  "distribution": {key: v for key, v in distribution.items() if key != "rows"}}
+        free_streaming_first = free_streaming["first Sonine"]
         events = int(sum(table["events"]))
         entry = json_safe(table | {
-            "n_free_streaming": free_streaming[0], "T_free_streaming": free_streaming[1],
+            "n_free_streaming": free_streaming_first[0], "T_free_streaming": free_streaming_first[1],
             "pressure_derivatives_enskog": {"p_n": eos.p_n, "p_T": eos.p_T},
             "lengths": list(rp.lengths), "density": n0, "n_particles": records[0]["n_particles"], "w0": rp.w0,
             "alpha": ALPHA, "delta": DELTA, "realisations": rp.realisations, "mean_free_path": mean_free_path,
             "response_preset": {"name": self.preset_name, **asdict(rp)}, "events_total": events,
             "wall_seconds": float(sum(rec["wall_seconds"] for rec in records))})
         lists = [k for k, v in table.items() if isinstance(v, list)]
+        write_json(folder / "distribution.json", distribution)
         write_netcdf(xr.Dataset(
             {k: ("mode", np.array([none_to_nan(v) for v in entry[k]], dtype=float)) for k in lists if k != "modes"},
             coords={"mode": ("mode", np.asarray(entry["modes"], dtype=int))},
             attrs={"grainflow_version": __version__, "preset": self.preset_name, "lengths": list(rp.lengths),
                    "density": n0, "w0": rp.w0, "alpha": ALPHA, "delta": DELTA, "mean_free_path": mean_free_path,
-                   "n_free_streaming": free_streaming[0], "T_free_streaming": free_streaming[1],
+                   "n_free_streaming": free_streaming_first[0], "T_free_streaming": free_streaming_first[1],
                    "p_n_enskog": eos.p_n, "p_T_enskog": eos.p_T}), folder / "response.nc")
         box = " x ".join(f"{v:g}" for v in rp.lengths)
         title = (f"Fig. R ({self.preset_name} preset): the gas's own response to one mode W = +-{rp.w0:g} cos(k x) "
@@ -450,6 +475,29 @@ class Reproduction:
         entry["figures"] = _save_both(plot_response, entry, curves, free_streaming, stem=self.out / "figR_response",
                                       title=title)
         return entry
+
+    def _response_distribution(self, rp, folder, n_particles: int) -> dict:
+        """The velocity distribution of Fig. R's gas, homogeneous, in a square (cubic) box of the
+        same N and density (`experiments.homogeneous.velocity_distribution`, 4 seeds x
+        rp.distribution_duration); read back from folder/distribution.json when that file was made
+        with the same parameters."""
+        from ..experiments.homogeneous import velocity_distribution
+        from ..io import read_json
+
+        dim = len(rp.lengths)
+        side = float(round((n_particles / rp.density) ** (1 / dim)))
+        seeds = [rp.seed_base + 1000 + i + 100 * (self.seed - 1) for i in range(4)]
+        path = folder / "distribution.json"
+        if path.exists():
+            stored = read_json(path)
+            if (stored.get("lengths") == [side] * dim and stored.get("seeds") == seeds
+                    and stored.get("duration") == rp.distribution_duration):
+                return stored
+        self.say(f"figR: the homogeneous gas's velocity distribution ({' x '.join([f'{side:g}'] * dim)} box, "
+                 f"4 seeds x {rp.distribution_duration:g})")
+        return velocity_distribution([side] * dim, density=rp.density, alpha=ALPHA, delta=DELTA, seeds=seeds,
+                                     equilibrate=min(2000.0, rp.distribution_duration),
+                                     duration=rp.distribution_duration)
 
     def kinetics(self) -> dict:
         from ..theory.kinetics import alpha_scan

@@ -6,6 +6,7 @@ import math
 import os
 import textwrap
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -440,28 +441,34 @@ def plot_phoresis_profiles(profiles: list[tuple[str, xr.Dataset]], path, *, titl
     return _save(fig, path)
 
 
-def plot_response(table: dict, curves: dict, free_streaming: tuple[float, float], path, *, title: str = "") -> Path:
+def plot_response(table: dict, curves: dict, free_streaming: dict, path, *, title: str = "") -> Path:
     """Fig. R, the gas's own response to one mode of W: n1_k/W_k and T1_k/W_k against k lambda
     (log x), MD (points, standard errors from the realisations) on the Navier-Stokes, first-Sonine
-    response of the ideal and the Enskog gas (lines) and the free-streaming limit (dashed).
+    response of the ideal and the Enskog gas, the kinetic (BGK) response of the Enskog gas with the
+    first-Sonine and with MD's measured distribution (lines), and the free-streaming limits (dashed).
     `table`: the figure's summary entry (k_lambda, n_response(_err), T_response(_err), lengths);
-    `curves`: gas -> (k lambda, n1/W, T1/W) on a fine grid; `free_streaming`: (n1/W, T1/W)."""
+    `curves`: name -> (k lambda, n1/W, T1/W) on a fine grid; `free_streaming`: label -> (n1/W, T1/W)."""
     def values(key):
         return np.array([np.nan if v is None else v for v in table[key]], dtype=float)
 
     dim = len(table.get("lengths", (0, 0)))
     kl = values("k_lambda")
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.6))
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5.0))
     styles = {"ideal": ("C1", "--", "Navier-Stokes, ideal gas"),
-              "enskog": ("C2", "-", "Navier-Stokes, Enskog gas (pressure and transport)")}
+              "enskog": ("C2", "-", "Navier-Stokes, Enskog gas (pressure and transport)"),
+              "kinetic": ("C4", "-.", "kinetic (BGK, exact in k), Enskog gas, first-Sonine F"),
+              "kinetic-md": ("C3", "-", "kinetic (BGK, exact in k), Enskog gas, MD's F (a2, a3, a4)")}
+    levels: dict[str, tuple[str, Any]] = {"first Sonine": ("0.35", (0, (5, 3))), "MD's F": ("C3", (0, (2, 2)))}
     labels = {"n": (rf"$n_1(k)/W(k)$  ($\sigma^{{-{dim}}}\,T_\mathrm{{init}}^{{-1}}$)", "density"),
               "T": (r"$T_1(k)/W(k)$", "temperature")}
-    for ax, (q, level) in zip(axes, (("n", free_streaming[0]), ("T", free_streaming[1])), strict=True):
+    for ax, q in zip(axes, ("n", "T"), strict=True):
         for gas, (x, n1, T1) in curves.items():
-            colour, ls, label = styles.get(gas, ("C3", ":", gas))
-            ax.plot(x, n1 if q == "n" else T1, ls, color=colour, lw=1.3, label=label)
-        ax.axhline(level, color="0.35", lw=1.0, ls=(0, (5, 3)),
-                   label=r"free streaming (collisionless limit): $n_1/W = -(n_0/T_0)(1 + a_2)$, $T_1/W = a_2$")
+            colour, ls, label = styles.get(gas, ("C5", ":", gas))
+            ax.plot(x, n1 if q == "n" else T1, ls=ls, color=colour, lw=1.3, label=label)
+        for name, (n_level, T_level) in free_streaming.items():
+            colour, dashes = levels.get(name, ("0.6", ":"))
+            ax.axhline(n_level if q == "n" else T_level, color=colour, lw=1.0, ls=dashes,
+                       label=f"free streaming (collisionless limit), {name}")
         ax.errorbar(kl, values(f"{q}_response"), yerr=values(f"{q}_response_err"), fmt="o", color="C0", ms=5,
                     capsize=3, mfc="white", label="MD: odd part of the response at +-w0")
         ax.set_xscale("log")
@@ -476,7 +483,7 @@ def plot_response(table: dict, curves: dict, free_streaming: tuple[float, float]
     fig.legend(handles, names, loc="lower center", ncol=2, fontsize=8, frameon=False, bbox_to_anchor=(0.5, 0.0))
     if title:
         fig.suptitle(_wrapped(title, 120), fontsize=9)
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.tight_layout(rect=(0, 0.17, 1, 1))
     return _save(fig, path)
 
 

@@ -110,6 +110,9 @@ class ResponsePreset:
     seed_base: int
     description: str
     equilibrate: float | None = None
+    #: the homogeneous gas's velocity distribution (the kinetic line's Sonine coefficients): a
+    #: square (cubic) periodic box of the same N and density, 4 seeds x this sampled time
+    distribution_duration: float = 2e4
 
     def tau(self, mode: int) -> float:
         """The mode's slowest hydrodynamic time 1/(nu k^2) of the driven gas at N/V."""
@@ -133,7 +136,8 @@ RESPONSE_BOX = (2654.0, 30.0)
 RESPONSE_PRESETS = {
     # seconds: the pipeline only (67 grains; the numbers are noise)
     "smoke": ResponsePreset((240.0, 10.0), 0.028, 0.2, (2, 5), 3, 400.0, 35,
-                            "pipeline check: a 240 x 10 box, modes 2 and 5, 3 x 400 per sign", equilibrate=100.0),
+                            "pipeline check: a 240 x 10 box, modes 2 and 5, 3 x 400 per sign", equilibrate=100.0,
+                            distribution_duration=200.0),
     # exactly examples/response_scan.py's ensembles (same seeds 35 + M, durations, equilibrations):
     # k lambda 0.09 - 0.99, 1.6e10 events (the example took 32 min of wall time here)
     "quick": ResponsePreset(RESPONSE_BOX, 0.028, 0.2, (33, 25, 19, 14, 10, 7, 5, 3), 4, 1e5, 35,

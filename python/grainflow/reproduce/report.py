@@ -379,14 +379,31 @@ def _figR(s: dict) -> Entry:
                         Number(f"{name} Navier-Stokes, ideal gas ({tag})", f"figR/{q}_theory_ideal/{i}"),
                         Number(f"{name} MD / Enskog ({tag})", f"figR/ratio_{q}_md_enskog/{i}",
                                f"figR/ratio_{q}_md_enskog_err/{i}")]
+            if "ratio_n_md_kinetic_md" in f:
+                numbers += [Number(f"{name} kinetic, first-Sonine F ({tag})", f"figR/{q}_theory_kinetic/{i}"),
+                            Number(f"{name} kinetic, MD's F ({tag})", f"figR/{q}_theory_kinetic_md/{i}"),
+                            Number(f"{name} MD / kinetic with MD's F ({tag})", f"figR/ratio_{q}_md_kinetic_md/{i}",
+                                   f"figR/ratio_{q}_md_kinetic_md_err/{i}")]
         numbers.append(Number(f"hydrostatic balance p1/(-n0 W), Enskog pressure ({tag})", f"figR/hydrostatic/{i}",
                               f"figR/hydrostatic_err/{i}"))
-    numbers += [Number("n1/W, free streaming (the collisionless limit)", "figR/n_free_streaming"),
-                Number("T1/W, free streaming (= a2)", "figR/T_free_streaming")]
+    numbers += [Number("n1/W, free streaming (the collisionless limit), first Sonine", "figR/n_free_streaming"),
+                Number("T1/W, free streaming, first Sonine (= a2)", "figR/T_free_streaming")]
+    if "T_free_streaming_md" in f:
+        numbers += [Number("T1/W, free streaming of MD's F (2D: F(0)/F_M(0) - 1)", "figR/T_free_streaming_md"),
+                    Number("a2 of MD's homogeneous gas", "figR/distribution/a2", "figR/distribution/a2_err"),
+                    Number("a3 of MD's homogeneous gas", "figR/distribution/a3", "figR/distribution/a3_err")]
     n_text, n_ok = _figR_sentence(f, "n1/W", f["ratio_n_md_enskog"], f["ratio_n_md_enskog_err"], "MD / Enskog")
     T_text, T_ok = _figR_sentence(f, "T1/W", f["ratio_T_md_enskog"], f["ratio_T_md_enskog_err"], "MD / Enskog")
     h_text, _ = _figR_sentence(f, "The hydrostatic balance p1 = -n0 W with the Enskog pressure (p1 = p_n n1 + p_T T1)",
                                f["hydrostatic"], f["hydrostatic_err"], "p1/(-n0 W)")
+    sentences = [n_text, T_text]
+    if "ratio_n_md_kinetic_md" in f:
+        # the verdict is the best theory's: the kinetic response with MD's own distribution
+        kn_text, n_ok = _figR_sentence(f, "n1/W", f["ratio_n_md_kinetic_md"], f["ratio_n_md_kinetic_md_err"],
+                                       "MD / kinetic (MD's F)")
+        kT_text, T_ok = _figR_sentence(f, "T1/W", f["ratio_T_md_kinetic_md"], f["ratio_T_md_kinetic_md_err"],
+                                       "MD / kinetic (MD's F)")
+        sentences += [kn_text, kT_text]
     # both responses must agree for an agreement; either one off is a disagreement
     status = "disagrees" if False in (n_ok, T_ok) else ("agrees" if n_ok and T_ok else "open")
     rp = f.get("response_preset") or {}
@@ -400,13 +417,14 @@ def _figR(s: dict) -> Entry:
                  f"T1_k/W_k are the parts of the measured cosine coefficients odd in the sign of W, plotted against "
                  f"k lambda (lambda = {f['mean_free_path']:.3g}, the mean free path). Points: MD with standard errors "
                  f"from {f['realisations']} realisations per sign, {durations_text} time units each; lines: the "
-                 f"Navier-Stokes, first-Sonine response of the ideal and of the Enskog gas; dashed: the "
-                 f"free-streaming (collisionless) limit. {f['events_total']:.3g} events; preset "
+                 f"Navier-Stokes, first-Sonine response of the ideal and of the Enskog gas, and the kinetic (BGK, exact "
+                 f"in k) response of the Enskog gas with the first-Sonine distribution and with MD's own (its measured "
+                 f"a2, a3, a4); dashed: the free-streaming (collisionless) limits. {f['events_total']:.3g} events; preset "
                  f"{rp.get('name', s.get('preset', '?'))} ({rp.get('description', '')}).",
                  numbers, "Every theory of the paper and of grainflow uses the Navier-Stokes, first-Sonine "
                  "response of the gas, n1_k/W_k = -(gamma/(1 + xi^2 k^2) + s) and T1_k/W_k = -(n0 + p_n n1_k/W_k)/p_T "
                  "(Eqs. rhobvp, rhodef and the hydrostatic balance); no figure measures it.",
-                 " ".join((n_text, T_text, h_text)), status)
+                 " ".join((*sentences, h_text)), status)
 
 
 ENTRIES: dict[str, Callable[[dict], Entry]] = {

@@ -99,13 +99,16 @@ def _figR_markdown(fr: dict) -> list[str]:
              f"{fr['realisations']} realisations per sign; NS = Navier-Stokes, first Sonine. Free streaming: "
              f"n1/W = {fr['n_free_streaming']:.5f}, T1/W = {fr['T_free_streaming']:.4f}. p1/(-n0 W) with the Enskog "
              "pressure (1: the hydrostatic balance). Even part at k: zero for one mode (a check).", "",
-             "| M | k lambda | duration | n1/W MD | NS ideal | NS Enskog | MD/Enskog | T1/W MD | NS ideal | NS Enskog "
-             "| MD/Enskog | p1/(-n0 W) | n even part at k | events |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| M | k lambda | duration | n1/W MD | NS ideal | NS Enskog | kinetic | kinetic, MD's F | MD/Enskog | T1/W MD "
+             "| NS ideal | NS Enskog | kinetic | kinetic, MD's F | MD/Enskog | p1/(-n0 W) | n even part at k | events |",
+             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    kin = lambda key, i, digits: (f"{fr[key][i]:.{digits}f}" if key in fr else "")  # noqa: E731
     for i, m in enumerate(fr["modes"]):
         lines.append(f"| {m} | {fr['k_lambda'][i]:.3f} | {fr['duration'][i]:g} | {pm('n_response', i)} | "
-                     f"{fr['n_theory_ideal'][i]:.5f} | {fr['n_theory_enskog'][i]:.5f} | {pm('ratio_n_md_enskog', i)} | "
+                     f"{fr['n_theory_ideal'][i]:.5f} | {fr['n_theory_enskog'][i]:.5f} | {kin('n_theory_kinetic', i, 5)} | "
+                     f"{kin('n_theory_kinetic_md', i, 5)} | {pm('ratio_n_md_enskog', i)} | "
                      f"{pm('T_response', i)} | {fr['T_theory_ideal'][i]:.4f} | {fr['T_theory_enskog'][i]:.4f} | "
+                     f"{kin('T_theory_kinetic', i, 4)} | {kin('T_theory_kinetic_md', i, 4)} | "
                      f"{pm('ratio_T_md_enskog', i)} | {pm('hydrostatic', i)} | {pm('n_even', i)} | "
                      f"{fr['events'][i]:.3g} |")
     lines.append("")
