@@ -36,9 +36,11 @@ def main() -> None:
     mean_free_path = first["k_mean_free_path"] / first["k"]
     k = np.array([d["k"] for d in records])
     k_fine = np.geomspace(k.min() / 1.5, k.max() * 1.5, 200)
-    lines = theory_lines(k_fine, density=n0, dim=dim, distribution=distribution, alpha=alpha, delta=delta)
+    cell = float(first.get("cell_size", 1.0))  # the theory as MD realises and measures W: on its cells
+    lines = theory_lines(k_fine, density=n0, dim=dim, distribution=distribution, alpha=alpha, delta=delta,
+                         cell_size=cell)
     curves = {name: (k_fine * mean_free_path, r.n1, r.T1) for name, r in lines.items()}
-    at = theory_lines(k, density=n0, dim=dim, distribution=distribution, alpha=alpha, delta=delta)
+    at = theory_lines(k, density=n0, dim=dim, distribution=distribution, alpha=alpha, delta=delta, cell_size=cell)
     for i, d in enumerate(records):
         row = {"mode": d["mode"], "k_lambda": d["k_mean_free_path"], "n_md": d["n_response"],
                "n_md_err": d["n_response_err"], "T_md": d["T_response"], "T_md_err": d["T_response_err"]}

@@ -163,6 +163,28 @@ def write_json(path, obj) -> Path:
     return atomic_write_bytes(path, (text + "\n").encode())
 
 
+def write_npz(path, **arrays) -> Path:
+    """numpy arrays (and numbers) as one .npz file, atomically (a crash leaves the old file or none)."""
+    import io as _io
+
+    buffer = _io.BytesIO()
+    np.savez(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
+    return atomic_write_bytes(path, buffer.getvalue())
+
+
+def read_npz_or_none(path) -> dict | None:
+    """The arrays of a .npz file written by `write_npz`, or None if there is no such file; a damaged
+    one is refused by name (it cannot be a half-written file: writes are atomic)."""
+    path = Path(path)
+    if not path.exists():
+        return None
+    try:
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+    except (OSError, ValueError) as exc:
+        raise GrainflowInputError(f"{str(path)!r} is not a readable .npz file: {exc}") from None
+
+
 def read_json(path: str | os.PathLike, *, keys: tuple[str, ...] = ()) -> dict:
     """A JSON object from `path`, refusing (by file name) a missing, unreadable or damaged
     file, one that is not an object, or one that lacks any of `keys`."""

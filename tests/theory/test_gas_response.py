@@ -295,3 +295,50 @@ def test_the_hard_sphere_rate_keeps_both_limits(dim):
     assert np.allclose(hs.n1[:2], ns.n1, rtol=1e-6) and np.allclose(hs.q[:2], ns.q, rtol=2e-3)
     assert hs.n1[2] == pytest.approx(hs.n1_free_streaming, rel=1e-4)
     assert hs.T1[2] == pytest.approx(hs.T1_free_streaming, rel=1e-3)
+
+
+def test_on_cells_is_the_staircase_potential_measured_on_cells():
+    # an independent construction: the cell-constant W on a fine periodic grid, a response kernel
+    # R(q) applied by FFT, the result averaged over the cells and projected on cos(k x_cells)
+    from grainflow.kinetics import on_cells
+
+    def kernel(q):
+        return -1.0 / (1.0 + 0.3 * q**2), 0.2 * q**2 / (1 + q**2)
+
+    L, h, mode, sub = 40.0, 1.0, 3, 64
+    k = 2 * math.pi * mode / L
+    cells = int(L / h)
+    x = (np.arange(cells * sub) + 0.5) * h / sub
+    centres = (np.arange(cells) + 0.5) * h
+    W = np.cos(k * centres[(x // h).astype(int)])
+    q = 2 * math.pi * np.fft.fftfreq(x.size, d=h / sub)
+    expected = []
+    for part in (0, 1):
+        field = np.fft.ifft(np.fft.fft(W) * kernel(np.abs(q))[part]).real
+        per_cell = field.reshape(cells, sub).mean(axis=1)
+        expected.append(2 / cells * np.sum(per_cell * np.cos(k * centres)))
+    n1, T1 = on_cells([k], h, kernel)
+    assert n1[0] == pytest.approx(expected[0], rel=2e-3) and T1[0] == pytest.approx(expected[1], rel=5e-3)
+    # an ideal gas's k-independent response is unchanged (the weights sum to 1)
+    flat = on_cells([0.3, 1.1], 1.0, lambda q: (np.full(q.size, -2.0), np.zeros(q.size)))
+    assert np.allclose(flat[0], -2.0, rtol=1e-12)
+
+
+def test_the_3d_elastic_control_is_the_enskog_structure_on_md_cells():
+    # the stored MD records (docs/data/response/response3d_elastic): the dense elastic gas's |n1|
+    # grows with k by the cell-constant W's harmonics (S(q ~ 2 pi/h) ~ 1 > S(k)) more than by S(k)
+    import json
+    from pathlib import Path
+
+    from grainflow.kinetics import on_cells
+
+    folder = Path(__file__).resolve().parents[2] / "docs" / "data" / "response" / "response3d_elastic"
+    records = sorted((json.loads(p.read_text()) for p in folder.glob("M*.json")), key=lambda d: d["k"])
+    assert len(records) >= 4
+    for d in records:
+        gas = ElasticGas(d["density"], d["temperature"], dim=3, pressure="enskog")
+        n1_cells, _ = on_cells([d["k"]], 1.0, lambda q, gas=gas: (response(q, gas).n1, response(q, gas).T1))
+        bare = response([d["k"]], gas).n1[0]
+        assert abs(d["n_response"] - n1_cells[0]) < 2.5 * d["n_response_err"], d["mode"]
+        if d["mode"] == 6:  # without the staircase the structure misses MD by 14 errors
+            assert abs(d["n_response"] - bare) > 10 * d["n_response_err"]

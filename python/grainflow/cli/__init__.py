@@ -34,6 +34,8 @@ app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options"
     response.response)
 app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(
     response.distribution)
+app.command(context_settings={"allow_extra_args": True, "ignore_unknown_options": True})(
+    response.fluxes)
 app.command()(reproduce.reproduce)
 app.command()(reproduce.demo)
 

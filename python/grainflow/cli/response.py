@@ -105,3 +105,46 @@ def _lengths(ctx: typer.Context, box: float, dim: int) -> tuple[float, ...]:
     if len(lengths) != dim:
         fail(f"--box takes {dim} lengths for --dim {dim}, got {len(lengths)}: {list(lengths)}")
     return lengths
+
+
+def fluxes(
+    ctx: typer.Context,
+    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
+    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
+                                           callback=POSITIVE)] = 0.028,
+    box: Annotated[float, typer.Option(
+        help="the box: --box LX LY [LZ] (LX along the mode; whole numbers of MD cells)", callback=POSITIVE)] = 2654.0,
+    mode: Annotated[int, typer.Option(help="the mode M: k = 2 pi M / LX", min=1)] = 10,
+    w0: Annotated[float, typer.Option(help="the amplitude of W = w0 cos(k x) (run at +w0 and -w0)",
+                                      callback=FINITE)] = 0.2,
+    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    realisations: Annotated[int, typer.Option(help="independent realisations per sign (>= 3)", min=3)] = 4,
+    duration: Annotated[float, typer.Option(help="sampled time per realisation", callback=POSITIVE)] = 2e4,
+    interval: Annotated[float, typer.Option(help="time between samples of the grains' states",
+                                            callback=POSITIVE)] = 2.0,
+    equilibrate: Annotated[Optional[float], typer.Option(
+        help="transient per realisation [default: max(1000, 3/(nu k^2))]", callback=NONNEGATIVE)] = None,
+    seed: Annotated[int, typer.Option(help="master seed (realisation r: seed + r, both signs)", min=0)] = 0,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    store: Annotated[Optional[Path], typer.Option(help="folder: one file per sign and realisation (resumable)",
+                                                  callback=folder_option())] = None,
+    as_json: JSON = False,
+):
+    """The streaming heat flux q_k and the kinetic normal-stress difference of the gas's response to one
+    mode of W (sampled states, at +w0 and -w0), beside the Navier-Stokes and the kinetic theory."""
+    from ..experiments.fluxes import measure_fluxes
+
+    lengths = _lengths(ctx, box, dim)
+    result = guarded(lambda: measure_fluxes(lengths, density=density, mode=mode, w0=w0, alpha=alpha, delta=delta,
+                                            realisations=realisations, duration=duration, interval=interval,
+                                            equilibrate=equilibrate, seed=seed, workers=workers,
+                                            store=store).to_dict())
+    if as_json:
+        sys.stdout.write(json.dumps(result) + "\n")
+        return
+    flat = {k: v for k, v in result.items() if not isinstance(v, dict | list)}
+    for gas, t in result["theory"].items():
+        flat[f"theory {gas}"] = (f"q NS {t['q']:.3g}, q kinetic (streaming) {t['q_kinetic_streaming']:.3g}, "
+                                 f"P_xx - P_perp kinetic {t['stress_anisotropy_kinetic']:.3g}")
+    emit(flat, False, "the heat flux and stress of the response to one mode")

@@ -293,6 +293,8 @@ class ModeResponse:
     events: int
     wall_seconds: float
     errors_from: str = "realisations"
+    #: the MD cell: W is constant on it and n, T are its averages (`kinetics.on_cells`)
+    cell_size: float = 1.0
     profiles: xr.Dataset = field(repr=False, default_factory=xr.Dataset)
 
     def to_dict(self) -> dict[str, Any]:
@@ -342,12 +344,18 @@ THEORY_LINES = {"ideal": ("ideal", "navier-stokes", False), "enskog": ("enskog",
 
 
 def theory_lines(k, *, density: float, dim: int, distribution: dict | None = None, alpha: float = 0.85,
-                 delta: float = 0.1643) -> dict:
+                 delta: float = 0.1643, cell_size: float | None = None) -> dict:
     """The theories' responses at wavenumbers k (`THEORY_LINES`): the Navier-Stokes, first-Sonine
     response of the ideal and the Enskog gas, and the kinetic (BGK) response of the Enskog gas with
     the first-Sonine distribution ("kinetic") and, given the homogeneous gas's measured
     `distribution` (`experiments.homogeneous.velocity_distribution`: its a2, a3, a4), with MD's
-    own ("kinetic-md"). name -> `kinetics.Response`."""
+    own ("kinetic-md"). name -> `kinetics.Response`. With `cell_size`, n1 and T1 are as MD realises
+    and measures them (W constant on the cells, cell averages: `kinetics.on_cells`; the same
+    estimator on both sides); q and the stress stay those of the smooth mode."""
+    from dataclasses import replace
+
+    from ..theory.response import on_cells
+
     from ..theory.kinetics import DeltaModel
     from ..theory.response import response
     from .phoresis import GASES
@@ -360,7 +368,15 @@ def theory_lines(k, *, density: float, dim: int, distribution: dict | None = Non
         sonine = ({p: distribution[f"a{p}"] for p in (3, 4) if f"a{p}" in distribution}
                   if measured and distribution is not None else None)
         model = DeltaModel(alpha, delta, density, dim=dim, a2=a2, **GASES[gas])
-        out[name] = response(k, model, closure=closure, sonine=sonine)
+        r = response(k, model, closure=closure, sonine=sonine)
+        if cell_size is not None:
+            def respond(q, model=model, closure=closure, sonine=sonine):
+                at = response(q, model, closure=closure, sonine=sonine)
+                return at.n1, at.T1
+
+            n1, T1 = on_cells(r.k, cell_size, respond)
+            r = replace(r, n1=n1, T1=T1)
+        out[name] = r
     return out
 
 
@@ -452,7 +468,8 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
                         delta=float(delta), mode=mode, k=k, k_mean_free_path=k * mean_free_path, w0=w0,
                         temperature=T_mean, temperature_err=T_err, theory=theory, realisations=int(realisations),
                         duration=duration, equilibrate=equilibrate_used, relaxation_estimate=tau, seed=int(seed),
-                        events=int(events), wall_seconds=time.perf_counter() - t0, profiles=profiles, **numbers)
+                        events=int(events), wall_seconds=time.perf_counter() - t0, profiles=profiles,
+                        cell_size=float(cell_size), **numbers)
 
 
 def _elastic_dilute(n0: float, dim: int) -> tuple[float, float]:

@@ -432,10 +432,12 @@ class Reproduction:
         mean_free_path = records[0]["k_mean_free_path"] / records[0]["k"]
         k_fine = np.geomspace(min(table["k"]) / 1.5, max(table["k"]) * 1.5, 200)
         k_md = np.asarray(table["k"], dtype=float)
-        fine = theory_lines(k_fine, density=n0, dim=dim, distribution=distribution, alpha=ALPHA, delta=DELTA)
+        cell = float(records[0].get("cell_size", 1.0))  # the theory measured as MD measures: on its cells
+        fine = theory_lines(k_fine, density=n0, dim=dim, distribution=distribution, alpha=ALPHA, delta=DELTA,
+                            cell_size=cell)
         curves = {name: (k_fine * mean_free_path, r.n1, r.T1) for name, r in fine.items()}
         for name, at in theory_lines(k_md, density=n0, dim=dim, distribution=distribution, alpha=ALPHA,
-                                     delta=DELTA).items():
+                                     delta=DELTA, cell_size=cell).items():
             if at.closure != "kinetic":
                 continue
             key = name.replace("-", "_")

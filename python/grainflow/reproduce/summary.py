@@ -92,25 +92,29 @@ def _figR_markdown(fr: dict) -> list[str]:
     def pm(key, i):
         return format_with_error(fr[key][i], fr[key + "_err"][i])
 
+    kinetic = "n_theory_kinetic" in fr  # the kinetic lines (summaries written before them lack them)
     box = " x ".join(f"{v:g}" for v in fr["lengths"])
     lines = ["## Fig. R: the gas's own response to one mode of W", "",
              f"W = +-{fr['w0']:g} cos(k x) in a {box} box (N = {fr['n_particles']}, n0 = {fr['density']:.4g}, "
              f"lambda = {fr['mean_free_path']:.4g}); the odd part of the measured cosine coefficients, "
-             f"{fr['realisations']} realisations per sign; NS = Navier-Stokes, first Sonine. Free streaming: "
-             f"n1/W = {fr['n_free_streaming']:.5f}, T1/W = {fr['T_free_streaming']:.4f}. p1/(-n0 W) with the Enskog "
-             "pressure (1: the hydrostatic balance). Even part at k: zero for one mode (a check).", "",
-             "| M | k lambda | duration | n1/W MD | NS ideal | NS Enskog | kinetic | kinetic, MD's F | MD/Enskog | T1/W MD "
-             "| NS ideal | NS Enskog | kinetic | kinetic, MD's F | MD/Enskog | p1/(-n0 W) | n even part at k | events |",
-             "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
-    kin = lambda key, i, digits: (f"{fr[key][i]:.{digits}f}" if key in fr else "")  # noqa: E731
+             f"{fr['realisations']} realisations per sign; NS = Navier-Stokes, first Sonine"
+             + ("; kinetic = the BGK response (exact in k), with the first-Sonine F and with MD's F, as MD "
+                "realises and measures W (on its cells)" if kinetic else "")
+             + f". Free streaming: n1/W = {fr['n_free_streaming']:.5f}, T1/W = {fr['T_free_streaming']:.4f}. "
+             "p1/(-n0 W) with the Enskog pressure (1: the hydrostatic balance). Even part at k: zero for one mode "
+             "(a check).", ""]
+    extra = " kinetic | kinetic, MD's F |" if kinetic else ""
+    header = (f"| M | k lambda | duration | n1/W MD | NS ideal | NS Enskog |{extra} MD/Enskog | T1/W MD | NS ideal "
+              f"| NS Enskog |{extra} MD/Enskog | p1/(-n0 W) | n even part at k | events |")
+    lines += [header, "|" + "---|" * (header.count("|") - 1)]
     for i, m in enumerate(fr["modes"]):
+        n_kin = f" {fr['n_theory_kinetic'][i]:.5f} | {fr['n_theory_kinetic_md'][i]:.5f} |" if kinetic else ""
+        T_kin = f" {fr['T_theory_kinetic'][i]:.4f} | {fr['T_theory_kinetic_md'][i]:.4f} |" if kinetic else ""
         lines.append(f"| {m} | {fr['k_lambda'][i]:.3f} | {fr['duration'][i]:g} | {pm('n_response', i)} | "
-                     f"{fr['n_theory_ideal'][i]:.5f} | {fr['n_theory_enskog'][i]:.5f} | {kin('n_theory_kinetic', i, 5)} | "
-                     f"{kin('n_theory_kinetic_md', i, 5)} | {pm('ratio_n_md_enskog', i)} | "
-                     f"{pm('T_response', i)} | {fr['T_theory_ideal'][i]:.4f} | {fr['T_theory_enskog'][i]:.4f} | "
-                     f"{kin('T_theory_kinetic', i, 4)} | {kin('T_theory_kinetic_md', i, 4)} | "
-                     f"{pm('ratio_T_md_enskog', i)} | {pm('hydrostatic', i)} | {pm('n_even', i)} | "
-                     f"{fr['events'][i]:.3g} |")
+                     f"{fr['n_theory_ideal'][i]:.5f} | {fr['n_theory_enskog'][i]:.5f} |{n_kin} "
+                     f"{pm('ratio_n_md_enskog', i)} | {pm('T_response', i)} | {fr['T_theory_ideal'][i]:.4f} | "
+                     f"{fr['T_theory_enskog'][i]:.4f} |{T_kin} {pm('ratio_T_md_enskog', i)} | {pm('hydrostatic', i)} | "
+                     f"{pm('n_even', i)} | {fr['events'][i]:.3g} |")
     lines.append("")
     return lines
 

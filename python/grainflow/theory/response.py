@@ -102,6 +102,9 @@ class Response:
     closure: str = "navier-stokes"
     stress_anisotropy: np.ndarray = field(default_factory=lambda: np.zeros(0))
     relaxation: str | None = None
+    #: the collisional-transfer part of q (the Enskog kappa and mu beyond their kinetic 1/chi
+    #: parts; zero for dilute transport): q - q_collisional is the streaming heat flux
+    q_collisional: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def response(k, gas, *, closure: str = "kinetic", relaxation: str = "kappa", sonine=None) -> Response:
@@ -139,10 +142,39 @@ def response(k, gas, *, closure: str = "kinetic", relaxation: str = "kappa", son
         T1 = -(s.n0 + s.p_n * n1) / s.p_T  # the first-order hydrostatic balance
         q = k * (s.kappa0 * T1 + s.mu0 * n1)  # Eq. (heatfull): q = -kappa grad T - mu grad n
         return Response(k=k, n1=n1, T1=T1, q=q, gas=gas, stress_anisotropy=np.zeros_like(k), n1_free_streaming=n_fs,
-                        T1_free_streaming=T_fs)
+                        T1_free_streaming=T_fs, q_collisional=k * (model.kappa_c * T1 + model.mu_c * n1))
     n1, T1, q, anisotropy = model.solve(k)
     return Response(k=k, n1=n1, T1=T1, q=q, gas=gas, closure="kinetic", stress_anisotropy=anisotropy,
-                    relaxation=relaxation, n1_free_streaming=n_fs, T1_free_streaming=T_fs)
+                    relaxation=relaxation, n1_free_streaming=n_fs, T1_free_streaming=T_fs,
+                    q_collisional=k * (model.kappa_c * T1 + model.mu_c * n1))
+
+
+def on_cells(k, cell_size: float, respond, *, harmonics: int = 60) -> tuple[np.ndarray, np.ndarray]:
+    """The response (n1, T1 per unit W_k) as the MD engine realises and measures it: W constant on
+    each cell of width h = `cell_size` (its value at the cell centre: a staircase, with harmonics
+    at q_m = k + 2 pi m/h of amplitude sinc(q_m h/2)), and n, T averaged over the cells (another
+    sinc(q_m h/2)), the cells' cosine coefficient at k:
+
+        n1_cells(k) = sum_m sinc^2(q_m h/2) n1(|q_m|)
+
+    (the weights sum to 1: an ideal gas's barometric response is unchanged). A dense gas answers
+    the harmonics at q ~ 2 pi/h with its S(q) ~ 1 rather than S(k) < 1, so |n1_cells| exceeds
+    |n1(k)|: +7 % in the 3D n = 0.2 gas at k sigma = 0.79 with h = sigma. `respond(q)` returns (n1,
+    T1) arrays at the wavenumbers q (e.g. from `response`); the weight of |m| > harmonics goes to
+    the last harmonic's value."""
+    h = positive("cell_size", cell_size)
+    k = numbers("k", k)
+    m = np.arange(-harmonics, harmonics + 1)
+    out_n, out_T = np.empty_like(k), np.empty_like(k)
+    for i, kk in enumerate(k):
+        q = np.abs(kk + 2 * math.pi * m / h)
+        weight = np.sinc(q * h / (2 * math.pi)) ** 2  # numpy's sinc(x) = sin(pi x)/(pi x)
+        n1, T1 = (np.asarray(a, dtype=float) for a in respond(q))
+        far = np.argmax(q)
+        rest = 1.0 - weight.sum()
+        out_n[i] = np.sum(weight * n1) + rest * n1[far]
+        out_T[i] = np.sum(weight * T1) + rest * T1[far]
+    return out_n, out_T
 
 
 def _sonine_input(sonine) -> dict[int, float]:
@@ -499,77 +531,81 @@ class _KineticGas:
         mass conservation int nu (f1 - f_ref1) = 0, n1 = int f1, T1 from int eps f1, a2_1 from int c^4 f1,
         the energy balance int nu eps (f1 - f_ref1) = (D/2) n0 T0 zeta1 + k^2 (kappa_c T1 + mu_c n1), and
         momentum conservation. With g = 1, delta = 0 and it is the constant-rate model (a test)."""
+        u_n, u_T = self._collisional_potential(k)
+        g_ = 2 * k**2 / (self.dim * self.n0 * self.T0)
+        out = np.zeros((4, k.size))
+        for i, kk in enumerate(k):
+            out[:, i] = self._speed_dependent_at(float(kk), float(u_n[i]), float(u_T[i]), float(g_[i]))
+        return out[0], out[1], out[2], out[3]
+
+    def _speed_dependent_at(self, kk: float, u_n: float, u_T: float, g_: float) -> tuple[float, float, float, float]:
+        """One wavenumber of `_solve_speed_dependent`: (n1, T1, q, P_xx1 - P_yy1)."""
         D, n0, T0, a2, X = self.dim, self.n0, self.T0, self.a2, self.X
         P_n, P_W, P_T = _shape_polys(D, self.coefficients, X)
         v0 = math.sqrt(2 * T0 / self.mass)
-        u_n, u_T = self._collisional_potential(k)
         c = D * (D + 2) / 4
-        g_ = 2 * k**2 / (D * n0 * T0)
-        out = np.zeros((4, k.size))
-        for i, kk in enumerate(k):
-            b = kk * v0 / self.nu
-            cx, cp, w = _velocity_quadrature(D, b)
-            c2 = cx**2 + cp**2
-            g = hard_sphere_rate(np.sqrt(c2), D)
-            denom = g**2 + (b * cx) ** 2
-            one_minus_R, R = (b * cx) ** 2 / denom, g**2 / denom
-            drift = b * cx**2 * g / denom  # the drift's even part per unit delta, over n0 F_M P_W
-            pW, pn, pT = (_evaluate(P, cx, cp) for P in (P_W, P_n, P_T))
+        b = kk * v0 / self.nu
+        cx, cp, w = _velocity_quadrature(D, b)
+        c2 = cx**2 + cp**2
+        g = hard_sphere_rate(np.sqrt(c2), D)
+        denom = g**2 + (b * cx) ** 2
+        one_minus_R, R = (b * cx) ** 2 / denom, g**2 / denom
+        drift = b * cx**2 * g / denom  # the drift's even part per unit delta, over n0 F_M P_W
+        pW, pn, pT = (_evaluate(P, cx, cp) for P in (P_W, P_n, P_T))
 
-            def moments(weight, kernel):
-                return tuple(float(np.sum(w * weight * kernel * P)) for P in (pW, pn, pT))
+        def moments(weight, kernel):
+            return tuple(float(np.sum(w * weight * kernel * P)) for P in (pW, pn, pT))
 
-            weights = {"m": g, "1": 1.0, "e": c2, "4": c2**2, "ne": g * c2}
-            rows = {name: moments(weight, one_minus_R) for name, weight in weights.items()}
-            drifts = {name: float(np.sum(w * weight * drift * pW)) for name, weight in weights.items()}
-            # unknowns: y = (y_r, t_r, y_n, y_T, y_a, delta)
-            M = np.zeros((6, 6))
-            rhs = np.zeros(6)
+        weights = {"m": g, "1": 1.0, "e": c2, "4": c2**2, "ne": g * c2}
+        rows = {name: moments(weight, one_minus_R) for name, weight in weights.items()}
+        drifts = {name: float(np.sum(w * weight * drift * pW)) for name, weight in weights.items()}
+        # unknowns: y = (y_r, t_r, y_n, y_T, y_a, delta)
+        M = np.zeros((6, 6))
+        rhs = np.zeros(6)
 
-            def add(row, name, factor, table=rows, with_drift=True):
-                """factor x (A_psi[D'] + delta B_psi), A_psi[D'] = w_eff A_W - y_r A_n - t_r A_T and
-                w_eff = 1/T0 + u_n y_n + u_T y_T."""
-                aW, an, aT = table[name]
-                M[row, 0] += -factor * an
-                M[row, 1] += -factor * aT
-                M[row, 2] += factor * aW * u_n[i]
-                M[row, 3] += factor * aW * u_T[i]
-                rhs[row] -= factor * aW / T0
-                if with_drift:
-                    M[row, 5] += factor * drifts[name]
+        def add(row, name, factor, table=rows, with_drift=True):
+            """factor x (A_psi[D'] + delta B_psi), A_psi[D'] = w_eff A_W - y_r A_n - t_r A_T and
+            w_eff = 1/T0 + u_n y_n + u_T y_T."""
+            aW, an, aT = table[name]
+            M[row, 0] += -factor * an
+            M[row, 1] += -factor * aT
+            M[row, 2] += factor * aW * u_n
+            M[row, 3] += factor * aW * u_T
+            rhs[row] -= factor * aW / T0
+            if with_drift:
+                M[row, 5] += factor * drifts[name]
 
-            add(0, "m", 1.0)  # int nu (f1 - f_ref1) = 0
-            M[1, 2], M[1, 0] = 1.0, -1.0  # y_n - y_r - A_1 = 0
-            add(1, "1", -1.0)
-            # (D/2)(y_T + y_n) = (D/2)(t_r + y_r) + A_e
-            M[2, 3], M[2, 2], M[2, 1], M[2, 0] = D / 2, D / 2, -D / 2, -D / 2
-            add(2, "e", -1.0)
-            # c [y_n (1 + a2) + 2 y_T (1 + a2) + y_a] = c [y_r (1 + a2) + 2 t_r (1 + a2) + X t_r] + A_4
-            M[3, 2], M[3, 3], M[3, 4] = c * (1 + a2), 2 * c * (1 + a2), c
-            M[3, 0], M[3, 1] = -c * (1 + a2), -2 * c * (1 + a2) - c * X
-            add(3, "4", -1.0)
-            # nu A_ne = (D/2) [zeta_T y_T + zeta_a2 y_a] + (D/2) g_ (kappa_c T0 y_T + mu_c n0 y_n)
-            add(4, "ne", self.nu)
-            M[4, 3] -= D / 2 * (self.zeta_T + g_[i] * self.kappa_c * T0)
-            M[4, 4] -= D / 2 * self.zeta_a2
-            M[4, 2] -= D / 2 * g_[i] * self.mu_c * n0
-            # momentum: int F_M c_x^2 R D' = delta b int F_M g c_x^4 P_W/(g^2 + b^2 c_x^2)
-            add(5, "x", 1.0, table={"x": moments(cx**2, R)}, with_drift=False)
-            M[5, 5] -= b * float(np.sum(w * g * cx**4 * pW / denom))
-            scale = np.abs(M).max(axis=1, keepdims=True)
-            y = np.linalg.solve(M / scale, rhs / scale[:, 0])
-            y_r, t_r, y_n, y_T, _, delta = y
-            w_eff = 1 / T0 + u_n[i] * y_n + u_T[i] * y_T
-            aW, an, aT = rows["ne"]
-            A_ne = w_eff * aW - y_r * an - t_r * aT
-            # the heat flux's sin(k x) amplitude: the odd part of f1 (module docstring of this method)
-            drift_flux = float(np.sum(w * c2 * cx**2 * R * pW))
-            q_kin = (-(self.nu / kk) * n0 * T0 * A_ne - delta * T0 * v0 * n0 * drift_flux) if kk > 0 else 0.0
-            q = q_kin + kk * (self.kappa_c * T0 * y_T + self.mu_c * n0 * y_n)
-            pxx = -n0 * w_eff * T0
-            ptrace = D * n0 * T0 * (y_T + y_n)
-            out[:, i] = (n0 * y_n, T0 * y_T, q, pxx - (ptrace - pxx) / (D - 1))
-        return out[0], out[1], out[2], out[3]
+        add(0, "m", 1.0)  # int nu (f1 - f_ref1) = 0
+        M[1, 2], M[1, 0] = 1.0, -1.0  # y_n - y_r - A_1 = 0
+        add(1, "1", -1.0)
+        # (D/2)(y_T + y_n) = (D/2)(t_r + y_r) + A_e
+        M[2, 3], M[2, 2], M[2, 1], M[2, 0] = D / 2, D / 2, -D / 2, -D / 2
+        add(2, "e", -1.0)
+        # c [y_n (1 + a2) + 2 y_T (1 + a2) + y_a] = c [y_r (1 + a2) + 2 t_r (1 + a2) + X t_r] + A_4
+        M[3, 2], M[3, 3], M[3, 4] = c * (1 + a2), 2 * c * (1 + a2), c
+        M[3, 0], M[3, 1] = -c * (1 + a2), -2 * c * (1 + a2) - c * X
+        add(3, "4", -1.0)
+        # nu A_ne = (D/2) [zeta_T y_T + zeta_a2 y_a] + (D/2) g_ (kappa_c T0 y_T + mu_c n0 y_n)
+        add(4, "ne", self.nu)
+        M[4, 3] -= D / 2 * (self.zeta_T + g_ * self.kappa_c * T0)
+        M[4, 4] -= D / 2 * self.zeta_a2
+        M[4, 2] -= D / 2 * g_ * self.mu_c * n0
+        # momentum: int F_M c_x^2 R D' = delta b int F_M g c_x^4 P_W/(g^2 + b^2 c_x^2)
+        add(5, "x", 1.0, table={"x": moments(cx**2, R)}, with_drift=False)
+        M[5, 5] -= b * float(np.sum(w * g * cx**4 * pW / denom))
+        scale = np.abs(M).max(axis=1, keepdims=True)
+        y = np.linalg.solve(M / scale, rhs / scale[:, 0])
+        y_r, t_r, y_n, y_T, _, delta = y
+        w_eff = 1 / T0 + u_n * y_n + u_T * y_T
+        aW, an, aT = rows["ne"]
+        A_ne = w_eff * aW - y_r * an - t_r * aT
+        # the heat flux's sin(k x) amplitude: the odd part of f1 (module docstring of this method)
+        drift_flux = float(np.sum(w * c2 * cx**2 * R * pW))
+        q_kin = (-(self.nu / kk) * n0 * T0 * A_ne - delta * T0 * v0 * n0 * drift_flux) if kk > 0 else 0.0
+        q = q_kin + kk * (self.kappa_c * T0 * y_T + self.mu_c * n0 * y_n)
+        pxx = -n0 * w_eff * T0
+        ptrace = D * n0 * T0 * (y_T + y_n)
+        return n0 * y_n, T0 * y_T, q, pxx - (ptrace - pxx) / (D - 1)
 
 
 def hard_sphere_rate(c, dim: int):

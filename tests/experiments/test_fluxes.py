@@ -1,0 +1,64 @@
+"""The heat flux and normal-stress difference of one mode's response, from sampled MD states
+(experiments.fluxes, issue 35)."""
+
+import math
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from grainflow.cli import app
+from grainflow.errors import GrainflowInputError
+from grainflow.experiments.fluxes import _profiles, measure_fluxes
+
+
+def test_slab_profiles_are_densities_of_the_sampled_sums():
+    from grainflow.md import MDConfig
+
+    config = MDConfig(n_particles=10, lengths=(4.0, 5.0), potential=None, w0=0.0)
+    sums = np.zeros((6, 4))
+    sums[0] = [10, 20, 30, 40]  # counts over 2 samples, slabs of volume 1 x 5
+    sums[5] = sums[0] * 1.5  # kinetic energy: T = (2/D) 1.5 = 1.5
+    sums[4] = [1.0, 2.0, 3.0, 4.0]
+    p = _profiles({"sums": sums, "samples": 2}, config)
+    assert np.allclose(p["n"], [1.0, 2.0, 3.0, 4.0]) and np.allclose(p["T"], 1.5)
+    assert np.allclose(p["qx"], [0.1, 0.2, 0.3, 0.4])
+
+
+def test_the_elastic_gas_carries_no_heat_flux_and_a_resumed_run_samples_nothing(tmp_path, monkeypatch):
+    # equilibrium (alpha = 1, delta = 0): f = n(x) F_M at T = 1, so q = 0, P_xx = P_perp and the
+    # kinetic P_xx1 = n1 T (the collisional pressure carries the rest of -n0 W): within their errors
+    kwargs = dict(density=0.05, mode=2, w0=0.3, alpha=1.0, delta=0.0, realisations=3, duration=600.0,
+                  interval=2.0, equilibrate=100.0, seed=4, workers=1, store=tmp_path / "store")
+    f = measure_fluxes((120.0, 10.0), **kwargs)
+    assert abs(f.q_response) < 3 * f.q_response_err + 1e-12
+    assert abs(f.stress_anisotropy) < 3 * f.stress_anisotropy_err
+    assert abs(f.j_response) < 3 * f.j_response_err + 1e-12
+    assert f.pressure_xx == pytest.approx(f.n_response, abs=4 * math.hypot(f.pressure_xx_err, f.n_response_err))
+    assert f.pressure_xx == pytest.approx(-f.density / 1.17, rel=0.05)  # 2D Henderson p_n at n = 0.05
+    assert len(list((tmp_path / "store" / "plus").glob("realisation_*.npz"))) == 3
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("a resumed run sampled again")
+
+    monkeypatch.setattr("grainflow.experiments.fluxes.sample_slabs", refuse)
+    again = measure_fluxes((120.0, 10.0), **kwargs)
+    assert again.q_response == f.q_response and again.stress_anisotropy == f.stress_anisotropy
+
+
+@pytest.mark.parametrize("kwargs, match", [({"w0": 0.0}, "w0 = 0"), ({"mode": 40}, "slabs"),
+                                           ({"interval": 500.0}, "interval"), ({"realisations": 2}, "realisations")])
+def test_measure_fluxes_refuses_bad_input(kwargs, match):
+    options = dict(density=0.05, mode=2, duration=100.0, equilibrate=10.0) | kwargs
+    with pytest.raises(GrainflowInputError, match=match):
+        measure_fluxes((120.0, 10.0), **options)
+
+
+def test_the_fluxes_command():
+    import json
+
+    result = CliRunner().invoke(app, ["fluxes", "--box", "120", "10", "--mode", "2", "--w0", "0.3", "--realisations",
+                                      "3", "--duration", "100", "--equilibrate", "20", "--workers", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    d = json.loads(result.stdout)
+    assert d["mode"] == 2 and math.isfinite(d["q_response"]) and "q_kinetic_streaming" in d["theory"]["enskog"]
