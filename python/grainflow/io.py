@@ -12,6 +12,7 @@ import math
 import os
 import tempfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import xarray as xr
@@ -168,7 +169,8 @@ def write_npz(path, **arrays) -> Path:
     import io as _io
 
     buffer = _io.BytesIO()
-    np.savez(buffer, **{k: np.asarray(v) for k, v in arrays.items()})
+    contents: dict[str, Any] = {k: np.asarray(v) for k, v in arrays.items()}
+    np.savez(buffer, **contents)
     return atomic_write_bytes(path, buffer.getvalue())
 
 

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -219,6 +219,7 @@ def flux_theory(k: float, *, alpha: float, delta: float, density: float, dim: in
 
     out = {}
     for gas, options in gases.items():
+        model: ElasticGas | DeltaModel
         if is_equilibrium(alpha, delta):
             model = ElasticGas(density, 1.0, dim=dim, pressure=options["pressure"], transport=options["transport"])
         else:

@@ -354,10 +354,8 @@ def theory_lines(k, *, density: float, dim: int, distribution: dict | None = Non
     estimator on both sides); q and the stress stay those of the smooth mode."""
     from dataclasses import replace
 
-    from ..theory.response import on_cells
-
     from ..theory.kinetics import DeltaModel
-    from ..theory.response import response
+    from ..theory.response import on_cells, response
     from .phoresis import GASES
 
     out = {}
