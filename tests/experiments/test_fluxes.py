@@ -62,3 +62,38 @@ def test_the_fluxes_command():
     assert result.exit_code == 0, result.output
     d = json.loads(result.stdout)
     assert d["mode"] == 2 and math.isfinite(d["q_response"]) and "q_kinetic_streaming" in d["theory"]["enskog"]
+
+
+def test_transport_fit_recovers_known_coefficients():
+    from grainflow.experiments.fluxes import transport_fit
+
+    k = np.array([0.01, 0.02, 0.04, 0.07])
+    n1 = np.array([-0.025, -0.0248, -0.0244, -0.024])
+    T1 = np.array([-0.01, -0.03, -0.05, -0.06])
+    kappa, mu, n0, G_T = 1.0, -2.9, 0.028, 0.0078
+    q = k * (kappa * T1 + mu * n1)
+    fit = transport_fit(k, n1, T1, q, 0.01 * np.abs(q), n0=n0, dim=2)
+    assert fit["kappa"] == pytest.approx(kappa, rel=1e-9) and fit["mu"] == pytest.approx(mu, rel=1e-9)
+    assert fit["chi2_per_dof"] < 1e-12 and fit["kappa_err"] > 0
+    # the energy balance's cooling slope from q and T1
+    q_balance = -(2 / 2) * n0 * G_T * T1 / k
+    fit = transport_fit(k, n1, T1, q_balance, 0.01 * np.abs(q_balance), n0=n0, dim=2)
+    assert np.allclose(fit["G_T_energy_balance"], G_T, rtol=1e-12)
+    with pytest.raises(GrainflowInputError, match="two modes"):
+        transport_fit(k[:1], n1[:1], T1[:1], q[:1], q[:1], n0=n0, dim=2)
+
+
+def test_measured_transport_overrides_the_navier_stokes_gas():
+    from grainflow.kinetics import DeltaModel, response
+
+    gas = DeltaModel(0.85, 0.1643, 0.028)
+    measured = DeltaModel(0.85, 0.1643, 0.028, mu=1.6 * gas.mu0, kappa=gas.kappa0)
+    assert measured.mu0 == 1.6 * gas.mu0 and measured.kappa0 == gas.kappa0
+    # gamma is carried by mu0: it grows by about the same factor
+    assert measured.gamma / gas.gamma == pytest.approx(1.6, rel=0.04)  # gamma = -(n0 p_T/p_n) mu0/(p_n kappa0 - p_T mu0)
+    ns = response([0.02], measured, closure="navier-stokes")
+    assert ns.T1[0] < response([0.02], gas, closure="navier-stokes").T1[0] < 0
+    with pytest.raises(GrainflowInputError, match="kinetic closure"):
+        response([0.02], measured)
+    with pytest.raises(GrainflowInputError, match="kappa"):
+        DeltaModel(0.85, 0.1643, 0.028, kappa=-1.0)

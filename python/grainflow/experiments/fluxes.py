@@ -231,3 +231,32 @@ def flux_theory(k: float, *, alpha: float, delta: float, density: float, dim: in
                     "stress_anisotropy_kinetic": float(kin.stress_anisotropy[0]),
                     "n_response_kinetic": float(kin.n1[0]), "T_response_kinetic": float(kin.T1[0])}
     return out
+
+
+def transport_fit(k, n1, T1, q, q_err, *, n0: float, dim: int) -> dict:
+    """The transport coefficients that MD's response obeys: a weighted least-squares fit of the
+    Navier-Stokes heat flux q/k = kappa T1 + mu n1 (Eq. heatfull, per unit W_k) to the measured
+    (k, n1, T1, q +- q_err) of several modes, with the fit's errors (from q_err; n1 and T1 are 10 -
+    100 times more precise) and chi^2 per degree of freedom; and, mode by mode, the cooling slope the
+    energy balance k q = -(D/2) n0 G_T T1 (G_n = 0) implies, G_T = -k q/((D/2) n0 T1)."""
+    from ..validation import numbers
+
+    k, n1, T1, q, q_err = (numbers(name, v) for name, v in
+                           (("k", k), ("n1", n1), ("T1", T1), ("q", q), ("q_err", q_err)))
+    if len({a.size for a in (k, n1, T1, q, q_err)}) != 1:
+        raise GrainflowInputError("k, n1, T1, q and q_err must have one value per mode each")
+    if k.size < 2:
+        raise GrainflowInputError("two coefficients need at least two modes")
+    if np.any(q_err <= 0) or np.any(k <= 0):
+        raise GrainflowInputError("k and q_err must be positive")
+    sigma = q_err / k  # the error of q/k
+    A = np.column_stack([T1, n1]) / sigma[:, None]
+    b = q / k / sigma
+    coef, *_ = np.linalg.lstsq(A, b, rcond=None)
+    cov = np.linalg.inv(A.T @ A)
+    residual = b - A @ coef
+    dof = max(k.size - 2, 1)
+    return {"kappa": float(coef[0]), "kappa_err": float(math.sqrt(cov[0, 0])), "mu": float(coef[1]),
+            "mu_err": float(math.sqrt(cov[1, 1])), "correlation": float(cov[0, 1] / math.sqrt(cov[0, 0] * cov[1, 1])),
+            "chi2_per_dof": float(residual @ residual / dof), "modes": int(k.size),
+            "G_T_energy_balance": (-k * q / (dim / 2 * n0 * T1)).tolist()}

@@ -293,12 +293,16 @@ class DeltaModel:
     diameter: float = 1.0
     approximation: str = "sonine"
     a2_override: float | None = None
+    #: measured transport coefficients replacing the theory's mu0 and kappa0 (e.g. from the heat
+    #: flux of MD's response, `experiments.fluxes.transport_fit`)
+    mu_override: float | None = None
+    kappa_override: float | None = None
     pressure: str = "ideal"
     transport: str = "dilute"
     _steady: SteadyState = field(init=False, repr=False, compare=False)
 
     def __init__(self, alpha, delta, density, *, dim=2, mass=1.0, diameter=1.0, approximation="sonine",
-                 a2=None, pressure="ideal", transport="dilute"):
+                 a2=None, pressure="ideal", transport="dilute", mu=None, kappa=None):
         alpha = in_range("alpha", alpha, 0.0, 1.0, low_open=True)
         delta = nonnegative("delta", delta)
         density = positive("density", density)
@@ -320,9 +324,14 @@ class DeltaModel:
                           why=" (a first-Sonine coefficient: |a2| << 1)")
         pressure = choice("pressure", pressure, ("ideal", "enskog"))
         transport = choice("transport", transport, ("dilute", "enskog"))
+        from ..validation import finite
+
+        mu = None if mu is None else finite("mu", mu)
+        kappa = None if kappa is None else positive("kappa", kappa)
         for name, value in (("alpha", alpha), ("delta", delta), ("density", density), ("dim", dim),
                             ("mass", mass), ("diameter", diameter), ("approximation", approximation),
-                            ("a2_override", a2), ("pressure", pressure), ("transport", transport)):
+                            ("a2_override", a2), ("pressure", pressure), ("transport", transport),
+                            ("mu_override", mu), ("kappa_override", kappa)):
             object.__setattr__(self, name, value)
         object.__setattr__(self, "_steady", _solve_steady(alpha, approximation, a2, dim))
 
@@ -451,6 +460,8 @@ class DeltaModel:
 
     @property
     def kappa0(self) -> float:
+        if self.kappa_override is not None:
+            return self.kappa_override
         T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
         G_T_star = self._G_T_dilute / self._rate(self.density, T)
         return self.enskog_factors["kappa"] * ((self.dim + 2) / 2 * T / self.mass) * (1 + 2 * a2 + self.X) / (
@@ -458,6 +469,8 @@ class DeltaModel:
 
     @property
     def mu0(self) -> float:
+        if self.mu_override is not None:
+            return self.mu_override
         T, ds, a2 = self.steady_temperature, self.delta_star, self.a2
         return self.enskog_factors["mu"] * ((self.dim + 2) / 2 * T**2 / self.mass) * a2 / (
             self.density * self._sigma_v0 * self._integrals.nu_kappa(self.alpha, ds, a2))

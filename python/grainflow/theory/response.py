@@ -130,6 +130,11 @@ def response(k, gas, *, closure: str = "kinetic", relaxation: str = "kappa", son
     sonine = _sonine_input(sonine)
     if sonine and closure == "navier-stokes":
         raise GrainflowInputError("sonine= is the kinetic closure's input: the Navier-Stokes gas has a2 only")
+    if closure == "kinetic" and (getattr(gas, "mu_override", None) is not None
+                                 or getattr(gas, "kappa_override", None) is not None):
+        raise GrainflowInputError("a gas with mu= or kappa= given (measured transport) has a Navier-Stokes response "
+                                  "only: the kinetic closure derives its own mu and kappa from its F and rate; "
+                                  "use closure='navier-stokes'")
     model = _KineticGas.of(gas, relaxation, sonine)
     n_fs, T_fs = model.free_streaming()
     if closure == "navier-stokes":
