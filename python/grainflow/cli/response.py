@@ -1,5 +1,7 @@
-"""`grainflow response`: the gas's own response to one mode W = w0 cos(2 pi M x/Lx), measured
-in MD at +w0 and -w0, beside the Navier-Stokes theory (experiments.response)."""
+"""The gas's own response to W in MD: `grainflow response` (one mode W = w0 cos(2 pi M x/Lx) at +w0
+and -w0, experiments.response), `grainflow fluxes` (its heat flux and kinetic stress,
+experiments.fluxes) and `grainflow distribution` (the homogeneous gas's velocity distribution,
+experiments.homogeneous), each beside the theory."""
 
 from __future__ import annotations
 
@@ -12,26 +14,36 @@ import typer
 
 from ._common import FINITE, JSON, NONNEGATIVE, POSITIVE, dask_executor, emit, fail, folder_option, guarded
 
+# the options the commands of the gas's response share
+DIM = Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")]
+DENSITY = Annotated[float, typer.Option(help="number density: N = round(density x volume)", callback=POSITIVE)]
+MODE_BOX = Annotated[float, typer.Option(
+    help="the box: --box LX LY [LZ] (LX along the mode; whole numbers of MD cells)", callback=POSITIVE)]
+MODE = Annotated[int, typer.Option(help="the mode M: k = 2 pi M / LX", min=1)]
+W0 = Annotated[float, typer.Option(help="the amplitude of W = w0 cos(k x) (run at +w0 and -w0)", callback=FINITE)]
+ALPHA = Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)]
+DELTA = Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)]
+REALISATIONS = Annotated[int, typer.Option(help="independent realisations per sign (>= 3)", min=3)]
+WORKERS = Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)]
+
+
 
 def response(
     ctx: typer.Context,
-    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
-    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
-                                           callback=POSITIVE)] = 0.028,
-    box: Annotated[float, typer.Option(
-        help="the box: --box LX LY [LZ] (LX along the mode; whole numbers of MD cells)", callback=POSITIVE)] = 2654.0,
-    mode: Annotated[int, typer.Option(help="the mode M: k = 2 pi M / LX", min=1)] = 1,
-    w0: Annotated[float, typer.Option(help="the amplitude of W = w0 cos(k x) (run at +w0 and -w0)",
-                                      callback=FINITE)] = 0.2,
-    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
-    realisations: Annotated[int, typer.Option(help="independent realisations per sign (>= 3)", min=3)] = 4,
+    dim: DIM = 2,
+    density: DENSITY = 0.028,
+    box: MODE_BOX = 2654.0,
+    mode: MODE = 1,
+    w0: W0 = 0.2,
+    alpha: ALPHA = 0.85,
+    delta: DELTA = 0.1643,
+    realisations: REALISATIONS = 4,
     duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 2e4,
     equilibrate: Annotated[Optional[float], typer.Option(
         help="transient per realisation [default: max(1000, 3/(nu k^2)), 3 times the mode's slowest "
              "hydrodynamic time]", callback=NONNEGATIVE)] = None,
     seed: Annotated[int, typer.Option(help="master seed (the same for both signs)", min=0)] = 0,
-    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    workers: WORKERS = None,
     scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
     store: Annotated[Optional[Path], typer.Option(help="folder: the resumable MD stores plus/ and minus/",
                                                   callback=folder_option())] = None,
@@ -64,12 +76,11 @@ def response(
 
 def distribution(
     ctx: typer.Context,
-    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
-    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
-                                           callback=POSITIVE)] = 0.028,
+    dim: DIM = 2,
+    density: DENSITY = 0.028,
     box: Annotated[float, typer.Option(help="the periodic box: --box LX LY [LZ]", callback=POSITIVE)] = 267.0,
-    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
+    alpha: ALPHA = 0.85,
+    delta: DELTA = 0.1643,
     seeds: Annotated[int, typer.Option(help="independent realisations, seeds 0..SEEDS-1 (>= 2)", min=2)] = 4,
     duration: Annotated[float, typer.Option(help="sampled time per seed", callback=POSITIVE)] = 2e4,
     equilibrate: Annotated[float, typer.Option(help="transient per seed", callback=NONNEGATIVE)] = 2000.0,
@@ -109,24 +120,21 @@ def _lengths(ctx: typer.Context, box: float, dim: int) -> tuple[float, ...]:
 
 def fluxes(
     ctx: typer.Context,
-    dim: Annotated[int, typer.Option(help="2 (disks) or 3 (spheres): the number of --box lengths")] = 2,
-    density: Annotated[float, typer.Option(help="number density: N = round(density x volume)",
-                                           callback=POSITIVE)] = 0.028,
-    box: Annotated[float, typer.Option(
-        help="the box: --box LX LY [LZ] (LX along the mode; whole numbers of MD cells)", callback=POSITIVE)] = 2654.0,
-    mode: Annotated[int, typer.Option(help="the mode M: k = 2 pi M / LX", min=1)] = 10,
-    w0: Annotated[float, typer.Option(help="the amplitude of W = w0 cos(k x) (run at +w0 and -w0)",
-                                      callback=FINITE)] = 0.2,
-    alpha: Annotated[float, typer.Option(help="coefficient of restitution", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model energy injection", callback=FINITE)] = 0.1643,
-    realisations: Annotated[int, typer.Option(help="independent realisations per sign (>= 3)", min=3)] = 4,
+    dim: DIM = 2,
+    density: DENSITY = 0.028,
+    box: MODE_BOX = 2654.0,
+    mode: MODE = 10,
+    w0: W0 = 0.2,
+    alpha: ALPHA = 0.85,
+    delta: DELTA = 0.1643,
+    realisations: REALISATIONS = 4,
     duration: Annotated[float, typer.Option(help="sampled time per realisation", callback=POSITIVE)] = 2e4,
     interval: Annotated[float, typer.Option(help="time between samples of the grains' states",
                                             callback=POSITIVE)] = 2.0,
     equilibrate: Annotated[Optional[float], typer.Option(
         help="transient per realisation [default: max(1000, 3/(nu k^2))]", callback=NONNEGATIVE)] = None,
     seed: Annotated[int, typer.Option(help="master seed (realisation r: seed + r, both signs)", min=0)] = 0,
-    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    workers: WORKERS = None,
     store: Annotated[Optional[Path], typer.Option(help="folder: one file per sign and realisation (resumable)",
                                                   callback=folder_option())] = None,
     as_json: JSON = False,
