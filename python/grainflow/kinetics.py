@@ -36,9 +36,10 @@ from .theory.response import (
     response,
     sonine_coefficient,
     sonine_polynomial,
+    thermal_response,
 )
 
-__all__ = ["ElasticGas", "contact_form_factor", "on_cells", "sonine_coefficient", "sonine_polynomial",
+__all__ = ["ElasticGas", "contact_form_factor", "on_cells", "sonine_coefficient", "sonine_polynomial", "thermal_response",
            "CLOSE_PACKING", "COLLISION_INTEGRALS", "PHI_CLOSE_PACKING", "Response", "SQ2PI", "SQPI2", "CallableGasModel",
            "CollisionIntegrals", "DeltaModel", "HomogeneousState", "SteadyState", "alpha_scan", "contact_value",
            "enskog_factors", "enskog_pressure", "mu4_star", "mu4_star_3d", "nu_eta_star", "nu_eta_star_3d",

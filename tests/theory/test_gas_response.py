@@ -342,3 +342,14 @@ def test_the_3d_elastic_control_is_the_enskog_structure_on_md_cells():
         assert abs(d["n_response"] - n1_cells[0]) < 2.5 * d["n_response_err"], d["mode"]
         if d["mode"] == 6:  # without the staircase the structure misses MD by 14 errors
             assert abs(d["n_response"] - bare) > 10 * d["n_response_err"]
+
+
+def test_the_thermal_response_removes_the_equilibrium_structure():
+    from grainflow.kinetics import thermal_response
+
+    k = np.array([0.01, 0.5, 1.0])
+    elastic = response(k, ElasticGas(0.2, 1.0, dim=3, pressure="enskog"))
+    flat = thermal_response(elastic)  # equilibrium: only the k -> 0 value is left
+    assert np.allclose(flat.n1, response([0.0], elastic.gas).n1[0], rtol=1e-12)
+    dilute = response(k, PAPER_GAS)  # an ideal-gas equation of state: no structure to remove
+    assert np.allclose(thermal_response(dilute).n1, dilute.n1, rtol=1e-12)

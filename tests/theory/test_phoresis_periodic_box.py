@@ -216,3 +216,33 @@ def test_the_field_estimator_gives_the_theory_its_own_velocity():
     # the hydrostatic-like response (a smooth function of W, not a cubic) is absorbed by the fit
     # (measured 4.6 % of the theory's V at R = 4: the cells are 1 sigma, the analytic value is 0)
     assert abs(est(0.2 * np.exp(-0.4 * Wc))[2]) < 0.1 * abs(cell.velocity[2])
+
+
+def test_predict_takes_a_response_through_its_screened_form():
+    """predict(response=): the gas's Navier-Stokes response, given as a kinetics.Response, a table or a
+    callable, is a Lorentzian and gives back the default prediction; the kinetic response (Enskog
+    structure, not a Lorentzian) is fitted with its rms reported."""
+    from grainflow.experiments.phoresis import GASES
+    from grainflow.kinetics import response
+
+    W = janus_potential(4.0, 1.0, 6.0)
+    base = predict(W, radius=6.0, box=24.0, **GAS, periodic=False)
+    gas = DeltaModel(GAS["alpha"], GAS["delta"], base.density, dim=3, **GASES["enskog"])
+    k = np.geomspace(1e-3, 3.0, 400)
+    ns = response(k, gas, closure="navier-stokes")
+    # a table is interpolated linearly (1e-4 of n1 on this grid); a callable is exact
+    for given, tol in ((ns, 1e-3), ({"k": k, "n1": ns.n1}, 1e-3),
+                       (lambda q: response(q, gas, closure="navier-stokes").n1, 1e-6)):
+        p = predict(W, radius=6.0, box=24.0, **GAS, periodic=False, response=given)
+        assert p.gamma == pytest.approx(base.gamma, rel=tol) and p.xi == pytest.approx(base.xi, rel=tol)
+        assert p.velocity[2] == pytest.approx(base.velocity[2], rel=3 * tol) and p.response_fit["rms"] < tol
+    # the dense gas's kinetic response carries the equilibrium structure (no screened form: refused);
+    # net of it, its screened form fits to ~1 % and moves the prediction
+    with pytest.raises(GrainflowInputError, match="thermal_response"):
+        predict(W, radius=6.0, box=24.0, **GAS, periodic=False, response=response(k, gas))
+    from grainflow.kinetics import thermal_response
+
+    kinetic = predict(W, radius=6.0, box=24.0, **GAS, periodic=False, response=thermal_response(response(k, gas)))
+    assert 1e-4 < kinetic.response_fit["rms"] < 0.03 and 0.5 < kinetic.gamma / base.gamma < 1
+    with pytest.raises(GrainflowInputError, match="cover"):
+        predict(W, radius=6.0, box=24.0, **GAS, periodic=False, response={"k": [0.5, 0.6], "n1": [-0.1, -0.1]})

@@ -127,7 +127,8 @@ def solve(
         table), or a callable n1_over_W(|k|). Only n1(k) up to an additive constant matters for
         the flow (a term c W in rho adds c grad W x grad W = 0), so the shift s of Eq. (rhodef)
         needs no table; with `state`, rho = n1 + s W is reported, and T1 follows from the
-        hydrostatic balance.
+        hydrostatic balance. A dense gas's kinetic response carries the equilibrium static
+        structure, which drives no flow: pass it net of that (`kinetics.thermal_response`).
 
     Returns
     -------

@@ -148,7 +148,12 @@ def response(k, gas, *, closure: str = "kinetic", relaxation: str = "kappa", son
         q = k * (s.kappa0 * T1 + s.mu0 * n1)  # Eq. (heatfull): q = -kappa grad T - mu grad n
         return Response(k=k, n1=n1, T1=T1, q=q, gas=gas, stress_anisotropy=np.zeros_like(k), n1_free_streaming=n_fs,
                         T1_free_streaming=T_fs, q_collisional=k * (model.kappa_c * T1 + model.mu_c * n1))
-    n1, T1, q, anisotropy = model.solve(k)
+    # k = 0 exactly is the local limit (singular in the solver, reached continuously by it):
+    # T1 = 0 and the barometric n1 = -n0/p_n of the full equation of state
+    n1, T1, q, anisotropy = (np.zeros_like(k) for _ in range(4))
+    n1[k == 0] = -gas.density / model.p_n
+    if np.any(k > 0):
+        n1[k > 0], T1[k > 0], q[k > 0], anisotropy[k > 0] = model.solve(k[k > 0])
     return Response(k=k, n1=n1, T1=T1, q=q, gas=gas, closure="kinetic", stress_anisotropy=anisotropy,
                     relaxation=relaxation, n1_free_streaming=n_fs, T1_free_streaming=T_fs,
                     q_collisional=k * (model.kappa_c * T1 + model.mu_c * n1))
@@ -180,6 +185,27 @@ def on_cells(k, cell_size: float, respond, *, harmonics: int = 60) -> tuple[np.n
         out_n[i] = np.sum(weight * n1) + rest * n1[far]
         out_T[i] = np.sum(weight * T1) + rest * T1[far]
     return out_n, out_T
+
+
+def thermal_response(r: Response) -> Response:
+    """The response `r` net of the equilibrium static structure: n1(k) - [n1_eq(k) - n1_eq(0)], n1_eq
+    the kinetic response of the elastic gas at the same density, temperature, dimension and
+    equation of state (`ElasticGas`). In a dense gas the Enskog contact structure makes n1 depend
+    on k in equilibrium too, where the nonlocal collisional stress balances it and nothing flows;
+    a flow theory built on a local equation of state (Eqs. rhobvp - ukin) must be fed only the
+    part of n1's k-dependence that the driving makes, this one. A dilute gas is unchanged."""
+    from .kinetics import DeltaModel
+
+    gas = r.gas
+    T0 = gas.temperature if isinstance(gas, ElasticGas) else gas.steady_temperature
+    if not isinstance(gas, DeltaModel | ElasticGas):
+        raise GrainflowInputError("thermal_response needs a Response of a DeltaModel or an ElasticGas")
+    elastic = ElasticGas(gas.density, T0, dim=gas.dim, mass=gas.mass, diameter=gas.diameter, pressure=gas.pressure,
+                         transport=gas.transport)
+    eq = response(np.concatenate([[0.0], r.k]), elastic)
+    from dataclasses import replace
+
+    return replace(r, n1=r.n1 - (eq.n1[1:] - eq.n1[0]))
 
 
 def _sonine_input(sonine) -> dict[int, float]:
