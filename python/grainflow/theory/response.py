@@ -197,9 +197,9 @@ def thermal_response(r: Response) -> Response:
     from .kinetics import DeltaModel
 
     gas = r.gas
-    T0 = gas.temperature if isinstance(gas, ElasticGas) else gas.steady_temperature
     if not isinstance(gas, DeltaModel | ElasticGas):
         raise GrainflowInputError("thermal_response needs a Response of a DeltaModel or an ElasticGas")
+    T0 = gas.temperature if isinstance(gas, ElasticGas) else gas.steady_temperature
     elastic = ElasticGas(gas.density, T0, dim=gas.dim, mass=gas.mass, diameter=gas.diameter, pressure=gas.pressure,
                          transport=gas.transport)
     eq = response(np.concatenate([[0.0], r.k]), elastic)
