@@ -62,6 +62,7 @@ def test_the_fluxes_command():
     assert result.exit_code == 0, result.output
     d = json.loads(result.stdout)
     assert d["mode"] == 2 and math.isfinite(d["q_response"]) and "q_kinetic_streaming" in d["theory"]["enskog"]
+    assert d["events"] > 0
 
 
 def test_transport_fit_recovers_known_coefficients():

@@ -72,6 +72,7 @@ class FluxResponse:
     wall_seconds: float
     alpha: float = 0.85
     delta: float = 0.1643
+    events: int = 0
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import fields
@@ -205,7 +206,8 @@ def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, 
     return FluxResponse(dim=D, lengths=list(L), density=n0, mode=mode, k=k, k_mean_free_path=k * mean_free_path,
                         w0=w0, theory=theory, realisations=int(realisations), duration=duration,
                         equilibrate=equilibrate_used, interval=interval, seed=int(seed), samples=int(samples),
-                        wall_seconds=time.perf_counter() - t0, alpha=float(alpha), delta=float(delta), **numbers)
+                        wall_seconds=time.perf_counter() - t0, alpha=float(alpha), delta=float(delta),
+                        events=int(sum(res["events"] for res in results.values())), **numbers)
 
 
 def flux_theory(k: float, *, alpha: float, delta: float, density: float, dim: int, gases: dict,
