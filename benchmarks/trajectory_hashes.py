@@ -41,7 +41,9 @@ def fingerprint(config: dict, seed: int = 7, duration: float = 400.0) -> dict:
     h = hashlib.sha256()
     for _, v in sorted(sim.state().items()):
         h.update(np.ascontiguousarray(v, dtype=float).tobytes())
-    for _, v in sorted(sim.measured().items()):
+    for name, v in sorted(sim.measured().items()):
+        if name.startswith("transfer_"):  # the collisional transfer (issue 35) is off here: zeros, not hashed
+            continue
         h.update(np.ascontiguousarray(v, dtype=float).tobytes())
     # the cell potential's own fingerprint: numpy's cos/exp may differ in the last bit on
     # another CPU, and then so does every trajectory (a different input, not an engine change)

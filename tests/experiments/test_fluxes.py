@@ -36,6 +36,11 @@ def test_the_elastic_gas_carries_no_heat_flux_and_a_resumed_run_samples_nothing(
     assert abs(f.j_response) < 3 * f.j_response_err + 1e-12
     assert f.pressure_xx == pytest.approx(f.n_response, abs=4 * math.hypot(f.pressure_xx_err, f.n_response_err))
     assert f.pressure_xx == pytest.approx(-f.density / 1.17, rel=0.05)  # 2D Henderson p_n at n = 0.05
+    # the collisional parts (the engine, every collision): no heat flux, and the momentum balance
+    # P_xx,kin + P_xx,coll = -n0 W closes
+    assert abs(f.q_collisional) < 3 * f.q_collisional_err + 1e-12
+    total = f.pressure_xx + f.pressure_xx_collisional
+    assert total == pytest.approx(-f.density, abs=4 * math.hypot(f.pressure_xx_err, f.pressure_xx_collisional_err))
     assert len(list((tmp_path / "store" / "plus").glob("realisation_*.npz"))) == 3
 
     def refuse(*args, **kwargs):

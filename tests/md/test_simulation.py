@@ -345,3 +345,34 @@ def test_trajectory_fingerprints_are_those_recorded():
         if found["potential_sha256"] != wanted[name]["potential_sha256"]:
             pytest.skip("this machine's libm gives another cell potential: fingerprints not comparable")
         assert found == wanted[name], name
+
+
+@pytest.mark.parametrize("lengths, alpha, delta", [((40.0, 40.0), 1.0, 0.0), ((40.0, 40.0), 0.85, 0.1643),
+                                                   ((12.0, 12.0, 12.0), 0.85, 0.1643)])
+def test_the_collisional_transfer_is_the_enskog_collisional_pressure(lengths, alpha, delta):
+    """start_measuring(transfer=True): the engine's line-of-centres sums per slab, over the
+    volume and the time, are the collisional normal stresses (the virial), equal on every axis
+    and to the Enskog p_c (Henderson / Carnahan-Starling, with the inelastic and kick terms) of
+    the homogeneous gas at n = 0.2 (measured 0.2 % in 60 x 60 x 1000); off, they stay zero."""
+    import math
+
+    from grainflow.kinetics import enskog_pressure
+
+    D = len(lengths)
+    V = math.prod(lengths)
+    cfg = MDConfig(n_particles=int(0.2 * V), lengths=lengths, alpha=alpha, delta=delta, potential=None, w0=0.0)
+    sim = Simulation(cfg, seed=5)
+    sim.run(100.0, progress=False)
+    sim.start_measuring(transfer=True)
+    sim.run(400.0, progress=False)
+    m = sim.measured()
+    T, t, n = sim.velocity_moments()["temperature"], m["time"], cfg.n_particles / V
+    stresses = [m[f"transfer_stress_{a}"].sum() / (V * t) for a in "xyz"[:D]]
+    p_c = enskog_pressure(n, T, alpha=alpha, delta=delta, dim=D) - n * T
+    assert m["transfer_heat_x"].size == int(lengths[0])
+    for s in stresses:
+        assert s == pytest.approx(p_c, rel=0.03)
+    off = Simulation(cfg, seed=5)
+    off.start_measuring()
+    off.run(50.0, progress=False)
+    assert not np.any(off.measured()["transfer_stress_x"])

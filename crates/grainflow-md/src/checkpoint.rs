@@ -25,10 +25,10 @@ fn corrupt(what: &str) -> CheckpointError {
 }
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 6;
+pub const CHECKPOINT_FORMAT: u64 = 7;
 /// Formats `from_bytes` reads: 3 (2D only, no dimension word), 4 (no obstacle), 5 (stored
 /// block sums) and the current one.
-pub const READABLE_CHECKPOINT_FORMATS: [u64; 4] = [3, 4, 5, CHECKPOINT_FORMAT];
+pub const READABLE_CHECKPOINT_FORMATS: [u64; 5] = [3, 4, 5, 6, CHECKPOINT_FORMAT];
 /// Face codes of format 3 started here (the 2D engine had four faces).
 const FORMAT3_FACE_BASE: u32 = u32::MAX - 3;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
@@ -201,6 +201,12 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 w.u64(imp.hits);
             }
         }
+        // format 7: the collisional transfer along axis 0 per slab, and whether it is summed
+        w.u64(self.transfer_on as u64);
+        for k in 0..D {
+            w.f64s(self.transfer.stress[k].iter().copied());
+        }
+        w.f64s(self.transfer.heat.iter().copied());
         w.0
     }
 
@@ -234,6 +240,8 @@ enum Part {
     Obstacle,
     /// the impulses the obstacle has received
     Impulse,
+    /// the collisional transfer per slab (format 7)
+    Transfer,
     /// after the state: nothing is missing
     End,
 }
@@ -290,6 +298,10 @@ struct Decoded<const D: usize> {
     open_blocks: Vec<Vec<f64>>,
     rng: [u64; 4],
     obstacle: Option<StoredObstacle<D>>,
+    /// format 7: per axis the stress sums, then the heat sums, per slab (empty before), and
+    /// whether they are summed
+    transfer: Vec<Vec<f64>>,
+    transfer_on: bool,
     /// whether bytes follow the end of the state
     trailing: bool,
 }
@@ -404,6 +416,13 @@ impl<const D: usize> Decoded<D> {
             }
             impulse.hits = r.u64()?;
         }
+        if self.format >= 7 {
+            self.missing = Part::Transfer;
+            self.transfer_on = r.u64()? != 0;
+            for _ in 0..=D {
+                self.transfer.push(r.f64s()?);
+            }
+        }
         self.missing = Part::End;
         Ok(())
     }
@@ -454,6 +473,8 @@ fn decode<const D: usize>(bytes: &[u8]) -> Result<Decoded<D>, CheckpointError> {
         open_blocks: Vec::new(),
         rng: [0; 4],
         obstacle: None,
+        transfer: Vec::new(),
+        transfer_on: false,
         trailing: false,
     };
     match d.read(&mut r) {
@@ -593,6 +614,15 @@ fn validate<const D: usize>(mut d: Decoded<D>) -> Result<Valid<D>, CheckpointErr
             "a scheduled collision with an obstacle that does not exist",
         ));
     }
+    if d.format >= 7 {
+        d.need(Part::Transfer)?;
+        let slabs = potential.grid().shape()[0];
+        if d.transfer.len() != D + 1 || d.transfer.iter().any(|v| v.len() != slabs) {
+            return Err(corrupt(
+                "collisional transfer arrays of inconsistent lengths",
+            ));
+        }
+    }
     if d.trailing {
         return Err(corrupt("bytes after the end of the state"));
     }
@@ -633,6 +663,8 @@ fn build<const D: usize, R: CollisionRule>(valid: Valid<D>) -> Simulation<D, R> 
         spread,
         open_blocks,
         rng,
+        transfer,
+        transfer_on,
         ..
     } = d;
     drop(block_sums); // read into the spread by `upgrade`
@@ -685,6 +717,15 @@ fn build<const D: usize, R: CollisionRule>(valid: Valid<D>) -> Simulation<D, R> 
     }
     sim.rng = Rng { s: rng };
     sim.obstacle = obstacle;
+    if transfer.len() == D + 1 {
+        // format 7 (older formats measured none: the new simulation's zeros stay)
+        let mut arrays = transfer.into_iter();
+        for k in 0..D {
+            sim.transfer.stress[k] = arrays.next().unwrap();
+        }
+        sim.transfer.heat = arrays.next().unwrap();
+    }
+    sim.transfer_on = transfer_on;
     sim
 }
 
@@ -713,12 +754,15 @@ mod checkpoint_tests {
         .unwrap();
         let mut a: Simulation = Simulation::random(params(7.0), pot, 40, 1.0, 42).unwrap();
         a.start_measuring();
+        a.measure_transfer(true);
         let mut b = a.clone();
         a.run(2000.0, |_| false);
         b.run(1000.0, |_| false);
         let mut c: Simulation = Simulation::from_bytes(&b.to_bytes()).unwrap();
+        assert_eq!(c.transfer(), b.transfer()); // format 7 keeps the collisional transfer
         c.run(1000.0, |_| false);
         assert_eq!(a.to_bytes(), c.to_bytes());
+        assert!(c.transfer().stress[0].iter().sum::<f64>() > 0.0);
         assert!(Simulation::<2, DeltaRule>::from_bytes(b"not a checkpoint").is_err());
     }
 

@@ -26,7 +26,7 @@ pub use collision::{CollisionRule, DeltaRule, Elastic};
 pub use error::{CheckpointError, EngineError, SetupError};
 pub use grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face, GridError};
 pub use isa::{Isa, ISA_VARIABLE};
-pub use measure::{Accumulators, Counts};
+pub use measure::{Accumulators, Counts, Transfer};
 pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use params::Params;
 pub use rng::Rng;

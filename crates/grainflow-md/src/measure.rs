@@ -248,3 +248,78 @@ impl std::ops::DerefMut for CacheAligned {
         unsafe { std::slice::from_raw_parts_mut(self.lines.as_mut_ptr().cast::<f64>(), self.len) }
     }
 }
+
+/// The collisional transfer of momentum and energy along axis 0 (the Irving-Kirkwood
+/// line-of-centres sums), per slab of cells normal to axis 0: over every collision while
+/// measuring, with r = r_j - r_i the line of centres, dp the impulse on j and dE_i, dE_j the
+/// energy changes, `stress[a]` sums dp^a r^a w and `heat` sums (dE_j - dE_i)/2 r^0 w, where w
+/// is the fraction of the line's extent along axis 0 inside the slab (w = 1 in the slab of the
+/// midpoint when the line is normal to the axis). Divided by the slab's volume and the
+/// measured time, they are the collisional normal stresses P_c^aa and the collisional heat
+/// flux q_c along axis 0 (the exchanged half of the energy: the kicks and the dissipation,
+/// (dE_i + dE_j)/2, are local sources, not flux).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Transfer<const D: usize> {
+    pub stress: [Vec<f64>; D],
+    pub heat: Vec<f64>,
+}
+
+impl<const D: usize> Transfer<D> {
+    pub(crate) fn new(slabs: usize) -> Self {
+        Transfer {
+            stress: std::array::from_fn(|_| vec![0.0; slabs]),
+            heat: vec![0.0; slabs],
+        }
+    }
+
+    /// Add one collision: i at `x_i` along axis 0, `r` from i to j, impulse `dp` on j, the
+    /// exchanged energy `exchanged` = (dE_j - dE_i)/2; slabs of width `h`, periodic.
+    #[inline]
+    pub(crate) fn add(&mut self, x_i: f64, r: &[f64; D], dp: &[f64; D], exchanged: f64, h: f64) {
+        let slabs = self.heat.len() as i64;
+        let (a, b) = (x_i, x_i + r[0]);
+        let (lo, hi) = if a <= b { (a, b) } else { (b, a) };
+        let first = (lo / h).floor() as i64;
+        let last = (hi / h).floor() as i64;
+        for s in first..=last {
+            let w = if last == first {
+                1.0
+            } else {
+                let (from, to) = ((s as f64 * h).max(lo), ((s + 1) as f64 * h).min(hi));
+                (to - from) / (hi - lo)
+            };
+            let slab = s.rem_euclid(slabs) as usize;
+            for k in 0..D {
+                self.stress[k][slab] += dp[k] * r[k] * w;
+            }
+            self.heat[slab] += exchanged * r[0] * w;
+        }
+    }
+}
+
+#[cfg(test)]
+mod transfer_tests {
+    use super::Transfer;
+
+    #[test]
+    fn a_collision_is_shared_among_the_slabs_its_line_crosses() {
+        // slabs of width 1 in a periodic box of 5: a line from x = 4.6 to 5.4 (wrapping) puts
+        // half in slab 4 and half in slab 0; a line normal to x goes whole into its slab
+        let mut t: Transfer<2> = Transfer::new(5);
+        t.add(4.6, &[0.8, 0.6], &[2.0, 1.5], 0.25, 1.0);
+        assert!((t.stress[0][4] - 0.8).abs() < 1e-12 && (t.stress[0][0] - 0.8).abs() < 1e-12);
+        assert!((t.stress[1][4] - 0.45).abs() < 1e-12 && (t.heat[0] - 0.1).abs() < 1e-12);
+        let total: f64 = t.stress[0].iter().sum();
+        assert!((total - 2.0 * 0.8).abs() < 1e-12); // the weights sum to 1
+        let mut u: Transfer<3> = Transfer::new(4);
+        u.add(2.3, &[0.0, 1.0, 0.0], &[0.0, 3.0, 0.0], -0.5, 1.0);
+        assert_eq!(u.stress[1][2], 3.0);
+        assert_eq!(u.heat[2], 0.0); // no extent along x: no flux along x
+                                    // a line to the left is the same line: the same sums
+        let mut v: Transfer<2> = Transfer::new(5);
+        v.add(0.4 + 5.0, &[-0.8, -0.6], &[-2.0, -1.5], -0.25, 1.0);
+        for (a, b) in v.stress[0].iter().zip(&t.stress[0]) {
+            assert!((a - b).abs() < 1e-12);
+        }
+    }
+}

@@ -213,6 +213,15 @@ fn measured_dict<'py, const D: usize>(
             std::mem::take(&mut a.block_sq[q]).into_pyarray(py),
         )?;
     }
+    // the collisional transfer along x per slab of cells (grainflow_md::Transfer)
+    let transfer = sim.transfer();
+    for (k, axis) in ["x", "y", "z"][..D].iter().enumerate() {
+        d.set_item(
+            format!("transfer_stress_{axis}"),
+            transfer.stress[k].clone().into_pyarray(py),
+        )?;
+    }
+    d.set_item("transfer_heat_x", transfer.heat.clone().into_pyarray(py))?;
     Ok(d)
 }
 
@@ -411,6 +420,10 @@ impl MdEngine {
 
     fn start_measuring(&mut self) {
         on!(&mut self.engine, |s| s.start_measuring())
+    }
+
+    fn measure_transfer(&mut self, on: bool) {
+        on!(&mut self.engine, |s| s.measure_transfer(on))
     }
 
     #[getter]

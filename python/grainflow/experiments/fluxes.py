@@ -9,10 +9,11 @@ count, momentum and kinetic energy per cell), binned in slabs along x:
 
 With W = W_k cos(k x) the heat flux answers as q = q_k sin(k x) and the stresses as cos(k x); the
 parts odd in the sign of w0, per unit w0, are the linear responses (their errors from the
-realisations, paired by seed). These are the kinetic (streaming) parts only: the collisional
-transfer of momentum and energy across the line of centres is not sampled (in the n = 0.028
-convection gas it is the Enskog part of kappa and mu, 7 % and 4 %; in the n = 0.2 gas it is about
-half and these numbers are not the total).
+realisations, paired by seed). These are the kinetic (streaming) parts; the collisional
+transfer of momentum and energy across the line of centres comes from the engine, summed exactly at
+every collision (`grainflow_md::Transfer`: per slab, dp^a r^a and the exchanged energy (dE_j -
+dE_i)/2 times r^x, weighted by the line's share of the slab), as q_collisional,
+stress_anisotropy_collisional and pressure_xx_collisional.
 
 The theory beside them: the Navier-Stokes q = k (kappa0 T1 + mu0 n1) (Eq. heatfull) and the kinetic
 (BGK) response's streaming heat flux and kinetic normal-stress difference (`kinetics.response`).
@@ -73,6 +74,15 @@ class FluxResponse:
     alpha: float = 0.85
     delta: float = 0.1643
     events: int = 0
+    #: the collisional parts (the engine's line-of-centres transfer per slab, every collision):
+    #: q_collisional (sin k x), stress_anisotropy_collisional and pressure_xx_collisional (cos k x);
+    #: the momentum balance makes pressure_xx + pressure_xx_collisional = -n0 per unit W
+    q_collisional: float = float("nan")
+    q_collisional_err: float = float("nan")
+    stress_anisotropy_collisional: float = float("nan")
+    stress_anisotropy_collisional_err: float = float("nan")
+    pressure_xx_collisional: float = float("nan")
+    pressure_xx_collisional_err: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import fields
@@ -88,6 +98,7 @@ def sample_slabs(config, seed: int, *, equilibrate: float, duration: float, inte
 
     sim = Simulation(config, int(seed))
     sim.run(float(equilibrate), progress=False)
+    sim.start_measuring(transfer=True)  # the engine's collisional transfer per slab (every collision)
     grid = config.grid
     nx, h, m, D = grid.shape[0], config.cell_size, config.mass, grid.dim
     sums = np.zeros((len(QUANTITIES), nx))
@@ -101,7 +112,10 @@ def sample_slabs(config, seed: int, *, equilibrate: float, duration: float, inte
         perp = (v2 - vx**2) / (D - 1)
         for q, weights in enumerate((None, vx, m * vx**2, m * perp, vx * 0.5 * m * v2, 0.5 * m * v2)):
             sums[q] += np.bincount(slab, weights=weights, minlength=nx)
-    return {"sums": sums, "samples": steps, "events": int(sim.events), "seed": int(seed)}
+    m = sim.measured()
+    transfer = np.stack([m[f"transfer_stress_{a}"] for a in grid.axes] + [m["transfer_heat_x"]])
+    return {"sums": sums, "samples": steps, "events": int(sim.events), "seed": int(seed), "transfer": transfer,
+            "measured_time": float(m["time"])}
 
 
 def _profiles(result: dict, config) -> dict[str, np.ndarray]:
@@ -112,7 +126,14 @@ def _profiles(result: dict, config) -> dict[str, np.ndarray]:
     count, jx, pxx, pperp, qx, energy = s
     with np.errstate(invalid="ignore", divide="ignore"):
         T = 2.0 / grid.dim * energy / count  # the sampled kinetic temperature (no flow: j = 0)
-    return {"n": count, "jx": jx, "pxx": pxx, "pperp": pperp, "anisotropy": pxx - pperp, "qx": qx, "T": T}
+    out = {"n": count, "jx": jx, "pxx": pxx, "pperp": pperp, "anisotropy": pxx - pperp, "qx": qx, "T": T}
+    if result.get("transfer") is not None:
+        # the collisional transfer: per slab volume and measured time (`grainflow_md::Transfer`)
+        c = np.asarray(result["transfer"]) / (float(result["measured_time"]) * volume)
+        D = grid.dim
+        out["pxx_c"], out["qx_c"] = c[0], c[D]
+        out["anisotropy_c"] = c[0] - c[1:D].mean(axis=0)
+    return out
 
 
 def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, alpha: float = 0.85,
@@ -167,9 +188,11 @@ def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, 
             path = Path(folder) / name / f"realisation_{r:03d}.npz" if folder else None
             stored = read_npz_or_none(path) if path else None
             if stored is not None and int(stored["seed"]) == seed + r and float(stored["duration"]) == duration \
-                    and float(stored["interval"]) == interval and float(stored["equilibrate"]) == equilibrate_used:
+                    and float(stored["interval"]) == interval and float(stored["equilibrate"]) == equilibrate_used \
+                    and "transfer" in stored:
                 results[(name, r)] = {"sums": stored["sums"], "samples": int(stored["samples"]),
-                                      "events": int(stored["events"]), "seed": int(stored["seed"])}
+                                      "events": int(stored["events"]), "seed": int(stored["seed"]),
+                                      "transfer": stored["transfer"], "measured_time": float(stored["measured_time"])}
             else:
                 todo.append((name, r, path))
     if todo:
@@ -184,7 +207,8 @@ def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, 
                 results[(name, r)] = res
                 if path is not None:  # nothing finished is lost: one file per realisation
                     write_npz(path, sums=res["sums"], samples=res["samples"], events=res["events"], seed=res["seed"],
-                              duration=duration, interval=interval, equilibrate=equilibrate_used)
+                              transfer=res["transfer"], measured_time=res["measured_time"], duration=duration,
+                              interval=interval, equilibrate=equilibrate_used)
         finally:
             if own:
                 pool.shutdown(cancel_futures=True)
@@ -194,11 +218,14 @@ def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, 
     for (name, _r), res in sorted(results.items()):
         p = _profiles(res, configs[name])
         amp = amplitudes[name]
-        for key, basis in (("n", cos), ("T", cos), ("pxx", cos), ("anisotropy", cos), ("qx", sin), ("jx", sin)):
+        for key, basis in (("n", cos), ("T", cos), ("pxx", cos), ("anisotropy", cos), ("qx", sin), ("jx", sin),
+                           ("pxx_c", cos), ("anisotropy_c", cos), ("qx_c", sin)):
             amp.setdefault(key, []).append(2.0 / cells_x * float(np.sum(p[key] * basis)))
     numbers: dict[str, float] = {}
     for key, out in (("n", "n_response"), ("T", "T_response"), ("pxx", "pressure_xx"),
-                     ("anisotropy", "stress_anisotropy"), ("qx", "q_response"), ("jx", "j_response")):
+                     ("anisotropy", "stress_anisotropy"), ("qx", "q_response"), ("jx", "j_response"),
+                     ("pxx_c", "pressure_xx_collisional"), ("anisotropy_c", "stress_anisotropy_collisional"),
+                     ("qx_c", "q_collisional")):
         odd, _ = odd_even(np.asarray(amplitudes["plus"][key]), np.asarray(amplitudes["minus"][key]), w0)
         numbers[out], numbers[f"{out}_err"] = _mean_err(odd)
     theory = flux_theory(k, alpha=alpha, delta=delta, density=n0, dim=D, gases=GASES)

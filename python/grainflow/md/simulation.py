@@ -200,14 +200,18 @@ class Simulation:
         """Time measured so far (0 before `start_measuring`)."""
         return float(self._engine.measured_time)
 
-    def start_measuring(self, *, reset: bool = False) -> None:
+    def start_measuring(self, *, reset: bool = False, transfer: bool = False) -> None:
         """Start the exact time integrals (call after equilibration). A measurement already
-        under way is not thrown away silently: pass reset=True to discard it and start again."""
+        under way is not thrown away silently: pass reset=True to discard it and start again.
+        transfer=True also sums, at every collision, the collisional transfer of momentum and
+        energy along x per slab of cells (`measured()`'s transfer_stress_<axis>, transfer_heat_x:
+        the line-of-centres sums of `experiments.fluxes`); off by default, it costs nothing then."""
         if self.is_measuring and self.measured_time > 0 and not boolean("reset", reset):
             raise GrainflowInputError(
                 f"a measurement of {self.measured_time:.6g} time units is under way: start_measuring() would "
                 "discard it; read it first (fields(), measured_totals()) and pass reset=True to start again")
         self._engine.start_measuring()
+        self._engine.measure_transfer(boolean("transfer", transfer))
 
     # --- observables ---------------------------------------------------------------
     @property

@@ -172,7 +172,14 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// Without the hints these misses come one after another (each load is reached only
     /// when the one before has retired); nothing here changes what is computed.
     #[inline(always)]
-    pub(super) fn prefetch_crossing(&self, i: usize, here: usize, next: usize, k: usize, nc: usize) {
+    pub(super) fn prefetch_crossing(
+        &self,
+        i: usize,
+        here: usize,
+        next: usize,
+        k: usize,
+        nc: usize,
+    ) {
         use crate::event_tree::prefetch;
         if self.measuring {
             prefetch(
@@ -217,6 +224,17 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 self.particles[j].v[k] += b * sk;
             }
             self.counts.collisions += 1;
+            if self.measuring && self.transfer_on {
+                // the exchanged energy across the line of centres (the kick and the
+                // dissipation, the pair's total change, stay local)
+                let m = self.params.mass;
+                let (vi, vj) = (self.particles[i].v, self.particles[j].v);
+                let de_i = 0.5 * m * (dot(&vi, &vi) - dot(&pi.v, &pi.v));
+                let de_j = 0.5 * m * (dot(&vj, &vj) - dot(&pj.v, &pj.v));
+                let dp: [f64; D] = std::array::from_fn(|k| m * b * s[k]);
+                self.transfer
+                    .add(pi.r[0], &d, &dp, 0.5 * (de_j - de_i), self.geo.h);
+            }
         }
         self.book[i].traj += 1;
         self.book[j].traj += 1;

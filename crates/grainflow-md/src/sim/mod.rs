@@ -29,7 +29,6 @@
 //! floating-point operations of the former 2D-only engine: trajectories are unchanged
 //! bit for bit.
 
-
 mod cells;
 mod events;
 mod predict;
@@ -42,14 +41,16 @@ mod tests;
 use crate::collision::{CollisionRule, DeltaRule};
 use crate::error::SetupError;
 use crate::event_tree::EventTree;
+pub(crate) use crate::event_tree::{FACE_BASE, NONE, OBSTACLE};
 use crate::grid::{barrier_crossing, CellGrid, CellPotential, Crossing, Face};
-use crate::measure::{add_segment, dot, segment_moments, Accumulators, CacheAligned, Counts};
+use crate::measure::{
+    add_segment, dot, segment_moments, Accumulators, CacheAligned, Counts, Transfer,
+};
 use crate::memory;
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
+pub use crate::params::Params;
 use crate::rng::Rng;
 use std::mem::MaybeUninit;
-pub use crate::params::Params;
-pub(crate) use crate::event_tree::{FACE_BASE, NONE, OBSTACLE};
 
 /// Move the time origin forward every this many time units.
 pub const REBASE_INTERVAL: f64 = 1024.0;
@@ -173,6 +174,10 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     pub(crate) ahead: u32,
     /// a fixed obstacle (the held intruder) and the impulses it has received
     pub(crate) obstacle: Option<HeldObstacle<D>>,
+    /// the collisional transfer along axis 0 per slab while measuring (`Transfer`), summed
+    /// only when `transfer_on` (off by default: the collision loop pays one predictable branch)
+    pub(crate) transfer: Transfer<D>,
+    pub(crate) transfer_on: bool,
 }
 
 /// The measurements summed over all cells (`Simulation::measured_totals`).

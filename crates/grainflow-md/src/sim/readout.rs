@@ -43,6 +43,12 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         acc
     }
 
+    /// The collisional transfer along axis 0 per slab measured so far (`Transfer`; the
+    /// collisions are instantaneous, so nothing is pending).
+    pub fn transfer(&self) -> &Transfer<D> {
+        &self.transfer
+    }
+
     /// The particles whose current segment is not yet in the measurements (what the next
     /// `accumulate` of each would add), with the segment's length up to `now`.
     pub(super) fn pending_segments(&self) -> impl Iterator<Item = (usize, f64)> + '_ {

@@ -5,6 +5,12 @@ use super::*;
 
 impl<const D: usize, R: CollisionRule> Simulation<D, R> {
     /// Start accumulating measurements from now.
+    /// Sum the collisional transfer along axis 0 (`Transfer`) at every collision while
+    /// measuring, from now on (`on`), or stop summing it.
+    pub fn measure_transfer(&mut self, on: bool) {
+        self.transfer_on = on;
+    }
+
     pub fn start_measuring(&mut self) {
         let now = self.now;
         self.particles.iter_mut().for_each(|p| p.acc_t = now);

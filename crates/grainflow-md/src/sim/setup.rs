@@ -1,8 +1,8 @@
 //! Set-up: an empty shell, a given state, random insertion (with or without the held
 //! obstacle), and the restored event schedule of a checkpoint.
 
-use super::*;
 use super::cells::neighbour_offsets;
+use super::*;
 use crate::params::{check_obstacle, check_params};
 
 impl<const D: usize, R: CollisionRule> Simulation<D, R> {
@@ -51,6 +51,8 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             collapsed: false,
             ahead: NONE,
             obstacle: None,
+            transfer: Transfer::new(grid.shape()[0]),
+            transfer_on: false,
             params,
             potential,
         }

@@ -183,9 +183,7 @@ fn elastic_dynamics_in_a_potential_conserves_energy_and_never_overlaps() {
         "energy {e0} -> {}",
         k1 + p1
     );
-    assert!(
-        s.counts.collisions > 1000 && s.counts.crossings > 1000 && s.counts.reflections > 0
-    );
+    assert!(s.counts.collisions > 1000 && s.counts.crossings > 1000 && s.counts.reflections > 0);
 }
 
 #[test]
