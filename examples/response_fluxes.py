@@ -44,12 +44,20 @@ def main() -> None:
     n0, dim = rows[0][0]["density"], rows[0][0]["dim"]
     gas = DeltaModel(0.85, 0.1643, n0, dim=dim, **GASES[args.gas])
     s = gas.reference_state()
-    print("| M | k lambda | q MD | q NS | q kinetic (streaming) | q kinetic, MD's F | MD / NS | energy balance: MD / "
-          "(-(D/2) n0 G_T T1/k) | q = k (kappa0 T1 + mu0 n1) with MD's n1, T1 | P_xx - P_perp MD | kinetic | "
-          "kinetic, MD's F |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| M | k lambda | q MD (streaming) | q MD (collisional) | q NS | q kinetic (streaming) | q kinetic, MD's F | "
+          "MD / NS (total) | energy balance: MD / (-(D/2) n0 G_T T1/k) | q = k (kappa0 T1 + mu0 n1) with MD's n1, T1 "
+          "| P_xx - P_perp MD (kinetic + collisional) | kinetic | kinetic, MD's F | P_xx total / (-n0) |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for flux, rec in rows:
-        k, q, dq = flux["k"], flux["q_response"], flux["q_response_err"]
+        k = flux["k"]
+        qc, dqc = flux.get("q_collisional"), flux.get("q_collisional_err")
+        if qc is None or qc != qc:  # a record from before the engine summed it: streaming only
+            qc, dqc = 0.0, 0.0
+        q = flux["q_response"] + qc
+        dq = (flux["q_response_err"] ** 2 + dqc**2) ** 0.5
+        ac = _measured(flux, "stress_anisotropy_collisional")
+        dac = _measured(flux, "stress_anisotropy_collisional_err")
+        pc = _measured(flux, "pressure_xx_collisional")
         t = flux["theory"][args.gas]
         balance = -(dim / 2) * s.n0 * s.G_T * rec["T_response"] / k
         law = k * (s.kappa0 * rec["T_response"] + s.mu0 * rec["n_response"])
@@ -57,16 +65,27 @@ def main() -> None:
         if distribution is not None:
             md_f = flux_theory(k, alpha=0.85, delta=0.1643, density=n0, dim=dim, gases={args.gas: GASES[args.gas]},
                                sonine={p: distribution[f"a{p}"] for p in (3, 4)}, a2=distribution["a2"])[args.gas]
-        print(f"| {flux['mode']} | {flux['k_mean_free_path']:.2f} | {q:.3e} +- {dq:.1e} | {t['q']:.3e} | "
+        anis = flux["stress_anisotropy"] + ac
+        danis = (flux["stress_anisotropy_err"] ** 2 + dac**2) ** 0.5
+        print(f"| {flux['mode']} | {flux['k_mean_free_path']:.2f} | {flux['q_response']:.3e} +- "
+              f"{flux['q_response_err']:.1e} | {qc:.2e} +- {dqc:.0e} | {t['q']:.3e} | "
               f"{t['q_kinetic_streaming']:.3e} | {md_f['q_kinetic_streaming']:.3e} | {q / t['q']:.2f} +- "
               f"{dq / t['q']:.2f} | {q / balance:.3f} +- {dq / balance:.3f} | {law:.2e} | "
-              f"{flux['stress_anisotropy']:.1e} +- {flux['stress_anisotropy_err']:.0e} | "
-              f"{t['stress_anisotropy_kinetic']:.1e} | {md_f['stress_anisotropy_kinetic']:.1e} |")
+              f"{anis:.1e} +- {danis:.0e} | {t['stress_anisotropy_kinetic']:.1e} | "
+              f"{md_f['stress_anisotropy_kinetic']:.1e} | {(flux['pressure_xx'] + pc) / -n0:.3f} |")
     ks = np.array([f["k"] for f, _ in rows])
-    fit = transport_fit(ks, [r["n_response"] for _, r in rows], [r["T_response"] for _, r in rows],
-                        [f["q_response"] for f, _ in rows], [f["q_response_err"] for f, _ in rows], n0=n0, dim=dim)
+    total = [f["q_response"] + _measured(f, "q_collisional") for f, _ in rows]
+    total_err = [(f["q_response_err"] ** 2 + _measured(f, "q_collisional_err") ** 2) ** 0.5 for f, _ in rows]
+    fit = transport_fit(ks, [r["n_response"] for _, r in rows], [r["T_response"] for _, r in rows], total, total_err,
+                        n0=n0, dim=dim)
     print(json.dumps({"fit": fit, "kappa0": s.kappa0, "mu0": s.mu0, "G_T": s.G_T,
                       "kappa_over_kappa0": fit["kappa"] / s.kappa0, "mu_over_mu0": fit["mu"] / s.mu0}))
+
+
+def _measured(record: dict, key: str) -> float:
+    """A collisional part of a flux record, or 0 for a record from before the engine summed it."""
+    value = record.get(key)
+    return 0.0 if value is None or value != value else float(value)
 
 
 if __name__ == "__main__":
