@@ -136,6 +136,17 @@ def test_measure_response_runs_both_signs_and_the_cli_prints_the_contract(tmp_pa
     for key in ("k", "n_response", "n_response_err", "T_response", "T_response_err", "theory"):
         assert key in cli, key
     assert cli["n_response"] == d["n_response"]  # the store resumed: the same realisations
+    assert cli["fluxes"] is None and "n_response_kinetic" in cli["theory"]["enskog"]
+    # --fluxes: the heat flux and stresses of the same mode, the store resumed for the rest
+    with_fluxes = CliRunner().invoke(app, ["response", "--dim", "2", "--box", "120", "10", "--density", "0.05",
+                                           "--mode", "2", "--w0", "0.4", "--realisations", "3", "--duration", "300",
+                                           "--equilibrate", "100", "--seed", "3", "--store", str(tmp_path / "s"),
+                                           "--fluxes", "--workers", "1", "--json"])
+    assert with_fluxes.exit_code == 0, with_fluxes.output
+    f = _json.loads(with_fluxes.stdout.strip().splitlines()[-1])["fluxes"]
+    for key in ("q_response", "q_collisional", "stress_anisotropy", "pressure_xx_collisional", "theory"):
+        assert key in f, key
+    assert (tmp_path / "s" / "fluxes" / "plus").is_dir()
     bad = CliRunner().invoke(app, ["response", "--dim", "3", "--box", "20", "10", "--json"])
     assert bad.exit_code == 2 and "3 lengths" in bad.output
 

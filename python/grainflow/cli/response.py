@@ -47,11 +47,13 @@ def response(
     scheduler: Annotated[Optional[str], typer.Option(help="Dask scheduler address, e.g. tcp://host:8786")] = None,
     store: Annotated[Optional[Path], typer.Option(help="folder: the resumable MD stores plus/ and minus/",
                                                   callback=folder_option())] = None,
+    with_fluxes: Annotated[bool, typer.Option("--fluxes", help="also the heat flux q_k (streaming and collisional) "
+                                              "and the normal stresses (grainflow fluxes, same ensembles' seeds)")] = False,
     as_json: JSON = False,
 ):
     """The gas's response to one mode of W at +w0 and -w0: n1_k/W_k and T1_k/W_k (the odd
     part), the checks (the even part at k), the second-order response at 2k, and the
-    Navier-Stokes theory beside them."""
+    Navier-Stokes and kinetic theories beside them; with --fluxes the heat flux and stresses."""
     from ..experiments.response import measure_response
 
     lengths = _lengths(ctx, box, dim)
@@ -61,7 +63,7 @@ def response(
             return measure_response(lengths, density=density, mode=mode, w0=w0, alpha=alpha, delta=delta,
                                     realisations=realisations, duration=duration, equilibrate=equilibrate,
                                     seed=seed, executor=executor, workers=workers, store=store,
-                                    progress=not as_json).to_dict()
+                                    progress=not as_json, fluxes=with_fluxes).to_dict()
 
     result = guarded(work)
     if as_json:
@@ -70,7 +72,13 @@ def response(
     flat = {k: v for k, v in result.items() if not isinstance(v, dict | list)}
     for gas, t in result["theory"].items():
         if "n_response" in t:
-            flat[f"theory {gas}"] = f"n {t['n_response']:.5g}, T {t['T_response']:.4g}"
+            flat[f"theory {gas}"] = (f"n {t['n_response']:.5g}, T {t['T_response']:.4g}; kinetic n "
+                                     f"{t.get('n_response_kinetic', float('nan')):.5g}, T "
+                                     f"{t.get('T_response_kinetic', float('nan')):.4g}")
+    if result.get("fluxes"):
+        f = result["fluxes"]
+        for key in ("q_response", "q_collisional", "stress_anisotropy", "stress_anisotropy_collisional"):
+            flat[key], flat[f"{key}_err"] = f[key], f[f"{key}_err"]
     emit(flat, False, "the gas's response to one mode")
 
 

@@ -295,6 +295,10 @@ class ModeResponse:
     errors_from: str = "realisations"
     #: the MD cell: W is constant on it and n, T are its averages (`kinetics.on_cells`)
     cell_size: float = 1.0
+    #: with measure_response(fluxes=True): the heat flux and stresses of the same mode
+    #: (`experiments.fluxes.FluxResponse.to_dict()`: q_response streaming, q_collisional,
+    #: stress_anisotropy(_collisional), pressure_xx(_collisional), their errors, the theories)
+    fluxes: dict | None = None
     profiles: xr.Dataset = field(repr=False, default_factory=xr.Dataset)
 
     def to_dict(self) -> dict[str, Any]:
@@ -389,12 +393,15 @@ def _elastic_p_n(n0: float, dim: int, T: float = 1.0) -> float:
 def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2, alpha: float = 0.85,
                      delta: float = 0.1643, realisations: int = 4, duration: float = 2e4,
                      equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
-                     store=None, progress: bool = False, cell_size: float = 1.0) -> ModeResponse:
+                     store=None, progress: bool = False, cell_size: float = 1.0, fluxes: bool = False) -> ModeResponse:
     """MD of the homogeneous driven gas in W = w0 cos(2 pi mode x/Lx) at +w0 and -w0 (two
     ensembles, each `realisations` x `duration` after `equilibrate`; the resumable stores
     store/plus and store/minus), and the response of its density and temperature at k
     (module section above). 2D or 3D from len(lengths). equilibrate=None takes
-    max(1000, 3/(nu k^2)), three times the slowest hydrodynamic time of the mode."""
+    max(1000, 3/(nu k^2)), three times the slowest hydrodynamic time of the mode. fluxes=True adds
+    the heat flux q_k (streaming and collisional) and the normal-stresses of the same mode, from
+    separate ensembles of sampled states (`experiments.fluxes.measure_fluxes`, same seeds,
+    realisations, duration and equilibration; the store store/fluxes), as `ModeResponse.fluxes`."""
     from ..io import prepare_output_folder
     from ..md import MDConfig, run_ensemble
     from ..md.fields import CellFields
@@ -462,12 +469,20 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
     profiles = xr.Dataset({f"{q}_{name}": (("realisation",), amplitudes[name][f"{q}_k"])
                            for q in ("n", "T") for name in ("plus", "minus")}, coords={"realisation": np.arange(
                                int(realisations))}, attrs={"k": k, "w0": w0, "cells_x": x.size})
+    flux_record = None
+    if fluxes:
+        from .fluxes import measure_fluxes
+
+        flux_record = measure_fluxes(L, density=density, mode=mode, w0=w0, alpha=alpha, delta=delta,
+                                     realisations=realisations, duration=duration, equilibrate=equilibrate_used,
+                                     seed=seed, executor=executor, workers=workers,
+                                     store=folder / "fluxes" if folder else None).to_dict()
     return ModeResponse(dim=D, lengths=list(L), density=n0, n_particles=n_particles, alpha=float(alpha),
                         delta=float(delta), mode=mode, k=k, k_mean_free_path=k * mean_free_path, w0=w0,
                         temperature=T_mean, temperature_err=T_err, theory=theory, realisations=int(realisations),
                         duration=duration, equilibrate=equilibrate_used, relaxation_estimate=tau, seed=int(seed),
                         events=int(events), wall_seconds=time.perf_counter() - t0, profiles=profiles,
-                        cell_size=float(cell_size), **numbers)
+                        cell_size=float(cell_size), fluxes=flux_record, **numbers)
 
 
 def _elastic_dilute(n0: float, dim: int) -> tuple[float, float]:
