@@ -150,8 +150,8 @@ def measure_fluxes(lengths, *, density: float, mode: int = 10, w0: float = 0.2, 
     from ..md.ensemble import _default_executor
     from ..theory.kinetics import DeltaModel
     from ..validation import ensemble_run, finite, integer, lengths_for
+    from .modes import _cosine, _elastic_dilute, _mean_err, odd_even
     from .phoresis import GASES, is_equilibrium
-    from .response import _cosine, _elastic_dilute, _mean_err, odd_even
 
     L = lengths_for("lengths", lengths)
     D = len(L)

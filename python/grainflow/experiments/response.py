@@ -30,6 +30,7 @@ import xarray as xr
 from ..errors import GrainflowInputError
 from ..io import json_safe
 from ..validation import positive
+from .modes import _cosine, _elastic_dilute, _mean_err, odd_even  # noqa: F401 (odd_even: public here too)
 
 __all__ = ["GasResponse", "ModeResponse", "RESPONSE_GASES", "measure_gas_response", "measure_response", "mode_amplitudes",
            "odd_even", "response_theory", "response_theory_mode", "theory_lines", "THEORY_LINES"]
@@ -212,13 +213,6 @@ def measure_gas_response(*, alpha: float, delta: float, density: float, box: flo
 RESPONSE_GASES = ("ideal", "enskog-pressure", "enskog")
 
 
-def odd_even(plus, minus, w0: float) -> tuple[np.ndarray, np.ndarray]:
-    """The parts of an amplitude measured at +w0 and -w0 per unit w0: odd = (A+ - A-)/(2 w0),
-    even = (A+ + A-)/(2 w0). For A = a1 w0 + a2 w0^2 + a3 w0^3: odd = a1 + a3 w0^2, even = a2 w0."""
-    plus, minus = np.asarray(plus, dtype=float), np.asarray(minus, dtype=float)
-    return (plus - minus) / (2 * w0), (plus + minus) / (2 * w0)
-
-
 def mode_amplitudes(cells, k: float) -> dict[str, np.ndarray]:
     """Per realisation, the cosine coefficients at k and 2k of the profiles along x of the
     density and the temperature (the other axes summed: n(x) = count(x)/(t h^D n_perp),
@@ -241,12 +235,6 @@ def mode_amplitudes(cells, k: float) -> dict[str, np.ndarray]:
             out[f"{name}_2k"].append(2.0 / nx * float(np.sum(f * np.cos(2 * k * x))))
             out[f"{name}_mean"].append(float(np.mean(f)))
     return {key: np.asarray(v) for key, v in out.items()}
-
-
-def _mean_err(values: np.ndarray) -> tuple[float, float]:
-    values = np.asarray(values, dtype=float)
-    err = float(values.std(ddof=1) / math.sqrt(values.size)) if values.size > 1 else float("nan")
-    return float(values.mean()), err
 
 
 @dataclass
@@ -485,21 +473,3 @@ def measure_response(lengths, *, density: float, mode: int = 1, w0: float = 0.2,
                         cell_size=float(cell_size), fluxes=flux_record, **numbers)
 
 
-def _elastic_dilute(n0: float, dim: int) -> tuple[float, float]:
-    """(shear viscosity, mean free path) of dilute elastic hard disks or spheres at T = m = sigma = 1
-    (Chapman-Enskog, first approximation): eta = sqrt(1/pi)/2 and lambda = 1/(2 sqrt(2) n) in 2D,
-    eta = (5/16) sqrt(1/pi) and lambda = 1/(sqrt(2) pi n) in 3D."""
-    if dim == 2:
-        return 0.5 / math.sqrt(math.pi), 1.0 / (2 * math.sqrt(2) * n0)
-    return 5.0 / 16.0 / math.sqrt(math.pi), 1.0 / (math.sqrt(2) * math.pi * n0)
-
-
-def _cosine_values(x, *rest, w0, k):
-    return w0 * np.cos(k * np.asarray(x, dtype=float)) + 0.0 * sum(np.asarray(r, dtype=float) for r in rest)
-
-
-def _cosine(w0: float, k: float):
-    """W = w0 cos(k x) of the box-corner coordinates (picklable: a worker builds its cells)."""
-    from functools import partial
-
-    return partial(_cosine_values, w0=w0, k=k)
