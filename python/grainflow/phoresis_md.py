@@ -10,6 +10,7 @@ from .experiments.phoresis import (
     FieldVelocity,
     PhoresisMeasurement,
     PhoresisPrediction,
+    WallLayerMeasurement,
     cell_geometry,
     cell_potential,
     creep_from_profiles,
@@ -21,9 +22,12 @@ from .experiments.phoresis import (
     predict,
     taper_to_zero,
     theory_cell_fields,
+    wall_layer_from_datasets,
+    wall_layer_of_store,
 )
 
 __all__ = ["BOUNDARIES", "GASES", "LAYERS", "WALL_LAYER", "FieldVelocity", "PhoresisMeasurement",
            "PhoresisPrediction", "cell_geometry", "cell_potential", "creep_from_profiles",
            "elastic_gas", "is_equilibrium", "legendre_profiles",
-           "md_cell_fields", "measure", "predict", "taper_to_zero", "theory_cell_fields"]
+           "md_cell_fields", "measure", "predict", "taper_to_zero", "theory_cell_fields", "WallLayerMeasurement",
+           "wall_layer_from_datasets", "wall_layer_of_store"]

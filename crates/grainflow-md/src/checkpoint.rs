@@ -6,9 +6,11 @@
 //! accumulation clocks, cells, trajectory counters, cell lists, scheduled events, the
 //! scalars, counters, per-cell totals, block squares and open-block integrals and the RNG,
 //! then the obstacle (a presence word; if present its centre, radius, surface rule and
-//! the impulses it has received). Format 5 also stores the block sums (now derived from
+//! the impulses it has received, and since format 8 the wall temperature and the energy
+//! given the wall), the collisional transfer per slab (formats >= 7) and the wall layer
+//! (format 8: a presence word, its spheres, theta bins and sums). Format 5 also stores the block sums (now derived from
 //! the totals: read and dropped); format 4 is 5 without the obstacle section; format 3
-//! (written by the 2D-only engine) also lacks the dimension word. All three are read.
+//! (written by the 2D-only engine) also lacks the dimension word. All are read.
 
 use crate::collision::CollisionRule;
 use crate::error::CheckpointError;
@@ -25,10 +27,10 @@ fn corrupt(what: &str) -> CheckpointError {
 }
 
 /// Format tag of `Simulation::to_bytes`; bump when the layout changes.
-pub const CHECKPOINT_FORMAT: u64 = 7;
+pub const CHECKPOINT_FORMAT: u64 = 8;
 /// Formats `from_bytes` reads: 3 (2D only, no dimension word), 4 (no obstacle), 5 (stored
 /// block sums) and the current one.
-pub const READABLE_CHECKPOINT_FORMATS: [u64; 5] = [3, 4, 5, 6, CHECKPOINT_FORMAT];
+pub const READABLE_CHECKPOINT_FORMATS: [u64; 6] = [3, 4, 5, 6, 7, CHECKPOINT_FORMAT];
 /// Face codes of format 3 started here (the 2D engine had four faces).
 const FORMAT3_FACE_BASE: u32 = u32::MAX - 3;
 const MAGIC: &[u8; 8] = b"GFMDCKPT";
@@ -199,6 +201,9 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                     w.f64(v);
                 }
                 w.u64(imp.hits);
+                // format 8: the wall temperature and the energy given to the wall
+                w.f64(ob.temperature);
+                w.f64(imp.energy);
             }
         }
         // format 7: the collisional transfer along axis 0 per slab, and whether it is summed
@@ -207,6 +212,16 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             w.f64s(self.transfer.stress[k].iter().copied());
         }
         w.f64s(self.transfer.heat.iter().copied());
+        // format 8: the wall layer (presence; its spheres, theta bins and sums)
+        match &self.wall_layer {
+            None => w.u64(0),
+            Some(layer) => {
+                w.u64(1);
+                w.f64s(layer.radii.iter().copied());
+                w.u64(layer.n_theta as u64);
+                w.f64s(layer.sums());
+            }
+        }
         w.0
     }
 
@@ -242,6 +257,8 @@ enum Part {
     Impulse,
     /// the collisional transfer per slab (format 7)
     Transfer,
+    /// the wall layer (format 8)
+    WallLayer,
     /// after the state: nothing is missing
     End,
 }
@@ -302,6 +319,8 @@ struct Decoded<const D: usize> {
     /// whether they are summed
     transfer: Vec<Vec<f64>>,
     transfer_on: bool,
+    /// format 8: the wall layer's spheres, theta bins and sums, if one is measured
+    wall_layer: Option<(Vec<f64>, u64, Vec<f64>)>,
     /// whether bytes follow the end of the state
     trailing: bool,
 }
@@ -311,6 +330,8 @@ struct StoredObstacle<const D: usize> {
     centre: [f64; D],
     radius: f64,
     rule: u64,
+    /// the wall temperature (format 8; 0 before)
+    temperature: f64,
     impulse: ObstacleImpulse<D>,
 }
 
@@ -401,6 +422,7 @@ impl<const D: usize> Decoded<D> {
                 centre,
                 radius,
                 rule,
+                temperature: 0.0,
                 impulse: ObstacleImpulse::default(),
             });
             self.missing = Part::Impulse;
@@ -415,12 +437,25 @@ impl<const D: usize> Decoded<D> {
                 *v = r.f64()?;
             }
             impulse.hits = r.u64()?;
+            if self.format >= 8 {
+                ob.temperature = r.f64()?;
+                ob.impulse.energy = r.f64()?;
+            }
         }
         if self.format >= 7 {
             self.missing = Part::Transfer;
             self.transfer_on = r.u64()? != 0;
             for _ in 0..=D {
                 self.transfer.push(r.f64s()?);
+            }
+        }
+        if self.format >= 8 {
+            self.missing = Part::WallLayer;
+            if r.u64()? != 0 {
+                let radii = r.f64s()?;
+                let n_theta = r.u64()?;
+                let sums = r.f64s()?;
+                self.wall_layer = Some((radii, n_theta, sums));
             }
         }
         self.missing = Part::End;
@@ -475,6 +510,7 @@ fn decode<const D: usize>(bytes: &[u8]) -> Result<Decoded<D>, CheckpointError> {
         obstacle: None,
         transfer: Vec::new(),
         transfer_on: false,
+        wall_layer: None,
         trailing: false,
     };
     match d.read(&mut r) {
@@ -510,6 +546,7 @@ struct Valid<const D: usize> {
     state: Decoded<D>,
     potential: CellPotential<D>,
     obstacle: Option<HeldObstacle<D>>,
+    wall_layer: Option<crate::wall_layer::WallLayer<D>>,
 }
 
 /// Step 3: refuse a record that is cut short or contradicts itself, with the reason, so
@@ -599,6 +636,7 @@ fn validate<const D: usize>(mut d: Decoded<D>) -> Result<Valid<D>, CheckpointErr
                 centre: stored.centre,
                 radius: stored.radius,
                 rule,
+                temperature: stored.temperature,
             };
             check_obstacle(&obstacle, potential.grid(), d.params.diameter)
                 .map_err(|e| corrupt(&format!("its obstacle: {e}")))?;
@@ -623,6 +661,28 @@ fn validate<const D: usize>(mut d: Decoded<D>) -> Result<Valid<D>, CheckpointErr
             ));
         }
     }
+    let mut wall_layer = None;
+    if d.format >= 8 {
+        d.need(Part::WallLayer)?;
+        if let Some((radii, n_theta, sums)) = &d.wall_layer {
+            let Some(held) = &obstacle else {
+                return Err(corrupt(
+                    "a wall layer around an obstacle that does not exist",
+                ));
+            };
+            let mut layer = crate::wall_layer::WallLayer::new(
+                held.obstacle.centre,
+                held.obstacle.radius,
+                radii,
+                *n_theta as usize,
+            )
+            .map_err(|e| corrupt(&format!("its wall layer: {e}")))?;
+            if !layer.set_sums(sums) {
+                return Err(corrupt("wall-layer sums of the wrong length"));
+            }
+            wall_layer = Some(layer);
+        }
+    }
     if d.trailing {
         return Err(corrupt("bytes after the end of the state"));
     }
@@ -630,6 +690,7 @@ fn validate<const D: usize>(mut d: Decoded<D>) -> Result<Valid<D>, CheckpointErr
         state: d,
         potential,
         obstacle,
+        wall_layer,
     })
 }
 
@@ -641,6 +702,7 @@ fn build<const D: usize, R: CollisionRule>(valid: Valid<D>) -> Simulation<D, R> 
         state: d,
         potential,
         obstacle,
+        wall_layer,
     } = valid;
     let Decoded {
         params,
@@ -726,6 +788,7 @@ fn build<const D: usize, R: CollisionRule>(valid: Valid<D>) -> Simulation<D, R> 
         sim.transfer.heat = arrays.next().unwrap();
     }
     sim.transfer_on = transfer_on;
+    sim.wall_layer = wall_layer;
     sim
 }
 
@@ -780,6 +843,7 @@ mod checkpoint_tests {
             centre: [7.0; 3],
             radius: 3.0,
             rule: SurfaceRule::BounceBack,
+            temperature: 0.0,
         };
         let mut a: Simulation<3> =
             Simulation::random_around(params(5.0), pot, 120, 1.0, 4, Some(ob)).unwrap();

@@ -20,6 +20,7 @@ mod obstacle;
 mod params;
 mod rng;
 mod sim;
+mod wall_layer;
 
 pub use checkpoint::{checkpoint_dimension, CHECKPOINT_FORMAT, READABLE_CHECKPOINT_FORMATS};
 pub use collision::{CollisionRule, DeltaRule, Elastic};
@@ -31,6 +32,9 @@ pub use obstacle::{HeldObstacle, Obstacle, ObstacleImpulse, SurfaceRule};
 pub use params::Params;
 pub use rng::Rng;
 pub use sim::{MeasuredTotals, MemoryUse, Simulation, COLLAPSE_RATE, REBASE_INTERVAL};
+pub use wall_layer::{
+    WallLayer, COLLISIONAL_FLUX, KINETIC_FLUX, KINETIC_MOMENTS, MAX_SPHERES, MOMENTS, WALL,
+};
 
 /// Version of the engine (the Cargo package version).
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

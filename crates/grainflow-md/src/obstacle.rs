@@ -4,9 +4,14 @@
 //! `radius` is the distance of closest approach of a particle's centre to the obstacle's
 //! centre (for an intruder of radius a, a + sigma/2): the surface the grain centres see,
 //! where the boundary condition of the hydrodynamic theory applies. Collisions with it
-//! are elastic, by one of two surface rules:
+//! follow one of three surface rules:
 //! * `BounceBack`: v -> -v (no slip on average: the grains return the way they came);
-//! * `Specular`: v -> v - 2 (v.n) n (perfect slip: the tangential velocity is kept).
+//! * `Specular`: v -> v - 2 (v.n) n (perfect slip: the tangential velocity is kept);
+//! * `Diffuse`: the grain is re-emitted from a wall at temperature `temperature`
+//!   (Maxwell's diffuse reflection: the outgoing flux is the half-Maxwellian's, normal speed
+//!   with density ~ v_n e^{-m v_n^2 / 2T}, tangential components Gaussian of variance T/m),
+//!   drawing on the engine's RNG, so a run stays deterministic from its seed. The first two
+//!   are elastic; the diffuse wall exchanges energy with the gas (measured: `energy`).
 //!
 //! The obstacle is held: it does not move. What holds it is measured exactly, as time
 //! integrals of impulses (their sum over a time T, divided by T, is the mean force):
@@ -21,6 +26,7 @@
 
 use crate::error::SetupError;
 use crate::measure::dot;
+use crate::rng::Rng;
 
 /// What a collision with the obstacle's surface does to the velocity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -29,6 +35,8 @@ pub enum SurfaceRule {
     BounceBack,
     /// v -> v - 2 (v.n) n: perfect slip.
     Specular,
+    /// re-emitted thermally at the obstacle's `temperature` (module docstring).
+    Diffuse,
 }
 
 impl SurfaceRule {
@@ -37,6 +45,7 @@ impl SurfaceRule {
         match self {
             SurfaceRule::BounceBack => 0,
             SurfaceRule::Specular => 1,
+            SurfaceRule::Diffuse => 2,
         }
     }
 
@@ -44,19 +53,25 @@ impl SurfaceRule {
         match code {
             0 => Some(SurfaceRule::BounceBack),
             1 => Some(SurfaceRule::Specular),
+            2 => Some(SurfaceRule::Diffuse),
             _ => None,
         }
     }
 
     /// Every rule, in the order of their codes.
-    pub const ALL: [SurfaceRule; 2] = [SurfaceRule::BounceBack, SurfaceRule::Specular];
+    pub const ALL: [SurfaceRule; 3] = [
+        SurfaceRule::BounceBack,
+        SurfaceRule::Specular,
+        SurfaceRule::Diffuse,
+    ];
 
-    /// The name bindings and configuration files spell the rule with: "bounce_back" or
-    /// "specular".
+    /// The name bindings and configuration files spell the rule with: "bounce_back",
+    /// "specular" or "diffuse".
     pub fn name(&self) -> &'static str {
         match self {
             SurfaceRule::BounceBack => "bounce_back",
             SurfaceRule::Specular => "specular",
+            SurfaceRule::Diffuse => "diffuse",
         }
     }
 
@@ -68,20 +83,37 @@ impl SurfaceRule {
             .ok_or_else(|| {
                 SetupError::bad(
                     "obstacle_rule",
-                    format!("obstacle_rule must be 'bounce_back' or 'specular', got {name:?}"),
+                    format!(
+                        "obstacle_rule must be 'bounce_back', 'specular' or 'diffuse', got {name:?}"
+                    ),
                 )
             })
     }
 
     /// The velocity after the collision of a particle with velocity v approaching the
-    /// surface of outward normal n (v.n < 0).
+    /// surface of outward normal n (v.n < 0); the diffuse wall re-emits at `thermal_speed`
+    /// = sqrt(T / m) with the draws of `rng`.
     #[inline]
-    pub fn bounce<const D: usize>(self, v: &[f64; D], n: &[f64; D]) -> [f64; D] {
+    pub fn bounce<const D: usize>(
+        self,
+        v: &[f64; D],
+        n: &[f64; D],
+        thermal_speed: f64,
+        rng: &mut Rng,
+    ) -> [f64; D] {
         match self {
             SurfaceRule::BounceBack => v.map(|c| -c),
             SurfaceRule::Specular => {
                 let vn = dot(v, n);
                 std::array::from_fn(|k| v[k] - 2.0 * vn * n[k])
+            }
+            SurfaceRule::Diffuse => {
+                // tangential: a Gaussian vector less its normal part; normal: the flux-weighted
+                // (Rayleigh) speed sqrt(-2 ln u) sqrt(T/m), u in (0, 1]
+                let g: [f64; D] = std::array::from_fn(|_| thermal_speed * rng.normal());
+                let gn = dot(&g, n);
+                let speed = thermal_speed * (-2.0 * (1.0 - rng.uniform()).ln()).sqrt();
+                std::array::from_fn(|k| g[k] - gn * n[k] + speed * n[k])
             }
         }
     }
@@ -93,6 +125,8 @@ pub struct Obstacle<const D: usize> {
     pub centre: [f64; D],
     pub radius: f64,
     pub rule: SurfaceRule,
+    /// the wall's temperature, for the diffuse rule (the others ignore it)
+    pub temperature: f64,
 }
 
 /// The time integrals of what the grains and the potential do to the held obstacle.
@@ -108,6 +142,9 @@ pub struct ObstacleImpulse<const D: usize> {
     pub potential_torque: [f64; 3],
     /// collisions with the surface
     pub hits: u64,
+    /// the kinetic energy the grains gave the surface, sum of m (v^2 - v'^2) / 2 (zero
+    /// but for the diffuse wall)
+    pub energy: f64,
 }
 
 impl<const D: usize> Default for ObstacleImpulse<D> {
@@ -118,6 +155,7 @@ impl<const D: usize> Default for ObstacleImpulse<D> {
             contact_torque: [0.0; 3],
             potential_torque: [0.0; 3],
             hits: 0,
+            energy: 0.0,
         }
     }
 }
@@ -171,19 +209,45 @@ mod tests {
     fn the_surface_rules_conserve_energy_and_reverse_the_normal_velocity() {
         let v = [0.3, -1.2, 0.5];
         let n = [0.0, 0.6, 0.8];
+        let mut rng = Rng::new(1);
         for rule in [SurfaceRule::BounceBack, SurfaceRule::Specular] {
-            let w = rule.bounce(&v, &n);
+            let w = rule.bounce(&v, &n, 1.0, &mut rng);
             assert!((dot(&w, &w) - dot(&v, &v)).abs() < 1e-15);
             assert!((dot(&w, &n) + dot(&v, &n)).abs() < 1e-15);
         }
-        let w = SurfaceRule::Specular.bounce(&v, &n);
+        let w = SurfaceRule::Specular.bounce(&v, &n, 1.0, &mut rng);
         let tangential = |u: &[f64; 3]| {
             let un = dot(u, &n);
             [u[0] - un * n[0], u[1] - un * n[1], u[2] - un * n[2]]
         };
         let (a, b) = (tangential(&v), tangential(&w));
         assert!((0..3).all(|k| (a[k] - b[k]).abs() < 1e-15)); // slip: tangential kept
-        assert_eq!(SurfaceRule::BounceBack.bounce(&v, &n), [-0.3, 1.2, -0.5]);
+        assert_eq!(
+            SurfaceRule::BounceBack.bounce(&v, &n, 1.0, &mut rng),
+            [-0.3, 1.2, -0.5]
+        );
+    }
+
+    #[test]
+    fn the_diffuse_wall_emits_the_half_maxwellian_flux_at_its_temperature() {
+        // outgoing flux of a wall at T = 2 (m = 1): <v_n> = sqrt(pi T / 2), <v_n^2> = 2 T,
+        // tangential <v_t^2> = T, independent of the incoming velocity
+        let (n, v) = ([0.0, 0.6, 0.8], [0.3, -1.2, -0.5]);
+        let mut rng = Rng::new(7);
+        let samples = 200_000;
+        let (mut vn, mut vn2, mut vt2) = (0.0, 0.0, 0.0);
+        for _ in 0..samples {
+            let w = SurfaceRule::Diffuse.bounce(&v, &n, 2f64.sqrt(), &mut rng);
+            let a = dot(&w, &n);
+            assert!(a > 0.0);
+            vn += a;
+            vn2 += a * a;
+            vt2 += dot(&w, &w) - a * a;
+        }
+        let s = samples as f64;
+        assert!((vn / s - (std::f64::consts::PI).sqrt()).abs() < 0.01);
+        assert!((vn2 / s - 4.0).abs() < 0.03);
+        assert!((vt2 / s / 2.0 - 2.0).abs() < 0.03); // two tangential directions in 3D
     }
 
     #[test]
@@ -198,7 +262,7 @@ mod tests {
         assert_eq!(err.code(), "bad_parameter");
         assert_eq!(
             err.to_string(),
-            "obstacle_rule must be 'bounce_back' or 'specular', got \"bounce-back\""
+            "obstacle_rule must be 'bounce_back', 'specular' or 'diffuse', got \"bounce-back\""
         );
     }
 

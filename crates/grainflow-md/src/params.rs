@@ -43,6 +43,21 @@ pub(crate) fn check_obstacle<const D: usize>(
             ),
         ));
     }
+    let diffuse = ob.rule == crate::obstacle::SurfaceRule::Diffuse;
+    if !ob.temperature.is_finite() || ob.temperature < 0.0 || (diffuse && ob.temperature == 0.0) {
+        return Err(SetupError::bad(
+            "obstacle",
+            format!(
+                "the obstacle's wall temperature must be finite and {}, got {}",
+                if diffuse {
+                    "positive for the diffuse rule"
+                } else {
+                    ">= 0"
+                },
+                ob.temperature
+            ),
+        ));
+    }
     let room = lengths.iter().copied().fold(f64::INFINITY, f64::min);
     if 2.0 * ob.radius + diameter >= room {
         return Err(SetupError::bad(

@@ -10,6 +10,7 @@
 use grainflow_md::{
     barrier_crossing, checkpoint_dimension, CellGrid, CellPotential, CheckpointError, Crossing,
     EngineError as MdError, Face, HeldObstacle, Isa, Obstacle, Params, Simulation, SurfaceRule,
+    WallLayer,
 };
 use numpy::ndarray::{Array2, ArrayD, IxDyn};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArrayDyn, PyReadonlyArrayDyn};
@@ -230,6 +231,7 @@ fn obstacle_of<const D: usize>(
     centre: &Option<Vec<f64>>,
     radius: Option<f64>,
     rule: &str,
+    temperature: f64,
 ) -> PyResult<Option<Obstacle<D>>> {
     let (Some(centre), Some(radius)) = (centre, radius) else {
         return Ok(None);
@@ -245,6 +247,7 @@ fn obstacle_of<const D: usize>(
         centre,
         radius,
         rule,
+        temperature,
     }))
 }
 
@@ -258,11 +261,34 @@ fn obstacle_dict<'py, const D: usize>(
     d.set_item("centre", ob.centre.to_vec())?;
     d.set_item("radius", ob.radius)?;
     d.set_item("rule", ob.rule.name())?;
+    d.set_item("temperature", ob.temperature)?;
+    d.set_item("energy", imp.energy)?;
     d.set_item("contact_impulse", imp.contact.to_vec())?;
     d.set_item("potential_impulse", imp.potential.to_vec())?;
     d.set_item("contact_torque_impulse", imp.contact_torque.to_vec())?;
     d.set_item("potential_torque_impulse", imp.potential_torque.to_vec())?;
     d.set_item("hits", imp.hits)?;
+    Ok(d)
+}
+
+/// A wall layer as a dict: radii, n_theta, radius, centre and its flat sums.
+fn wall_layer_dict<'py, const D: usize>(
+    py: Python<'py>,
+    w: &WallLayer<D>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("centre", w.centre.to_vec())?;
+    d.set_item("radius", w.radius)?;
+    d.set_item("radii", w.radii.clone())?;
+    d.set_item("n_theta", w.n_theta)?;
+    d.set_item("wall", w.wall.clone().into_pyarray(py))?;
+    d.set_item("reaction", w.reaction.clone().into_pyarray(py))?;
+    d.set_item("kinetic_flux", w.kinetic_flux.clone().into_pyarray(py))?;
+    d.set_item(
+        "collisional_flux",
+        w.collisional_flux.clone().into_pyarray(py),
+    )?;
+    d.set_item("moments", w.moments.clone().into_pyarray(py))?;
     Ok(d)
 }
 
@@ -300,7 +326,8 @@ struct MdEngine {
 impl MdEngine {
     #[new]
     #[pyo3(signature = (values, lengths, cell_size, alpha, delta, n, t_init, seed, mass=1.0, diameter=1.0, block=100.0,
-                        obstacle_centre=None, obstacle_radius=None, obstacle_rule="bounce_back"))]
+                        obstacle_centre=None, obstacle_radius=None, obstacle_rule="bounce_back",
+                        obstacle_temperature=0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         values: PyReadonlyArrayDyn<'_, f64>,
@@ -317,6 +344,7 @@ impl MdEngine {
         obstacle_centre: Option<Vec<f64>>,
         obstacle_radius: Option<f64>,
         obstacle_rule: &str,
+        obstacle_temperature: f64,
     ) -> PyResult<Self> {
         let params = Params {
             alpha,
@@ -333,7 +361,12 @@ impl MdEngine {
                 n,
                 t_init,
                 seed,
-                obstacle_of::<2>(&obstacle_centre, obstacle_radius, obstacle_rule)?,
+                obstacle_of::<2>(
+                    &obstacle_centre,
+                    obstacle_radius,
+                    obstacle_rule,
+                    obstacle_temperature,
+                )?,
             )?),
             3 => Engine::D3(random_engine(
                 &values,
@@ -342,7 +375,12 @@ impl MdEngine {
                 n,
                 t_init,
                 seed,
-                obstacle_of::<3>(&obstacle_centre, obstacle_radius, obstacle_rule)?,
+                obstacle_of::<3>(
+                    &obstacle_centre,
+                    obstacle_radius,
+                    obstacle_rule,
+                    obstacle_temperature,
+                )?,
             )?),
             d => {
                 return Err(PyValueError::new_err(format!(
@@ -424,6 +462,25 @@ impl MdEngine {
 
     fn measure_transfer(&mut self, on: bool) {
         on!(&mut self.engine, |s| s.measure_transfer(on))
+    }
+
+    /// Sum the wall layer (grainflow_md::WallLayer) around the obstacle from now on.
+    fn measure_wall_layer(&mut self, radii: Vec<f64>, n_theta: usize) -> PyResult<()> {
+        on!(&mut self.engine, |s| s
+            .measure_wall_layer(&radii, n_theta)
+            .map_err(engine_err))
+    }
+
+    fn stop_wall_layer(&mut self) {
+        on!(&mut self.engine, |s| s.stop_wall_layer())
+    }
+
+    /// The wall layer's configuration and sums (flat arrays, `WallLayer`'s layout), or None.
+    fn wall_layer<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        on!(&self.engine, |s| s
+            .wall_layer()
+            .map(|w| wall_layer_dict(py, &w))
+            .transpose())
     }
 
     #[getter]

@@ -41,9 +41,12 @@ phoresis_app = typer.Typer(rich_markup_mode=None,
 class Boundary(str, Enum):
     no_slip = "no-slip"
     slip = "slip"
+    diffuse = "diffuse"
 
 
-BOUNDARY = Annotated[Boundary, typer.Option(help="the intruder's surface: no-slip (the paper's) or slip (perfect slip)")]
+BOUNDARY = Annotated[Boundary, typer.Option(help="the intruder's surface: no-slip (the paper's; MD: bounce-back), slip "
+                                            "(perfect slip; MD: specular) or diffuse (MD: thermal re-emission at the "
+                                            "far gas temperature; the theory: no slip)")]
 
 
 class PhoresisExample(str, Enum):
@@ -252,6 +255,8 @@ def phoresis_md(
                                              "grid): the MD's W is a staircase of this step", callback=POSITIVE)] = 1.0,
     out: Annotated[Optional[Path], typer.Option("--out", help="folder: measurement.json, fields.nc and the "
                                                 "realisations (resumable)", callback=folder_option())] = None,
+    wall_layer: Annotated[bool, typer.Option(help="measure the gas layer around the intruder (stresses, heat flux, "
+                                             "the wall's impulses, the force balance)")] = True,
     as_json: JSON = False,
 ):
     """Measure self-phoresis in MD: a held intruder sourcing W in the driven gas; the free
@@ -265,13 +270,16 @@ def phoresis_md(
                             boundary=boundary.value, gas=gas.value, realisations=realisations, duration=duration,
                             equilibrate=equilibrate, seed=seed, executor=executor, workers=workers,
                             cell_size=cell_size, store=None if out is None else out / "md", progress=not as_json,
-                            description=name)
+                            description=name, wall_layer=wall_layer)
         result = m.to_dict()
         if out is not None:
             from ..io import write_json, write_netcdf
             write_json(out / "measurement.json", result)
             write_netcdf(m.fields, out / "fields.nc")
             write_netcdf(m.profiles, out / "profiles.nc")
+            if m.wall_layer is not None:
+                write_netcdf(m.wall_layer.fields, out / "wall_layer_fields.nc")
+                write_netcdf(m.wall_layer.surfaces, out / "wall_layer_surfaces.nc")
             result["out"] = str(out)
         return result
 
@@ -285,6 +293,33 @@ def phoresis_md(
         flat[key] = "(" + ", ".join(f"{v:.3g}" + (f" +- {e:.2g}" if e is not None else "")
                                     for v, e in zip(result[key], err or [None] * 3, strict=True)) + ")"
     emit(flat, False, "self-phoresis in MD")
+
+
+@phoresis_app.command("wall-layer")
+def phoresis_wall_layer(
+    folder: Annotated[Path, typer.Argument(help="a `phoresis md --out` folder (its md/ realisations)")],
+    within: Annotated[float, typer.Option(help="test (a): the shells within this distance of the wall (sigma)",
+                                          callback=POSITIVE)] = 2.0,
+    as_json: JSON = False,
+):
+    """The gas layer around the intruder of a finished MD measurement: the force balance over the
+    control spheres (F = -oint P.n dS + int_{r > r_c} n grad W dV at every r_c) and the sign of the
+    heat flux against the temperature gradient at the wall (issue 36, test (a))."""
+    from ..experiments.phoresis import wall_layer_of_store
+
+    def work():
+        layer, sign = wall_layer_of_store(folder, within=within)
+        return {"wall_layer": layer.to_dict(), "heat_flux_sign": sign, "table": layer.balance_table()}
+
+    result = guarded(work)
+    if as_json:
+        emit(result, True, "")
+        return
+    typer.echo(result["table"])
+    for shell in result["heat_flux_sign"]["shells"]:
+        typer.echo(f"r = {shell['r']:.3f}: sum q_theta dT/dtheta = {shell['projection']:+.3e} +- "
+                   f"{shell['projection_err']:.1e} (Fourier: < 0); effective kappa {shell['effective_kappa']:+.3g} +- "
+                   f"{shell['effective_kappa_err']:.2g}")
 
 
 @phoresis_app.command("creep")

@@ -37,10 +37,13 @@ class MDConfig:
     The default potential is the mode potential of the dimension.
 
     obstacle: an optional fixed sphere (disk in 2D), the held intruder of self-phoresis:
-    {"centre": [x, y(, z)], "radius": R, "rule": "bounce_back" | "specular"}, R the
+    {"centre": [x, y(, z)], "radius": R, "rule": "bounce_back" | "specular" | "diffuse"}, R the
     distance of closest approach of a particle's centre; particles are placed outside it,
     and the engine records the impulses it receives (`Simulation.obstacle()`). The number
-    density is then N over the free volume (the box minus the obstacle).
+    density is then N over the free volume (the box minus the obstacle). The diffuse rule
+    re-emits grains thermally at the wall's "temperature" (required with it). An optional
+    "wall_layer" = {"radii": [...], "n_theta": k} makes every realisation measure the gas layer
+    around it (`Simulation.measure_wall_layer`: control spheres of those radii, k polar bins).
     """
 
     n_particles: int
@@ -59,8 +62,9 @@ class MDConfig:
     density: float | None = None
     obstacle: dict | None = None
 
-    #: the obstacle's surface rules: bounce-back (no slip) and specular (perfect slip)
-    OBSTACLE_RULES = ("bounce_back", "specular")
+    #: the obstacle's surface rules: bounce-back (no slip), specular (perfect slip) and
+    #: diffuse (thermal re-emission at the wall's temperature)
+    OBSTACLE_RULES = ("bounce_back", "specular", "diffuse")
 
     def __post_init__(self):
         n = integer("n_particles", self.n_particles, minimum=1)
@@ -120,10 +124,10 @@ class MDConfig:
     def _checked_obstacle(self, ob) -> dict:
         if not isinstance(ob, Mapping):
             raise GrainflowInputError(f"obstacle must be a table with centre, radius and rule, got {ob!r}")
-        unknown = set(ob) - {"centre", "radius", "rule"}
+        unknown = set(ob) - {"centre", "radius", "rule", "temperature", "wall_layer"}
         if unknown:
             raise GrainflowInputError(f"unknown obstacle keys: {', '.join(sorted(unknown))} "
-                                      "(known: centre, radius, rule)")
+                                      "(known: centre, radius, rule, temperature, wall_layer)")
         centre = ob.get("centre")
         if not isinstance(centre, list | tuple | np.ndarray) or len(centre) != self.dim:
             raise GrainflowInputError(f"obstacle centre must hold {self.dim} coordinates, got {centre!r}")
@@ -140,7 +144,34 @@ class MDConfig:
         rule = ob.get("rule", "bounce_back")
         if not isinstance(rule, str) or rule not in self.OBSTACLE_RULES:
             raise GrainflowInputError(f"obstacle rule must be one of {self.OBSTACLE_RULES}, got {rule!r}")
-        return {"centre": centre, "radius": float(radius), "rule": rule}
+        checked: dict = {"centre": centre, "radius": float(radius), "rule": rule}
+        # the optional keys only when given: the configurations (and stores) of before stay the same
+        if rule == "diffuse":
+            if ob.get("temperature") is None:
+                raise GrainflowInputError("a diffuse obstacle needs its wall temperature: obstacle temperature")
+            checked["temperature"] = positive("obstacle temperature", ob["temperature"])
+        elif ob.get("temperature") is not None:
+            raise GrainflowInputError(f"obstacle temperature is for the diffuse rule only, not {rule!r}")
+        if ob.get("wall_layer") is not None:
+            checked["wall_layer"] = self._checked_wall_layer(ob["wall_layer"], radius)
+        return checked
+
+    def _checked_wall_layer(self, wl, radius: float) -> dict:
+        """The wall layer's spheres and polar bins, checked as the engine will."""
+        if not isinstance(wl, Mapping) or set(wl) - {"radii", "n_theta"} or "radii" not in wl:
+            raise GrainflowInputError(f"obstacle wall_layer must be a table {{radii = [...], n_theta = k}}, got {wl!r}")
+        radii = [finite(f"obstacle wall_layer radii[{k}]", r) for k, r in enumerate(wl["radii"])]
+        if not 1 <= len(radii) <= 64 or radii[0] <= radius or any(b <= a for a, b in zip(radii, radii[1:], strict=False)):
+            raise GrainflowInputError(f"obstacle wall_layer radii must be 1 to 64 increasing radii beyond the "
+                                      f"obstacle's radius {radius:g}, got {radii}")
+        room = min(self.lengths) / 2 - 0.5 * self.cell_size * math.sqrt(self.dim)
+        if radii[-1] > room:
+            raise GrainflowInputError(f"obstacle wall_layer radii must stay within {room:g} of the centre (half "
+                                      f"the box less half a cell's diagonal), got {radii[-1]:g}")
+        n_theta = integer("obstacle wall_layer n_theta", wl.get("n_theta", 18), minimum=1)
+        if n_theta > 360:
+            raise GrainflowInputError(f"obstacle wall_layer n_theta must be at most 360, got {n_theta}")
+        return {"radii": radii, "n_theta": n_theta}
 
     @property
     def obstacle_volume(self) -> float:

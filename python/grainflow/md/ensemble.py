@@ -147,6 +147,16 @@ def _measure_in_blocks(sim: Simulation, duration: float) -> xr.Dataset:
     return ds.assign_coords(coords)
 
 
+#: the wall layer's arrays (`Simulation.wall_layer`) and the dimensions of each after "block"
+WALL_LAYER_ARRAYS = {
+    "wall": ("theta_bin", "wall_quantity"),
+    "reaction": ("radial_bin", "axis"),
+    "kinetic_flux": ("sphere", "theta_bin", "kinetic_flux_quantity"),
+    "collisional_flux": ("sphere", "theta_bin", "collisional_flux_quantity"),
+    "moments": ("sphere", "theta_bin", "moment"),
+}
+
+
 def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:
     """Measure for `duration` in blocks of the configuration's `block` length (one run,
     split: bit for bit the same trajectory) and add, per block, the mean gas velocity
@@ -159,6 +169,11 @@ def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:
     span = duration / n_blocks
     rows: dict[str, list] = {k: [] for k in ("gas_velocity", "force", "force_contact", "torque")}
     times = []
+    layer_rows: dict[str, list] = {k: [] for k in WALL_LAYER_ARRAYS}
+
+    def layer_totals():
+        layer = sim.wall_layer()
+        return None if layer is None else {k: layer[k] for k in WALL_LAYER_ARRAYS}
 
     def totals():
         ob = sim.obstacle()
@@ -167,12 +182,16 @@ def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:
         torque = ob["contact_torque_impulse"] + ob["potential_torque_impulse"]
         return sim.gas_momentum_integral(), force, ob["contact_impulse"], torque
 
-    before = totals()
+    before, layer_before = totals(), layer_totals()
     for _ in range(n_blocks):
         t_start = sim.measured_time
         sim.run(span, progress=False)
         tau = sim.measured_time - t_start
-        after = totals()
+        after, layer_after = totals(), layer_totals()
+        if layer_after is not None:  # the block's own sums (not yet divided by its time)
+            for k in WALL_LAYER_ARRAYS:
+                layer_rows[k].append(layer_after[k] - layer_before[k])
+            layer_before = layer_after
         rows["gas_velocity"].append((after[0] - before[0]) / (cfg.n_particles * tau))
         rows["force"].append((after[1] - before[1]) / tau)
         rows["force_contact"].append((after[2] - before[2]) / tau)
@@ -192,7 +211,16 @@ def _measure_around_obstacle(sim: Simulation, duration: float) -> xr.Dataset:
     ds["obstacle_torque"] = (("block", "component"), np.asarray(rows["torque"]),
                              {"long_name": "block mean torque about the obstacle's centre (x, y, z)"})
     ds = ds.assign_coords(axis=("axis", list(axes)), component=("component", ["x", "y", "z"]))
-    ds.attrs.update(obstacle_hits=int(ob["hits"]), obstacle_radius=float(ob["radius"]), obstacle_rule=ob["rule"])
+    ds.attrs.update(obstacle_hits=int(ob["hits"]), obstacle_radius=float(ob["radius"]), obstacle_rule=ob["rule"],
+                    obstacle_energy=float(ob.get("energy", 0.0)))
+    layer = sim.wall_layer()
+    if layer is not None:
+        for k, dims in WALL_LAYER_ARRAYS.items():
+            ds[f"wall_layer_{k}"] = (("block", *dims), np.asarray(layer_rows[k]),
+                                     {"long_name": f"the wall layer's {k.replace('_', ' ')} sums of the block "
+                                                   "(grainflow_md::WallLayer; not divided by the block's time)"})
+        ds = ds.assign_coords(sphere=("sphere", layer["radii"], {"long_name": "control sphere radius"}))
+        ds.attrs.update(wall_layer_n_theta=int(layer["n_theta"]))
     return ds
 
 

@@ -23,7 +23,7 @@ from ..errors import (
     GrainflowWarning,
     engine_error,
 )
-from ..validation import boolean, integer, nonnegative, path_of, positive, seed_value
+from ..validation import boolean, finite, integer, nonnegative, path_of, positive, seed_value
 from .checkpoint import CHECKPOINT_MAGIC, read_checkpoint, write_checkpoint
 from .config import MDConfig, _check_fits_in_memory
 
@@ -88,7 +88,8 @@ class Simulation:
                                          config.alpha, config.delta, config.n_particles, config.t_init, self.seed,
                                          config.mass, config.diameter, config.block,
                                          obstacle_centre=ob.get("centre"), obstacle_radius=ob.get("radius"),
-                                         obstacle_rule=ob.get("rule", "bounce_back"))
+                                         obstacle_rule=ob.get("rule", "bounce_back"),
+                                         obstacle_temperature=float(ob.get("temperature", 0.0)))
             except _core.EngineError as exc:
                 raise engine_error(exc) from None
             except ValueError as exc:
@@ -212,6 +213,43 @@ class Simulation:
                 "discard it; read it first (fields(), measured_totals()) and pass reset=True to start again")
         self._engine.start_measuring()
         self._engine.measure_transfer(boolean("transfer", transfer))
+        wall_layer = (self.config.obstacle or {}).get("wall_layer")
+        if wall_layer is not None:  # the configuration asks for it: from zero sums now
+            self.measure_wall_layer(wall_layer["radii"], wall_layer["n_theta"])
+
+    def measure_wall_layer(self, radii, n_theta: int = 18) -> None:
+        """Sum the gas layer around the obstacle while measuring, from zero sums now: control
+        spheres of `radii` (increasing, beyond the obstacle's surface, within half the box less
+        half a cell's diagonal) and `n_theta` polar bins about the last axis. What is summed:
+        `wall_layer()`; `experiments.phoresis.wall_layer` turns it into fields and the force
+        balance."""
+        radii = [finite(f"radii[{k}]", r) for k, r in enumerate(np.atleast_1d(np.asarray(radii, dtype=float)))]
+        n_theta = integer("n_theta", n_theta, minimum=1)
+        try:
+            self._engine.measure_wall_layer(radii, n_theta)
+        except _core.EngineError as exc:
+            raise engine_error(exc) from None
+
+    def wall_layer(self) -> dict | None:
+        """The wall layer's sums so far (`grainflow_md::WallLayer`), or None when it is not
+        measured: "radii", "n_theta", "radius", "centre" and the arrays "wall" (theta, 5: the
+        contact impulse on the obstacle along e_r, e_theta and the axis, the energy given it,
+        hits), "reaction" (radial bin, D: the potential steps' reaction on it), "kinetic_flux"
+        (sphere, theta, 5: momentum along e_r, e_theta, the axis, kinetic energy and net crossings
+        outward), "collisional_flux" (sphere, theta, 4: momentum along e_r, e_theta, the axis,
+        exchanged energy outward) and "moments" (radial bin, theta, 15: the kinetic time integrals
+        and the collisional virial sums, `WallLayer`'s docstring)."""
+        d = self._engine.wall_layer()
+        if d is None:
+            return None
+        s, t, dim = len(d["radii"]), int(d["n_theta"]), self.dim
+        return {"radii": np.asarray(d["radii"], dtype=float), "n_theta": t, "radius": float(d["radius"]),
+                "centre": np.asarray(d["centre"], dtype=float),
+                "wall": np.asarray(d["wall"]).reshape(t, 5),
+                "reaction": np.asarray(d["reaction"]).reshape(s + 1, dim),
+                "kinetic_flux": np.asarray(d["kinetic_flux"]).reshape(s, t, 5),
+                "collisional_flux": np.asarray(d["collisional_flux"]).reshape(s, t, 4),
+                "moments": np.asarray(d["moments"]).reshape(s, t, 15)}
 
     # --- observables ---------------------------------------------------------------
     @property

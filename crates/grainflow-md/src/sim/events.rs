@@ -19,8 +19,10 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             let r = dot(&d, &d).sqrt();
             let normal: [f64; D] = std::array::from_fn(|k| d[k] / r);
             if dot(&p.v, &normal) < 0.0 {
-                let after = ob.rule.bounce(&p.v, &normal);
+                let thermal_speed = (ob.temperature / m).sqrt();
+                let after = ob.rule.bounce(&p.v, &normal, thermal_speed, &mut self.rng);
                 let j: [f64; D] = std::array::from_fn(|k| m * (p.v[k] - after[k]));
+                let energy = 0.5 * m * (dot(&p.v, &p.v) - dot(&after, &after));
                 let torque = moment(&d, &j);
                 let rec = &mut held.impulse;
                 for (a, b) in rec.contact.iter_mut().zip(j) {
@@ -30,6 +32,12 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                     *a += b;
                 }
                 rec.hits += 1;
+                rec.energy += energy;
+                if self.measuring {
+                    if let Some(layer) = self.wall_layer.as_mut() {
+                        layer.add_wall(&d, &j, energy);
+                    }
+                }
                 self.particles[i].v = after;
             }
         }
@@ -54,6 +62,11 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             for (a, b) in rec.potential_torque.iter_mut().zip(torque) {
                 *a += b;
             }
+            if self.measuring {
+                if let Some(layer) = self.wall_layer.as_mut() {
+                    layer.add_reaction(&d, &j);
+                }
+            }
         }
     }
 
@@ -72,6 +85,13 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 );
                 self.acc.v2 += a2;
                 self.acc.v4 += a4;
+                if let Some(layer) = self.wall_layer.as_mut() {
+                    let p = &self.particles[i];
+                    let d0 = self
+                        .geo
+                        .flight_separation(&layer.centre, &p.at(p.acc_t), &p.v, dt);
+                    layer.add_flight(&d0, &p.v, dt, self.params.mass);
+                }
             }
         }
         self.particles[i].acc_t = time;
@@ -224,6 +244,20 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
                 self.particles[j].v[k] += b * sk;
             }
             self.counts.collisions += 1;
+            if self.measuring && self.wall_layer.is_some() {
+                let m = self.params.mass;
+                let (vi, vj) = (self.particles[i].v, self.particles[j].v);
+                let de_i = 0.5 * m * (dot(&vi, &vi) - dot(&pi.v, &pi.v));
+                let de_j = 0.5 * m * (dot(&vj, &vj) - dot(&pj.v, &pj.v));
+                let dp: [f64; D] = std::array::from_fn(|k| m * b * s[k]);
+                let geo = self.geo;
+                if let Some(layer) = self.wall_layer.as_mut() {
+                    // the image of the pair's midpoint (a pair astride the half-box plane
+                    // would otherwise be split between two images)
+                    let d_i = geo.flight_separation(&layer.centre, &pi.r, &d, 1.0);
+                    layer.add_collision(&d_i, &d, &dp, 0.5 * (de_j - de_i));
+                }
+            }
             if self.measuring && self.transfer_on {
                 // the exchanged energy across the line of centres (the kick and the
                 // dissipation, the pair's total change, stay local)

@@ -50,6 +50,7 @@ use crate::memory;
 use crate::obstacle::{hit_time, moment, HeldObstacle, Obstacle, ObstacleImpulse};
 pub use crate::params::Params;
 use crate::rng::Rng;
+use crate::wall_layer::WallLayer;
 use std::mem::MaybeUninit;
 
 /// Move the time origin forward every this many time units.
@@ -80,6 +81,23 @@ impl<const D: usize> Geometry<D> {
         // selects, not branches: near a box edge the sign of d is a coin toss
         let wrapped = std::hint::select_unpredictable(d > 0.5 * l, d - l, d + l);
         std::hint::select_unpredictable(d > 0.5 * l || d < -0.5 * l, wrapped, d)
+    }
+
+    /// The separation from `a` of the start `b` of a straight flight with velocity v lasting
+    /// dt, in the image of the flight's midpoint: the whole flight is then in one image, the
+    /// nearest one wherever it comes within L/2 - |v| dt / 2 of `a` (a flight starting on
+    /// the half-box plane would otherwise be followed in the far image).
+    #[inline(always)]
+    pub(crate) fn flight_separation(
+        &self,
+        a: &[f64; D],
+        b: &[f64; D],
+        v: &[f64; D],
+        dt: f64,
+    ) -> [f64; D] {
+        let mid: [f64; D] = std::array::from_fn(|k| b[k] + 0.5 * v[k] * dt);
+        let d = self.separation(a, &mid);
+        std::array::from_fn(|k| d[k] - 0.5 * v[k] * dt)
     }
 
     /// Minimum-image vector b - a.
@@ -178,6 +196,8 @@ pub struct Simulation<const D: usize = 2, R: CollisionRule = DeltaRule> {
     /// only when `transfer_on` (off by default: the collision loop pays one predictable branch)
     pub(crate) transfer: Transfer<D>,
     pub(crate) transfer_on: bool,
+    /// the gas layer around the obstacle (`WallLayer`), summed while measuring when present
+    pub(crate) wall_layer: Option<WallLayer<D>>,
 }
 
 /// The measurements summed over all cells (`Simulation::measured_totals`).

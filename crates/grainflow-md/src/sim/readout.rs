@@ -49,6 +49,22 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         &self.transfer
     }
 
+    /// The wall layer measured so far (`WallLayer`), with every particle's pending flight
+    /// (read-only, as `measured`); None when it is not being measured.
+    pub fn wall_layer(&self) -> Option<WallLayer<D>> {
+        let mut layer = self.wall_layer.clone()?;
+        if self.measuring {
+            for (i, dt) in self.pending_segments() {
+                let p = &self.particles[i];
+                let d0 = self
+                    .geo
+                    .flight_separation(&layer.centre, &p.at(p.acc_t), &p.v, dt);
+                layer.add_flight(&d0, &p.v, dt, self.params.mass);
+            }
+        }
+        Some(layer)
+    }
+
     /// The particles whose current segment is not yet in the measurements (what the next
     /// `accumulate` of each would add), with the segment's length up to `now`.
     pub(super) fn pending_segments(&self) -> impl Iterator<Item = (usize, f64)> + '_ {

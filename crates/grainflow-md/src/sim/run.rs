@@ -11,6 +11,54 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
         self.transfer_on = on;
     }
 
+    /// Sum the gas layer around the obstacle (`WallLayer`: control spheres of `radii`,
+    /// `n_theta` polar bins) while measuring, from zero sums now; an error without an
+    /// obstacle or with bad spheres.
+    pub fn measure_wall_layer(&mut self, radii: &[f64], n_theta: usize) -> Result<(), SetupError> {
+        let Some(held) = &self.obstacle else {
+            return Err(SetupError::bad(
+                "wall_layer",
+                "the wall layer is measured around an obstacle, and there is none".to_string(),
+            ));
+        };
+        let ob = held.obstacle;
+        // a flight (within one cell) near the half-box planes would be in two images
+        let g = self.geo;
+        let room = g.lengths.iter().copied().fold(f64::INFINITY, f64::min) / 2.0
+            - 0.5 * g.h * (D as f64).sqrt();
+        if let Some(&last) = radii.last() {
+            if last > room {
+                return Err(SetupError::bad(
+                    "wall_layer",
+                    format!(
+                        "the control spheres must stay within {room} of the obstacle's centre (half the box less half a cell's diagonal), got {last}"
+                    ),
+                ));
+            }
+        }
+        self.flush_wall_layer();
+        self.wall_layer = Some(WallLayer::new(ob.centre, ob.radius, radii, n_theta)?);
+        Ok(())
+    }
+
+    /// Stop summing the wall layer (its sums are dropped).
+    pub fn stop_wall_layer(&mut self) {
+        self.flush_wall_layer();
+        self.wall_layer = None;
+    }
+
+    /// Bring every particle's measurements up to now, so that a wall layer switched on or
+    /// off now sees exactly the flights from now on (the per-cell integrals are unchanged:
+    /// the same segments, split).
+    fn flush_wall_layer(&mut self) {
+        if self.measuring {
+            let now = self.now;
+            for i in 0..self.n {
+                self.accumulate(i, now);
+            }
+        }
+    }
+
     pub fn start_measuring(&mut self) {
         let now = self.now;
         self.particles.iter_mut().for_each(|p| p.acc_t = now);

@@ -53,6 +53,7 @@ impl<const D: usize, R: CollisionRule> Simulation<D, R> {
             obstacle: None,
             transfer: Transfer::new(grid.shape()[0]),
             transfer_on: false,
+            wall_layer: None,
             params,
             potential,
         }

@@ -72,6 +72,7 @@ fn setup_obstacle(
         centre: c,
         radius: 4.0,
         rule,
+        temperature: 1.0,
     };
     Simulation::random_around(params(1.0, 0.0, 20.0), pot, 300, 1.0, seed, Some(ob)).unwrap()
 }
@@ -131,6 +132,7 @@ fn an_obstacle_that_does_not_fit_or_lies_outside_is_refused() {
             centre,
             radius,
             rule: SurfaceRule::Specular,
+            temperature: 0.0,
         };
         let err = Simulation::<3>::random_around(
             params(1.0, 0.0, 20.0),
@@ -445,4 +447,95 @@ fn the_neighbourhood_is_the_periodic_block_of_cells_in_order() {
             }
         }
     }
+}
+
+/// The gas momentum along the axis inside each control sphere.
+fn momentum_inside<R: CollisionRule>(
+    s: &Simulation<3, R>,
+    centre: &[f64; 3],
+    radii: &[f64],
+) -> Vec<f64> {
+    let (r, v) = (s.positions(), s.velocities());
+    radii
+        .iter()
+        .map(|&rc| {
+            r.iter()
+                .zip(&v)
+                .filter(|(ri, _)| {
+                    let d = s.geo.separation(centre, ri);
+                    dot(&d, &d) < rc * rc
+                })
+                .map(|(_, vi)| s.params.mass * vi[2])
+                .sum()
+        })
+        .collect()
+}
+
+#[test]
+fn the_wall_layer_closes_the_momentum_balance_of_every_control_sphere_exactly() {
+    use crate::obstacle::SurfaceRule;
+    use crate::wall_layer::{COLLISIONAL_FLUX, KINETIC_FLUX, WALL};
+    for rule in [SurfaceRule::BounceBack, SurfaceRule::Specular] {
+        let mut s = setup_obstacle(rule, 1.5, 13);
+        s.run(20.0, |_| false);
+        s.start_measuring();
+        let radii = [4.5, 5.0, 6.0, 7.0, 7.1];
+        let n_theta = 6;
+        s.measure_wall_layer(&radii, n_theta).unwrap();
+        let centre = s.obstacle().unwrap().obstacle.centre;
+        let before = momentum_inside(&s, &centre, &radii);
+        s.run(200.0, |_| false);
+        let after = momentum_inside(&s, &centre, &radii);
+        let w = s.wall_layer().unwrap();
+        let wall_z: f64 = (0..n_theta).map(|t| w.wall[t * WALL + 2]).sum();
+        let hits: f64 = (0..n_theta).map(|t| w.wall[t * WALL + 4]).sum();
+        assert!(hits > 500.0);
+        let mut reaction = 0.0;
+        for (c, _) in radii.iter().enumerate() {
+            reaction += w.reaction[c * 3 + 2];
+            let kin: f64 = (0..n_theta)
+                .map(|t| w.kinetic_flux[(c * n_theta + t) * KINETIC_FLUX + 2])
+                .sum();
+            let coll: f64 = (0..n_theta)
+                .map(|t| w.collisional_flux[(c * n_theta + t) * COLLISIONAL_FLUX + 2])
+                .sum();
+            assert!(coll.abs() > 0.0 && kin.abs() > 0.0);
+            let balance = after[c] - before[c] + wall_z + reaction + kin + coll;
+            assert!(
+                balance.abs() < 1e-8,
+                "{rule:?} sphere {c}: {balance} (kinetic {kin})"
+            );
+        }
+        // the wall's impulses in the bins add up to the obstacle's own total... of this run
+        // (the obstacle's totals also hold the 20 time units before)
+        assert!(wall_z.abs() <= s.obstacle().unwrap().impulse.contact[2].abs() + 1e3);
+        // spheres reaching the half-box planes are refused (a flight there is in two images)
+        assert!(s.measure_wall_layer(&[5.0, 7.5], 4).is_err());
+        // and a checkpoint keeps the wall layer
+        let restored: Simulation<3, Elastic> = Simulation::from_bytes(&s.to_bytes()).unwrap();
+        assert_eq!(restored.wall_layer(), s.wall_layer());
+        s.measure_wall_layer(&radii, n_theta).unwrap();
+    }
+}
+
+#[test]
+fn a_diffuse_wall_at_the_gas_temperature_takes_no_energy_and_a_hotter_one_heats_the_gas() {
+    use crate::obstacle::SurfaceRule;
+    let mut gained = Vec::new();
+    for temperature in [1.0, 3.0] {
+        let mut s = setup_obstacle(SurfaceRule::Diffuse, 0.0, 17);
+        s.obstacle.as_mut().unwrap().obstacle.temperature = temperature;
+        let (k0, u0) = s.energies();
+        s.run(300.0, |_| false);
+        let (k1, u1) = s.energies();
+        let imp = s.obstacle().unwrap().impulse;
+        // the energy the grains lost is what the wall took: exact
+        assert!(((k1 + u1) - (k0 + u0) + imp.energy).abs() < 1e-9 * (k0 + u0));
+        gained.push(-imp.energy / imp.hits as f64);
+        assert!(s.find_overlap().is_none());
+    }
+    // per hit: ~0 at the gas's own temperature (elastic gas at T = 1); at T_w = 3 the gas
+    // heats towards the wall's temperature (2 (T_w - T) per hit at first, less as it warms)
+    assert!(gained[0].abs() < 0.03, "{gained:?}");
+    assert!(gained[1] > 0.1, "{gained:?}");
 }

@@ -78,6 +78,7 @@ from .fields import (
 )
 from .intruder import GASES, _system, cell_potential, elastic_gas, is_equilibrium
 from .predict import predict
+from .wall_layer import heat_flux_sign, wall_layer_from_datasets
 
 
 @dataclass
@@ -155,9 +156,19 @@ class PhoresisMeasurement:
     #: the first-order candidate: thermal creep driven by the measured surface temperature
     #: (`creep_from_profiles`), V_z with its error, beside the theory's T1 through the same formula
     velocity_creep: dict | None = None
+    #: the diffuse wall's temperature (None for the elastic walls)
+    wall_temperature: float | None = None
+    #: the wall layer (`wall_layer.WallLayerMeasurement`): the force balance, the fields and the
+    #: stresses on the control spheres; None when not measured
+    wall_layer: Any = field(repr=False, default=None)
+    #: test (a) of issue 36 on the wall layer's fields (`wall_layer.heat_flux_sign`, two mean free
+    #: paths), None without a wall layer
+    heat_flux_sign: dict | None = None
 
     def to_dict(self) -> dict[str, Any]:
-        d = {f.name: getattr(self, f.name) for f in fields_of(self) if f.name not in ("fields", "profiles")}
+        d = {f.name: getattr(self, f.name) for f in fields_of(self)
+             if f.name not in ("fields", "profiles", "wall_layer")}
+        d["wall_layer"] = None if self.wall_layer is None else self.wall_layer.to_dict()
         return json_safe(d)
 
 
@@ -270,12 +281,37 @@ def _profiles(dsets, geom, prediction, W, lengths, R) -> xr.Dataset:
                                                                    "intruder's centre)"})})
 
 
+def default_wall_layer(radius: float, lengths, cell_size: float = 1.0) -> dict[str, Any]:
+    """The control spheres `measure` puts around an intruder of radius R: every sigma/4 over
+    the first 2 sigma (the wall layer: a mean free path is ~1 sigma at n = 0.2), then every
+    sigma/2 out to half the box less half a cell's diagonal (the engine's limit); 18 polar
+    bins of 10 degrees."""
+    room = min(lengths) / 2 - 0.5 * cell_size * math.sqrt(len(lengths))
+    near = [radius + 0.25 * k for k in range(1, 9)]
+    far = [radius + 2.0 + 0.5 * k for k in range(1, 200) if radius + 2.0 + 0.5 * k <= room]
+    radii = [r for r in near + far if r <= room][:64]
+    if not radii:
+        raise GrainflowInputError(f"no room for the wall layer's spheres between R = {radius:g} and {room:g}")
+    return {"radii": radii, "n_theta": 18}
+
+
+def _wall_layer_spheres(wall_layer, radius: float, lengths, cell_size: float) -> dict | None:
+    """`measure`'s wall_layer argument as the obstacle's table (None: not measured)."""
+    if wall_layer is None or wall_layer is False:
+        return None
+    if wall_layer is True:
+        return default_wall_layer(radius, lengths, cell_size)
+    if isinstance(wall_layer, dict):
+        return dict(wall_layer)  # MDConfig checks it
+    raise GrainflowInputError(f"wall_layer must be True, False, None or a {{radii, n_theta}} table, got {wall_layer!r}")
+
+
 def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, density: float,
             boundary: str = "no-slip", realisations: int = 4, duration: float = 1e4,
             equilibrate: float | None = None, seed: int = 0, executor=None, workers: int | None = None,
             cell_size: float = 1.0, blocks: int = 10, store=None, progress: bool = False,
             description: str = "user W", taper: tuple[float, float] | None = None,
-            gas: str = "enskog") -> PhoresisMeasurement:
+            gas: str = "enskog", wall_layer: bool | dict | None = True) -> PhoresisMeasurement:
     """MD of a held intruder of radius R sourcing W(r, theta, phi) at the centre of a cubic
     (`box` = L) or rectangular (`box` = (Lx, Ly, Lz)) periodic box of the Delta-model gas
     at number density `density` (over the free volume), against
@@ -299,22 +335,28 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     if not isinstance(blocks, int | np.integer) or isinstance(blocks, bool) or blocks < 2:
         raise GrainflowInputError(f"blocks must be an integer >= 2, got {blocks!r}")
     rule, drag = BOUNDARIES[boundary].engine_rule, BOUNDARIES[boundary].drag_over_eta_r
+    # the gas far from the intruder, by the kinetic theory: the diffuse wall's temperature, and
+    # an upper bound of N m / zeta_box (the dilute viscosity is below Enskog's, zeta below zeta_box)
+    if is_equilibrium(alpha, delta):
+        T, eta_dilute = 1.0, elastic_gas(n_particles / free, "ideal", 1.0)[0]  # MDConfig's t_init
+    else:
+        dilute = DeltaModel(alpha, delta, n_particles / free, dim=3)
+        T, eta_dilute = dilute.steady_temperature, dilute.eta0
     centre = [0.5 * v for v in lengths]
     values = cell_potential(W, lengths=lengths, centre=centre, radius=R, cell_size=cell_size)
+    obstacle: dict[str, Any] = {"centre": centre, "radius": R, "rule": rule}
+    if rule == "diffuse":
+        obstacle["temperature"] = T
+    spheres = _wall_layer_spheres(wall_layer, R, lengths, cell_size)
+    if spheres is not None:
+        obstacle["wall_layer"] = spheres
     config = MDConfig(n_particles=n_particles, lengths=lengths, alpha=alpha, delta=delta, potential=values,
-                      cell_size=cell_size, block=duration / blocks,
-                      obstacle={"centre": centre, "radius": R, "rule": rule})
+                      cell_size=cell_size, block=duration / blocks, obstacle=obstacle)
     # theory first: a W it cannot handle fails before any MD is spent
     prediction = predict(W_given, radius=R, box=lengths, alpha=alpha, delta=delta, density=density, boundary=boundary,
                          gas=gas, periodic=True, cell_size=cell_size, taper=(inner, outer))
     v_th = np.asarray(prediction.velocity, dtype=float)
     zeta = drag * prediction.eta * R
-    # an upper bound of N m / zeta_box: the dilute viscosity is below Enskog's, zeta below zeta_box
-    if is_equilibrium(alpha, delta):
-        T, eta_dilute = config.t_init, elastic_gas(n_particles / free, "ideal", config.t_init)[0]
-    else:
-        dilute = DeltaModel(alpha, delta, n_particles / free, dim=3)
-        T, eta_dilute = dilute.steady_temperature, dilute.eta0
     mass = config.mass
     relax = n_particles * mass / (drag * eta_dilute * R)
     if equilibrate is None:
@@ -380,6 +422,9 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     else:  # no potential: nothing to drive a flow
         V_f, V_f_err, V_f_rows = np.zeros(3), np.zeros(3), np.zeros((len(dsets), 3))
     profiles = _profiles(dsets, geom, prediction, W, lengths, R)
+    measured_layer = wall_layer_from_datasets(dsets) if "wall_layer_wall" in dsets[0] else None
+    flux_sign = None if measured_layer is None else heat_flux_sign(measured_layer.fields,
+                                                                   within=2.0 * prediction.mean_free_path)
     profiles.attrs.update(boundary=boundary, radius=R, potential=description, grainflow_version=__version__)
     return PhoresisMeasurement(
         potential=description, radius=R, box=list(lengths), alpha=float(alpha), delta=float(delta),
@@ -399,4 +444,5 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         velocity_fields_theory=V_f_theory.tolist(),
         velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles,
         velocity_creep=creep_from_profiles(profiles, eta=prediction.eta, density=n_particles / free,
-                                           temperature=T_md))
+                                           temperature=T_md),
+        wall_temperature=obstacle.get("temperature"), wall_layer=measured_layer, heat_flux_sign=flux_sign)

@@ -99,7 +99,9 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     from ...theory.phoresis.periodic_box import box_prediction, source_count
 
     t0 = time.perf_counter()
-    boundary = boundary_of(boundary).name
+    wall = boundary_of(boundary)
+    # the record names the wall; the continuum theory sees its boundary condition
+    boundary, hydrodynamic = wall.name, wall.hydrodynamic
     gas = choice("gas", gas, tuple(GASES))
     periodic = boolean("periodic", periodic)
     # the gas's parameters before any geometry (a string or complex alpha is refused by name)
@@ -117,7 +119,7 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
                                  gamma=0.0, eta=eta, mean_free_path=mfp, knudsen=mfp / R, **geometry)
         if periodic and np.any(values != 0):  # the Stokes step, for the field-based estimate of `measure`
             from ...theory.phoresis.periodic_box import array_flow
-            out.flow = array_flow(lengths, R, boundary=boundary, n_sources=n_sources, eta=eta)
+            out.flow = array_flow(lengths, R, boundary=hydrodynamic, n_sources=n_sources, eta=eta)
         out.potential = Wt
         out.wall_seconds = time.perf_counter() - t0
         return out
@@ -139,14 +141,14 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
               "knudsen": model.mean_free_path / R, "response_fit": response_fit, **geometry}
     if not np.any(values != 0):  # no potential: no phoresis
         return PhoresisPrediction(velocity=[0.0] * 3, velocity_unbounded=[0.0] * 3, quadrature_error=0.0, **common)
-    res = velocities(Wt, radius=R, xi=xi, gamma=gamma, eta=model.eta0, boundary=boundary, r_max=outer)
+    res = velocities(Wt, radius=R, xi=xi, gamma=gamma, eta=model.eta0, boundary=hydrodynamic, r_max=outer)
     V_unb = np.asarray(res.V, dtype=float)
     out = PhoresisPrediction(velocity=V_unb.tolist(), velocity_unbounded=V_unb.tolist(),
                              quadrature_error=float(res.quadrature_error or 0.0), omega_unbounded=res.Omega.tolist(),
                              **common)
     if periodic:
         heat = heat_potential(Wt, radius=R, xi=xi, gamma=gamma, r_max=outer)
-        cell = box_prediction(Wt, heat, lengths=lengths, boundary=boundary, eta=model.eta0, n_sources=n_sources)
+        cell = box_prediction(Wt, heat, lengths=lengths, boundary=hydrodynamic, eta=model.eta0, n_sources=n_sources)
         out.velocity = cell.velocity.tolist()
         out.velocity_unbounded_quadrature = cell.velocity_unbounded_quadrature.tolist()
         out.drag_ratio, out.flow_residual, out.image_rho_weight = cell.drag_ratio, cell.flow_residual, \
