@@ -232,6 +232,35 @@ def phoresis_predict(
     emit(guarded(work), as_json, "self-phoresis: the prediction for the MD box")
 
 
+@phoresis_app.command("first-order")
+def phoresis_first_order(
+    potential: POTENTIAL = "dipole",
+    w0: INTRUDER_W0 = 3.0,
+    p: INTRUDER_P = 1.0,
+    radius: INTRUDER_RADIUS = 6.0,
+    box: INTRUDER_BOX = 24.0,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.2,
+    boundary: BOUNDARY = Boundary.no_slip,
+    gas: GAS = Gas.enskog,
+    periodic: Annotated[bool, typer.Option("--periodic/--unbounded",
+                                           help="the periodic box's heat potential or the unbounded one")] = True,
+    as_json: JSON = False,
+):
+    """The first-order (in W) velocity of the held intruder: heat-flux creep at its wall, u_s = -(1/5)
+    q_t/p with the Navier-Stokes q of the first-order gas (theory.phoresis.first_order_velocity), for
+    the system `phoresis md` simulates."""
+    from ..theory.phoresis import first_order_velocity
+
+    def work():
+        W, _name = _intruder_potential(potential, w0, p, radius)
+        return first_order_velocity(W, radius=radius, box=box, alpha=alpha, delta=delta, density=density,
+                                    boundary=boundary.value, gas=gas.value, periodic=periodic).to_dict()
+
+    emit(guarded(work), as_json, "self-phoresis at first order: heat-flux creep")
+
+
 @phoresis_app.command("md")
 def phoresis_md(
     potential: POTENTIAL = "janus",

@@ -76,7 +76,7 @@ from .fields import (
     md_cell_fields,
     theory_cell_fields,
 )
-from .intruder import GASES, _system, cell_potential, elastic_gas, is_equilibrium
+from .intruder import GASES, cell_potential, elastic_gas, intruder_system, is_equilibrium
 from .predict import predict
 from .wall_layer import heat_flux_sign, wall_layer_from_datasets
 
@@ -326,7 +326,7 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     if gas not in GASES:
         raise GrainflowInputError(f"gas must be one of {', '.join(GASES)}, got {gas!r}")
     W_given = W
-    R, lengths, n_particles, free, inner, outer, W = _system(W, radius, box, density, cell_size, taper)
+    R, lengths, n_particles, free, inner, outer, W = intruder_system(W, radius, box, density, cell_size, taper)
     boundary = boundary_of(boundary).name
     if not isinstance(realisations, int | np.integer) or isinstance(realisations, bool) or realisations < 1:
         raise GrainflowInputError(f"realisations must be a positive integer, got {realisations!r}")

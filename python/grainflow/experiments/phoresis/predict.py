@@ -17,7 +17,7 @@ from ...io import json_safe
 from ...theory.kinetics import DeltaModel
 from ...theory.phoresis import velocities
 from ...validation import boolean, choice, in_range, nonnegative
-from .intruder import GASES, _system, cell_potential, elastic_gas, is_equilibrium
+from .intruder import GASES, cell_potential, elastic_gas, intruder_system, is_equilibrium
 
 
 @dataclass
@@ -108,7 +108,7 @@ def predict(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
     alpha = in_range("alpha", alpha, 0.0, 1.0, low_open=True, why=" (a restitution coefficient)")
     delta = nonnegative("delta", delta)
     n_sources = source_count(n_sources)
-    R, lengths, n_particles, free, inner, outer, Wt = _system(W, radius, box, density, cell_size, taper)
+    R, lengths, n_particles, free, inner, outer, Wt = intruder_system(W, radius, box, density, cell_size, taper)
     values = cell_potential(Wt, lengths=lengths, centre=[0.5 * v for v in lengths], radius=R, cell_size=cell_size)
     geometry = {"gas": gas, "periodic": bool(periodic), "boundary": boundary, "radius": R, "box": list(lengths),
                 "density": n_particles / free, "n_particles": n_particles, "taper": [inner, outer]}

@@ -37,7 +37,9 @@ the ladder coefficients of the angular momentum and Gaunt integrals (Wigner 3j).
 
 Modules: angular (Wigner 3j, Gaunt, G vectors, Multipoles), heat (the radial problem and the
 heat potential rho), velocity (the kernels and V, Omega), examples (Janus, active particle,
-speed scans), creep (first order: thermal creep), periodic_box (the periodic box MD simulates).
+speed scans), creep (first order: thermal creep), first_order (first order: heat-flux creep, the
+first-order velocity of a held sphere), system (the held intruder's tapered W, geometry and gases,
+shared with MD), periodic_box (the periodic box MD simulates).
 
 """
 
@@ -69,6 +71,12 @@ from .examples import (
     janus_velocity,
     speed_scan,
 )
+from .first_order import (
+    HEAT_FLUX_SLIP,
+    FirstOrderVelocity,
+    first_order_velocity,
+    kinetic_heat_share,
+)
 from .heat import (
     QUADRATURE_TOL,
     XI_OVER_R_MIN,
@@ -86,7 +94,8 @@ from .velocity import (
     velocities,
 )
 
-__all__ = ["BOUNDARIES", "CreepVelocity", "G_par", "G_tau", "HeatPotential", "KNOWN_LAWS", "LMAX_LIMIT",
+__all__ = ["BOUNDARIES", "CreepVelocity", "FirstOrderVelocity", "HEAT_FLUX_SLIP", "first_order_velocity",
+           "kinetic_heat_share", "G_par", "G_tau", "HeatPotential", "KNOWN_LAWS", "LMAX_LIMIT",
            "Multipoles", "PhoreticResult", "QUADRATURE_TOL", "QuadratureError", "RadialGrid", "SCAN_EXAMPLES",
            "TruncationWarning", "XI_OVER_R_MIN", "active_particle_velocity",
            "allowed_par", "allowed_tau", "creep_velocity", "gaunt", "heat_potential", "janus_multipoles",
