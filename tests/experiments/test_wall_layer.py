@@ -145,3 +145,23 @@ def test_the_wall_layer_needs_an_obstacle_and_survives_a_checkpoint(tmp_path):
     np.testing.assert_array_equal(sim.wall_layer()["moments"], back.wall_layer()["moments"])
     # a specular wall takes no tangential impulse
     assert np.all(np.abs(a["wall"][:, 1]) < 1e-9 * np.abs(a["wall"][:, 0]).max())
+
+
+def test_the_record_carries_the_first_order_theory(dipole_run):
+    """The first-order theory is computed with the measurement (before its MD) for the same system:
+    heat-flux creep moves the dipole W1 > 0 towards -z (its repulsive pole's side slides forward), the
+    O(W^2) theory moves a pure dipole not at all, and the record's total is their sum."""
+    from grainflow.theory.phoresis import first_order_velocity
+
+    m, _ = dipole_run
+    assert m.first_order is not None and m.velocity_first_order[2] < 0
+    direct = first_order_velocity(dipole_potential(2.0, 3.0), **SMALL, boundary="no-slip", taper=tuple(m.taper))
+    assert m.velocity_first_order == pytest.approx(direct.velocity)
+    assert np.allclose(m.velocity_theory_total, np.add(m.velocity_theory, m.velocity_first_order))
+    assert abs(m.velocity_theory[2]) < 1e-3 * abs(m.velocity_first_order[2])
+    assert m.ratio_total is not None and m.ratio_total_err > 0
+    d = m.to_dict()
+    assert d["first_order"]["mechanism"].startswith("heat-flux creep")
+    # the wall layer's own slip estimates, one per shell within two sigma of the wall
+    assert m.wall_layer.slip and all(s["r"] - 3.0 <= 2.0 for s in m.wall_layer.slip)
+    assert all(np.isfinite(s["velocity_heat_flux"]) and s["velocity_heat_flux_err"] > 0 for s in m.wall_layer.slip)

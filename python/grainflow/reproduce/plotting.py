@@ -374,9 +374,11 @@ def plot_fig2md(records: list[dict], curves: dict, path, *, title: str) -> Path:
     """Fig. 2 with MD: the measured velocity of the Janus intruder along its axis (points
     with error bars, one marker per surface rule) on the theory's curves V_z(xi/R) in
     absolute units (sigma sqrt(T_init/m)), and beside it the same numbers scaled by the
-    theory (V_md / V_theory, 1 = agreement). `curves`: boundary -> (xi/R array, V_z array)."""
+    theory (V_md / V_theory, 1 = agreement). `curves`: boundary -> (xi/R array, V_z array).
+    Where the records carry the first-order theory (heat-flux creep), it is drawn at each point
+    beside them: the O(W^2) theory plus it (crosses), and MD over that sum (right, filled)."""
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(11, 4.4))
-    styles = {"no-slip": ("o", "C0"), "slip": ("s", "C3")}
+    styles = {"no-slip": ("o", "C0"), "slip": ("s", "C3"), "diffuse": ("D", "C2")}
     for boundary, (x, v) in curves.items():
         marker, colour = styles[boundary]
         ax.semilogx(x, v, "-", color=colour, lw=1.2, label=f"theory, {boundary} sphere")
@@ -392,7 +394,14 @@ def plot_fig2md(records: list[dict], curves: dict, path, *, title: str) -> Path:
         ratio = [r["ratio"] if r["ratio"] is not None else np.nan for r in rows]
         ratio_err = [r["ratio_err"] if r["ratio_err"] is not None else np.nan for r in rows]
         bx.errorbar(xr_, ratio, yerr=ratio_err, fmt=marker, color=colour, ms=6, capsize=3, mfc="white",
-                    label=boundary)
+                    label=f"{boundary}: MD / O(W^2)")
+        if any(r.get("first_order") for r in rows):
+            ax.plot(xr_, [r["velocity_theory_total"][2] for r in rows], "x", color=colour, ms=8, mew=1.5,
+                    label=f"O(W^2) + first order (heat-flux creep), {boundary}")
+            total = [r["ratio_total"] if r.get("ratio_total") is not None else np.nan for r in rows]
+            total_err = [r["ratio_total_err"] if r.get("ratio_total_err") is not None else np.nan for r in rows]
+            bx.errorbar(xr_, total, yerr=total_err, fmt=marker, color=colour, ms=6, capsize=3,
+                        label=f"{boundary}: MD / (O(W^2) + first order)")
     ax.axhline(0.0, color="0.6", lw=0.8)
     ax.set_xlabel(r"$\xi/R$")
     ax.set_ylabel(r"$V_z$  ($\sigma\,\sqrt{T_\mathrm{init}/m}$)")

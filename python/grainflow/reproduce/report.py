@@ -322,6 +322,10 @@ def _fig2md(s: dict) -> Entry:
                            f"fig2md/{i}/velocity_theory/2"),
                     Number(f"V_z theory, unbounded ({tag})", f"fig2md/{i}/velocity_theory_unbounded/2"),
                     Number(f"MD / theory ({tag})", f"fig2md/{i}/ratio", f"fig2md/{i}/ratio_err"),
+                    Number(f"V_z first order, heat-flux creep ({tag})", f"fig2md/{i}/velocity_first_order/2"),
+                    Number(f"V_z O(W^2) + first order ({tag})", f"fig2md/{i}/velocity_theory_total/2"),
+                    Number(f"MD / (O(W^2) + first order) ({tag})", f"fig2md/{i}/ratio_total",
+                           f"fig2md/{i}/ratio_total_err"),
                     Number(f"force on the held intruder, z (0 expected) ({tag})", f"fig2md/{i}/force/2",
                            f"fig2md/{i}/force_err/2")]
         if r.get("ratio") is not None and r.get("ratio_err") and r["ratio_err"] <= 0.5:  # else too noisy

@@ -176,13 +176,16 @@ def markdown(summary: dict) -> str:
     if summary.get("fig2md"):
         lines += ["## Fig. 2 in MD: the held Janus intruder", "",
                   "V_md = -(mean gas velocity) along the axis (z); errors from blocks of all realisations.", "",
-                  "| n | surface | xi/R | Kn = l/R | V_z MD | +- | V_z theory | MD/theory | force_z (0 expected) |",
-                  "|---|---|---|---|---|---|---|---|---|"]
+                  "| n | surface | xi/R | Kn = l/R | V_z MD | +- | V_z theory | MD/theory | V_z first order | "
+                  "MD/(theory + first order) | force_z (0 expected) |",
+                  "|---|---|---|---|---|---|---|---|---|---|---|"]
         for r in summary["fig2md"]:
             v, v_err = value_and_error(r["velocity"][2], r["velocity_err"][2])
             lines.append(f"| {r['density']:.3g} | {r['boundary']} | {r['xi'] / r['radius']:.3g} | {r['knudsen']:.2f} | "
                          f"{v} | {v_err} | {r['velocity_theory'][2]:.3e} | "
                          f"{format_with_error(r.get('ratio'), r.get('ratio_err'))} | "
+                         f"{(r.get('velocity_first_order') or [0, 0, 0])[2]:.3e} | "
+                         f"{format_with_error(r.get('ratio_total'), r.get('ratio_total_err'))} | "
                          f"{format_with_error(r['force'][2], r['force_err'][2])} |")
         lines.append("")
     if summary.get("figR"):

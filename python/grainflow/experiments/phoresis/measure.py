@@ -65,7 +65,7 @@ from ...md import MDConfig, run_ensemble
 from ...md.fields import CellFields
 from ...md.relaxation import rounded_up
 from ...theory.kinetics import DeltaModel
-from ...theory.phoresis import creep_velocity
+from ...theory.phoresis import creep_velocity, first_order_velocity
 from ...validation import finite, positive
 from .fields import (
     LAYERS,
@@ -164,6 +164,13 @@ class PhoresisMeasurement:
     #: test (a) of issue 36 on the wall layer's fields (`wall_layer.heat_flux_sign`, two mean free
     #: paths), None without a wall layer
     heat_flux_sign: dict | None = None
+    #: the first-order theory (`theory.phoresis.first_order_velocity`, heat-flux creep), computed
+    #: before the MD: its V, its record, V_theory + V_first_order, and MD over that sum
+    velocity_first_order: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    first_order: dict | None = None
+    velocity_theory_total: list = field(default_factory=lambda: [0.0, 0.0, 0.0])
+    ratio_total: float | None = None
+    ratio_total_err: float | None = None
 
     def to_dict(self) -> dict[str, Any]:
         d = {f.name: getattr(self, f.name) for f in fields_of(self)
@@ -357,6 +364,11 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
                          gas=gas, periodic=True, cell_size=cell_size, taper=(inner, outer))
     v_th = np.asarray(prediction.velocity, dtype=float)
     zeta = drag * prediction.eta * R
+    # and the first-order theory (elastic grains: detailed balance, no first-order motion either)
+    first = None if is_equilibrium(alpha, delta) or not np.any(values != 0) else first_order_velocity(
+        W_given, radius=R, box=lengths, alpha=alpha, delta=delta, density=density, boundary=boundary, gas=gas,
+        periodic=True, cell_size=cell_size, taper=(inner, outer))
+    v_first = np.zeros(3) if first is None else np.asarray(first.velocity, dtype=float)
     mass = config.mass
     relax = n_particles * mass / (drag * eta_dilute * R)
     if equilibrate is None:
@@ -395,6 +407,13 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         e = v_th / norm
         ratio = float(V @ e) / norm
         ratio_err = float(np.sqrt(np.sum((V_err * e) ** 2))) / norm
+    v_total = v_th + v_first
+    ratio_total = ratio_total_err = None
+    norm_total = float(np.linalg.norm(v_total))
+    if norm_total > 1e-12:
+        e = v_total / norm_total
+        ratio_total = float(V @ e) / norm_total
+        ratio_total_err = float(np.sqrt(np.sum((V_err * e) ** 2))) / norm_total
     if block_length < 5 * relax:
         warnings.warn(GrainflowWarning(
             f"a block lasts {block_length:.3g}, less than 5 gas-momentum relaxation times ({relax:.3g}): the "
@@ -445,4 +464,6 @@ def measure(W: Callable, *, radius: float, box, alpha: float, delta: float, dens
         velocity_fields_exclude_layer=WALL_LAYER, profiles=profiles,
         velocity_creep=creep_from_profiles(profiles, eta=prediction.eta, density=n_particles / free,
                                            temperature=T_md),
-        wall_temperature=obstacle.get("temperature"), wall_layer=measured_layer, heat_flux_sign=flux_sign)
+        wall_temperature=obstacle.get("temperature"), wall_layer=measured_layer, heat_flux_sign=flux_sign,
+        velocity_first_order=v_first.tolist(), first_order=None if first is None else first.to_dict(),
+        velocity_theory_total=v_total.tolist(), ratio_total=ratio_total, ratio_total_err=ratio_total_err)

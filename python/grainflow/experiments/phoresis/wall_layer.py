@@ -69,9 +69,12 @@ class WallLayerMeasurement:
     balance: list
     fields: xr.Dataset = field(repr=False)
     surfaces: xr.Dataset = field(repr=False)
+    #: per shell near the wall, V along the axis from the gas's own slip (`_slip_estimates`)
+    slip: list = field(default_factory=list)
 
     def to_dict(self) -> dict[str, Any]:
-        keys = ("radius", "radii", "n_theta", "dim", "blocks", "time", "force_axis", "force_axis_err", "balance")
+        keys = ("radius", "radii", "n_theta", "dim", "blocks", "time", "force_axis", "force_axis_err", "balance",
+                "slip")
         return json_safe({k: getattr(self, k) for k in keys})
 
     def balance_table(self) -> str:
@@ -168,7 +171,9 @@ def wall_layer_from_datasets(datasets: list[xr.Dataset]) -> WallLayerMeasurement
         ft = -((kin[:, c, :, 1] + coll[:, c, :, 1]) * sin).sum(1)
         rows.append(row(r, fk, fc, fn, ft, total_reaction - cum_reaction[:, c]))
     F, F_err = _pooled(force)
-    fields = _fields(mom, volume, radius, radii, theta, dim)
+    blocks = _block_fields(mom, volume, dim)
+    fields = _fields(blocks, radius, radii, theta)
+    slip = _slip_estimates(blocks, radius, radii, theta, dim, str(first.attrs.get("obstacle_rule", "")))
     surfaces = _surfaces(kin, coll, wall, area, wall_area, radii, theta)
     attrs = {"grainflow_version": __version__, "radius": radius, "dim": dim, "blocks": int(len(tau)),
              "time": float(tau.sum())}
@@ -176,13 +181,12 @@ def wall_layer_from_datasets(datasets: list[xr.Dataset]) -> WallLayerMeasurement
     surfaces.attrs.update(attrs)
     return WallLayerMeasurement(radius=radius, radii=radii.tolist(), n_theta=n_theta, dim=dim, blocks=int(len(tau)),
                                 time=float(tau.sum()), force_axis=float(F), force_axis_err=float(F_err),
-                                balance=rows, fields=fields, surfaces=surfaces)
+                                balance=rows, fields=fields, surfaces=surfaces, slip=slip)
 
 
-def _fields(mom: np.ndarray, volume: np.ndarray, radius: float, radii: np.ndarray, theta: np.ndarray,
-            dim: int) -> xr.Dataset:
-    """The (r, theta) fields of the moments, per block then pooled: n, u_r, u_theta, T, the
-    kinetic and collisional stresses and heat fluxes (module docstring of `WallLayer`)."""
+def _block_fields(mom: np.ndarray, volume: np.ndarray, dim: int) -> dict[str, np.ndarray]:
+    """The (r, theta) fields of each block's moments: n, u_r, u_theta, T, the kinetic and
+    collisional stresses and heat fluxes (module docstring of `WallLayer`)."""
     dens = mom / volume[None, :, :, None]  # per unit volume and time
     n = dens[..., 0]
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -197,11 +201,15 @@ def _fields(mom: np.ndarray, volume: np.ndarray, radius: float, radii: np.ndarra
         q_r = dens[..., 7] - E * u_r - (u_r * dens[..., 3] + u_t * dens[..., 6]) + n * u2 * u_r
         q_t = dens[..., 8] - E * u_t - (u_r * dens[..., 6] + u_t * dens[..., 4]) + n * u2 * u_t
         T = (Prr + Ptt + (Ppp if dim == 3 else 0.0)) / (dim * n)
-    data = {"n": n, "u_r": u_r, "u_theta": u_t, "T": T, "P_rr_kinetic": Prr, "P_thth_kinetic": Ptt,
+    return {"n": n, "u_r": u_r, "u_theta": u_t, "T": T, "P_rr_kinetic": Prr, "P_thth_kinetic": Ptt,
             "P_phph_kinetic": Ppp, "P_rth_kinetic": Prt, "q_r_kinetic": q_r, "q_theta_kinetic": q_t,
             "P_rr_collisional": dens[..., 9], "P_thth_collisional": dens[..., 10],
             "P_phph_collisional": dens[..., 11], "P_rth_collisional": dens[..., 12],
             "q_r_collisional": dens[..., 13], "q_theta_collisional": dens[..., 14]}
+
+
+def _fields(data: dict[str, np.ndarray], radius: float, radii: np.ndarray, theta: np.ndarray) -> xr.Dataset:
+    """The block fields (`_block_fields`) pooled over the blocks, with their errors."""
     r_edges = np.concatenate([[radius], radii])
     coords = {"r": ("r", 0.5 * (r_edges[1:] + r_edges[:-1]), {"long_name": "radial bin centre"}),
               "theta": ("theta", theta, {"long_name": "polar angle from the intruder's axis"})}
@@ -211,6 +219,53 @@ def _fields(mom: np.ndarray, volume: np.ndarray, radius: float, radii: np.ndarra
         out[name] = (("r", "theta"), m)
         out[f"{name}_err"] = (("r", "theta"), e)
     return xr.Dataset(out, coords=coords)
+
+
+#: the shells within this distance of the wall get the slip estimates (sigma: two mean free paths at n = 0.2)
+SLIP_SHELLS = 2.0
+
+
+def _slip_estimates(blocks: dict[str, np.ndarray], radius: float, radii: np.ndarray, theta: np.ndarray, dim: int,
+                    rule: str) -> list[dict[str, Any]]:
+    """Two estimates of the first-order V along the axis from the gas next to the wall, per shell
+    within SLIP_SHELLS of it, per block then pooled (3D):
+
+    * `velocity_slip`: V = -<u_s>, the reciprocal theorem's surface average with the measured
+      tangential velocity u_theta as the slip (the Stokes flow of the stream past the held sphere
+      vanishes at the wall: in the first shells it adds ~ U (r - R)/R);
+    * `velocity_heat_flux`: V = (c_q/p) <q_t>, heat-flux creep (`theory.phoresis.first_order`) with
+      the measured kinetic q_theta and kinetic pressure p of the shell, c_q = 1/5 (0 on a specular
+      wall): the mechanism's prediction from MD's own heat flux.
+
+    <f e_theta . e_z> over the sphere is -sum_t f_t sin(theta_t) w_t / 2, w_t = cos theta_t -
+    cos theta_{t+1}."""
+    from ...theory.phoresis.first_order import HEAT_FLUX_SLIP
+
+    if dim != 3:
+        return []
+    edges = np.linspace(0.0, math.pi, len(theta) + 1)
+    w = (np.cos(edges[:-1]) - np.cos(edges[1:])) / 2
+    c_q = HEAT_FLUX_SLIP.get(rule, float("nan"))
+    r_edges = np.concatenate([[radius], radii])
+    out = []
+    for b in range(len(radii)):
+        r = 0.5 * (r_edges[b] + r_edges[b + 1])
+        if r - radius > SLIP_SHELLS:
+            break
+        u_t = blocks["u_theta"][:, b]
+        q_t = blocks["q_theta_kinetic"][:, b]
+        p = (blocks["P_rr_kinetic"][:, b] + blocks["P_thth_kinetic"][:, b] + blocks["P_phph_kinetic"][:, b]) / 3
+        p_mean = (p * w).sum(1) / w.sum()
+        v_slip = (u_t * np.sin(theta) * w).sum(1)
+        q_axis = -(q_t * np.sin(theta) * w).sum(1)
+        v_q = c_q * q_axis / p_mean
+        row: dict[str, Any] = {"r": float(r)}
+        for name, v in (("velocity_slip", v_slip), ("velocity_heat_flux", v_q), ("heat_flux_z", q_axis),
+                        ("pressure", p_mean)):
+            m, e = _pooled(v)
+            row[name], row[f"{name}_err"] = float(m), float(e)
+        out.append(row)
+    return out
 
 
 def _surfaces(kin, coll, wall, area, wall_area, radii, theta) -> xr.Dataset:
