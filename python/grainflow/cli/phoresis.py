@@ -349,6 +349,10 @@ def phoresis_wall_layer(
         typer.echo(f"r = {shell['r']:.3f}: sum q_theta dT/dtheta = {shell['projection']:+.3e} +- "
                    f"{shell['projection_err']:.1e} (Fourier: < 0); effective kappa {shell['effective_kappa']:+.3g} +- "
                    f"{shell['effective_kappa_err']:.2g}")
+    for shell in result["wall_layer"]["slip"]:
+        typer.echo(f"r = {shell['r']:.3f}: V_z from the measured slip {shell['velocity_slip']:+.2e} +- "
+                   f"{shell['velocity_slip_err']:.1e}, from MD's heat flux (q_t / 5p) {shell['velocity_heat_flux']:+.2e} "
+                   f"+- {shell['velocity_heat_flux_err']:.1e}")
 
 
 @phoresis_app.command("creep")

@@ -86,7 +86,8 @@ class WallLayerMeasurement:
             rows.append(
                 f"| {b['r']:.2f} | {b['flux_kinetic']:+.3e} +- {b['flux_kinetic_err']:.1e} | "
                 f"{b['flux_collisional']:+.3e} +- {b['flux_collisional_err']:.1e} | "
-                f"{b['flux_normal']:+.2e}, {b['flux_tangential']:+.2e} | "
+                f"{b['flux_normal']:+.3e} +- {b['flux_normal_err']:.1e}, {b['flux_tangential']:+.2e} +- "
+                f"{b['flux_tangential_err']:.1e} | "
                 f"{b['reaction_beyond']:+.3e} +- {b['reaction_beyond_err']:.1e} | "
                 f"{b['total']:+.3e} +- {b['total_err']:.1e} | {self.force_axis:+.3e} +- {self.force_axis_err:.1e} |")
         return "\n".join([head, *rows])
