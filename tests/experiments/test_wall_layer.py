@@ -163,5 +163,8 @@ def test_the_record_carries_the_first_order_theory(dipole_run):
     d = m.to_dict()
     assert d["first_order"]["mechanism"].startswith("heat-flux creep")
     # the wall layer's own slip estimates, one per shell within two sigma of the wall
-    assert m.wall_layer.slip and all(s["r"] - 3.0 <= 2.0 for s in m.wall_layer.slip)
+    shells = [s for s in m.wall_layer.slip if s["r"] != "outer"]
+    assert shells and all(s["r"] - 3.0 <= 2.0 for s in shells)
     assert all(np.isfinite(s["velocity_heat_flux"]) and s["velocity_heat_flux_err"] > 0 for s in m.wall_layer.slip)
+    quoted = m.wall_layer.slip[-1]
+    assert quoted["r"] == "outer" and (quoted["r_min"], quoted["r_max"]) == (4.0, 5.0)

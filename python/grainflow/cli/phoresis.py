@@ -350,7 +350,9 @@ def phoresis_wall_layer(
                    f"{shell['projection_err']:.1e} (Fourier: < 0); effective kappa {shell['effective_kappa']:+.3g} +- "
                    f"{shell['effective_kappa_err']:.2g}")
     for shell in result["wall_layer"]["slip"]:
-        typer.echo(f"r = {shell['r']:.3f}: V_z from the measured slip {shell['velocity_slip']:+.2e} +- "
+        where = f"r = {shell['r']:.3f}" if shell["r"] != "outer" else \
+            f"r = {shell['r_min']:g} .. {shell['r_max']:g} (quoted)"
+        typer.echo(f"{where}: V_z from the measured slip {shell['velocity_slip']:+.2e} +- "
                    f"{shell['velocity_slip_err']:.1e}, from MD's heat flux (q_t / 5p) {shell['velocity_heat_flux']:+.2e} "
                    f"+- {shell['velocity_heat_flux_err']:.1e}")
 

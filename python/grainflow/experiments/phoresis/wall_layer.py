@@ -224,6 +224,10 @@ def _fields(data: dict[str, np.ndarray], radius: float, radii: np.ndarray, theta
 
 #: the shells within this distance of the wall get the slip estimates (sigma: two mean free paths at n = 0.2)
 SLIP_SHELLS = 2.0
+#: the quoted slip estimates average the shells this far from the wall (sigma): outside the Knudsen
+#: layer (a mean free path, 0.8 sigma at n = 0.2), whose own q and u are not the slip law's, and
+#: within the first-order layer; chosen before the estimates were compared with V (issue 36)
+OUTER_LAYER = (1.0, 2.0)
 
 
 def _slip_estimates(blocks: dict[str, np.ndarray], radius: float, radii: np.ndarray, theta: np.ndarray, dim: int,
@@ -236,7 +240,9 @@ def _slip_estimates(blocks: dict[str, np.ndarray], radius: float, radii: np.ndar
       vanishes at the wall: in the first shells it adds ~ U (r - R)/R);
     * `velocity_heat_flux`: V = (c_q/p) <q_t>, heat-flux creep (`theory.phoresis.first_order`) with
       the measured kinetic q_theta and kinetic pressure p of the shell, c_q = 1/5 (0 on a specular
-      wall): the mechanism's prediction from MD's own heat flux.
+      wall): the mechanism's prediction from MD's own heat flux;
+
+    and, last (r = "outer"), both averaged over the shells OUTER_LAYER from the wall.
 
     <f e_theta . e_z> over the sphere is -sum_t f_t sin(theta_t) w_t / 2, w_t = cos theta_t -
     cos theta_{t+1}."""
@@ -249,6 +255,7 @@ def _slip_estimates(blocks: dict[str, np.ndarray], radius: float, radii: np.ndar
     c_q = HEAT_FLUX_SLIP.get(rule, float("nan"))
     r_edges = np.concatenate([[radius], radii])
     out = []
+    outer: dict[str, list] = {"velocity_slip": [], "velocity_heat_flux": []}
     for b in range(len(radii)):
         r = 0.5 * (r_edges[b] + r_edges[b + 1])
         if r - radius > SLIP_SHELLS:
@@ -264,6 +271,15 @@ def _slip_estimates(blocks: dict[str, np.ndarray], radius: float, radii: np.ndar
         for name, v in (("velocity_slip", v_slip), ("velocity_heat_flux", v_q), ("heat_flux_z", q_axis),
                         ("pressure", p_mean)):
             m, e = _pooled(v)
+            row[name], row[f"{name}_err"] = float(m), float(e)
+        out.append(row)
+        if OUTER_LAYER[0] <= r - radius <= OUTER_LAYER[1]:
+            outer["velocity_slip"].append(v_slip)
+            outer["velocity_heat_flux"].append(v_q)
+    if outer["velocity_slip"]:  # the shells' mean per block, then pooled
+        row = {"r": "outer", "r_min": radius + OUTER_LAYER[0], "r_max": radius + OUTER_LAYER[1]}
+        for name, rows in outer.items():
+            m, e = _pooled(np.mean(rows, axis=0))
             row[name], row[f"{name}_err"] = float(m), float(e)
         out.append(row)
     return out
