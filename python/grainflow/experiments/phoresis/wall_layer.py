@@ -19,8 +19,9 @@ the sphere (kinetic + collisional: the method of planes), F_W(r > r_c) = int_{r>
 the potential's reaction from beyond it. The engine sums every term exactly, so (balance)
 closes up to the change of the momentum inside over the run, divided by its length (bounded:
 a check of the bookkeeping, `closure`). Which r and which component carry F is what the table
-shows: Phi is split into its P_rr and P_rtheta parts (from the bins' e_r, e_theta components at
-the bin centres: the split is good to the bins' width; the exact axis total is beside it).
+shows: Phi is split into its P_rr and P_rtheta parts (from the bins' e_r, e_theta components with the
+bins' surface-weighted mean cos theta, sin theta: the split is good to the flux's variation
+across a bin; the exact axis total is beside it).
 
 Bins. theta from the intruder's axis (the last box axis) in n_theta equal bins over [0, pi];
 radial bin b between control spheres b - 1 and b (bin 0 from the wall). Volumes: 3D
@@ -79,15 +80,15 @@ class WallLayerMeasurement:
 
     def balance_table(self) -> str:
         """The balance as a Markdown table (per unit time, along the axis)."""
-        head = ("| r_c | -Phi kinetic | -Phi collisional | of which P_rr, P_rtheta (bins) | F_W(r > r_c) | sum | "
-                "F measured |\n| --- | --- | --- | --- | --- | --- | --- |")
+        head = ("| r_c | -Phi kinetic | -Phi collisional | of which P_rr, P_rtheta (bins; split residual) | "
+                "F_W(r > r_c) | sum | F measured |\n| --- | --- | --- | --- | --- | --- | --- |")
         rows = []
         for b in self.balance:
             rows.append(
                 f"| {b['r']:.2f} | {b['flux_kinetic']:+.3e} +- {b['flux_kinetic_err']:.1e} | "
                 f"{b['flux_collisional']:+.3e} +- {b['flux_collisional_err']:.1e} | "
                 f"{b['flux_normal']:+.3e} +- {b['flux_normal_err']:.1e}, {b['flux_tangential']:+.2e} +- "
-                f"{b['flux_tangential_err']:.1e} | "
+                f"{b['flux_tangential_err']:.1e} ({b['split_residual']:+.1e}) | "
                 f"{b['reaction_beyond']:+.3e} +- {b['reaction_beyond_err']:.1e} | "
                 f"{b['total']:+.3e} +- {b['total_err']:.1e} | {self.force_axis:+.3e} +- {self.force_axis_err:.1e} |")
         return "\n".join([head, *rows])
@@ -110,6 +111,22 @@ def _geometry(radius: float, radii: np.ndarray, n_theta: int, dim: int):
         area = 2 * np.outer(radii, dtheta)
         wall = 2 * radius * dtheta
     return volume, area, wall, centres
+
+
+def _band_means(n_theta: int, dim: int) -> tuple[np.ndarray, np.ndarray]:
+    """cos theta and sin theta averaged over each polar bin with the surface's weight (sin theta
+    in 3D, 1 in 2D): the weights that split a bin's e_r, e_theta sums onto the axis (better than
+    the bin centre's by the bin's curvature)."""
+    edges = np.linspace(0.0, math.pi, n_theta + 1)
+    a, b = edges[:-1], edges[1:]
+    if dim == 3:
+        area = np.cos(a) - np.cos(b)
+        cos = (np.sin(b) ** 2 - np.sin(a) ** 2) / 2 / area
+        sin = ((b - a) / 2 - (np.sin(2 * b) - np.sin(2 * a)) / 4) / area
+    else:
+        cos = (np.sin(b) - np.sin(a)) / (b - a)
+        sin = (np.cos(a) - np.cos(b)) / (b - a)
+    return cos, sin
 
 
 def _pooled(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -148,15 +165,15 @@ def wall_layer_from_datasets(datasets: list[xr.Dataset]) -> WallLayerMeasurement
     contact = wall[:, :, 2].sum(1)
     cum_reaction = np.cumsum(reaction[:, :, -1], axis=1)  # bins 0..b
     total_reaction = cum_reaction[:, -1]
-    cos, sin = np.cos(theta), np.sin(theta)
+    cos, sin = _band_means(n_theta, dim)
     rows = []
 
     def row(r, fk, fc, fn, ft, beyond):
         total = -(fk + fc) + beyond
         out = {"r": float(r)}
         for name, v in (("flux_kinetic", -fk), ("flux_collisional", -fc), ("flux_normal", -fn),
-                        ("flux_tangential", -ft), ("reaction_beyond", beyond), ("total", total),
-                        ("closure", total - force)):
+                        ("flux_tangential", -ft), ("split_residual", (fk + fc) - (fn + ft)),
+                        ("reaction_beyond", beyond), ("total", total), ("closure", total - force)):
             m, e = _pooled(v)
             out[name], out[f"{name}_err"] = float(m), float(e)
         return out
