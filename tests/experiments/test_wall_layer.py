@@ -168,3 +168,10 @@ def test_the_record_carries_the_first_order_theory(dipole_run):
     assert all(np.isfinite(s["velocity_heat_flux"]) and s["velocity_heat_flux_err"] > 0 for s in m.wall_layer.slip)
     quoted = m.wall_layer.slip[-1]
     assert quoted["r"] == "outer" and (quoted["r_min"], quoted["r_max"]) == (4.0, 5.0)
+
+
+def test_cli_wall_layer_draws_the_layer(dipole_run, tmp_path):
+    _, folder = dipole_run
+    res = CliRunner().invoke(app, ["phoresis", "wall-layer", str(folder), "--plot", str(tmp_path / "wl.png"), "--json"])
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "wl.png").stat().st_size > 10_000

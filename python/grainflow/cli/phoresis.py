@@ -329,6 +329,7 @@ def phoresis_wall_layer(
     folder: Annotated[Path, typer.Argument(help="a `phoresis md --out` folder (its md/ realisations)")],
     within: Annotated[float, typer.Option(help="test (a): the shells within this distance of the wall (sigma)",
                                           callback=POSITIVE)] = 2.0,
+    plot: PLOT = None,
     as_json: JSON = False,
 ):
     """The gas layer around the intruder of a finished MD measurement: the force balance over the
@@ -338,7 +339,17 @@ def phoresis_wall_layer(
 
     def work():
         layer, sign = wall_layer_of_store(folder, within=within)
-        return {"wall_layer": layer.to_dict(), "heat_flux_sign": sign, "table": layer.balance_table()}
+        out = {"wall_layer": layer.to_dict(), "heat_flux_sign": sign, "table": layer.balance_table()}
+        if plot is not None:
+            from ..io import read_json
+            from ..reproduce.plotting import plot_wall_layer
+
+            record = folder / "measurement.json"
+            first = read_json(record).get("first_order") if record.is_file() else None
+            out["plot"] = str(plot_wall_layer(layer, plot, first_order=first,
+                                              title=f"The wall layer of {folder} (MD; dashed: the first-order "
+                                                    "Navier-Stokes theory)"))
+        return out
 
     result = guarded(work)
     if as_json:

@@ -604,3 +604,60 @@ def plot_optimal_intruder(results, path, *, title: str = "") -> Path:
     if title:
         fig.suptitle(_wrapped(title, 100), fontsize=10)
     return _save(fig, path)
+
+
+def plot_wall_layer(layer, path, *, title: str, first_order: dict | None = None) -> Path:
+    """The gas layer at the held intruder's wall (`experiments.phoresis.wall_layer`), four panels:
+    the temperature and the tangential heat flux against theta in the shells next to the wall (test
+    (a): Fourier's law would make q_theta run against dT/dtheta), the measured slip u_theta beside
+    the heat-flux slip law -q_theta/(5p) applied to MD's own q (and, with `first_order`, the
+    Navier-Stokes theory's dipolar q_theta = Q sin theta at the wall, Q = -(3/2) <q_t>_z), and the
+    force balance over the control spheres (-Phi kinetic, -Phi collisional, the reaction beyond,
+    their sum and the measured force)."""
+    f = layer.fields
+    theta = np.degrees(f["theta"].values)
+    R = layer.radius
+    fig, axes = plt.subplots(1, 4, figsize=(17, 4.0))
+    shells = [i for i, r in enumerate(f["r"].values) if r - R <= 2.0][::2]
+    for k, i in enumerate(shells):
+        colour = f"C{k}"
+        label = f"r - R = {f['r'].values[i] - R:.2f}"
+        axes[0].errorbar(theta, f["T"].values[i], yerr=f["T_err"].values[i], fmt="o-", ms=3, color=colour,
+                         lw=0.8, label=label)
+        q = f["q_theta_kinetic"].values[i]
+        axes[1].errorbar(theta, q, yerr=f["q_theta_kinetic_err"].values[i], fmt="o-", ms=3, color=colour, lw=0.8,
+                         label=label)
+        p = (f["P_rr_kinetic"].values[i] + f["P_thth_kinetic"].values[i] + f["P_phph_kinetic"].values[i]) / 3
+        axes[2].errorbar(theta, f["u_theta"].values[i], yerr=f["u_theta_err"].values[i], fmt="o", ms=3,
+                         color=colour, label=f"u_theta, {label}")
+        axes[2].plot(theta, -q / (5 * p), "-", color=colour, lw=1.0, label=f"-q_theta/(5p), {label}")
+    if first_order is not None and first_order.get("surface_heat_flux"):
+        Q = -1.5 * first_order["surface_heat_flux"][2]
+        axes[1].plot(theta, Q * np.sin(np.radians(theta)), "k--", lw=1.2, label="Navier-Stokes theory at the wall")
+        axes[2].plot(theta, -Q * np.sin(np.radians(theta)) / (5 * first_order["pressure"]), "k--", lw=1.2,
+                     label="slip law, theory's q")
+    for ax, ylabel, name in ((axes[0], "T", "temperature at the wall"),
+                             (axes[1], r"$q_\theta$ (kinetic)", "heat flux along the wall (test (a))"),
+                             (axes[2], r"$u_\theta$", "slip: measured and -q/(5p)")):
+        ax.set_xlabel(r"$\theta$ (degrees from the axis)")
+        ax.set_ylabel(ylabel)
+        ax.set_title(name, fontsize=10)
+        if ax is not axes[0]:
+            ax.axhline(0.0, color="0.6", lw=0.6)
+        ax.legend(fontsize=6, loc="best")
+    rows = layer.balance
+    r = [b["r"] for b in rows]
+    ax = axes[3]
+    for key, label in (("flux_kinetic", "-Phi kinetic"), ("flux_collisional", "-Phi collisional"),
+                       ("reaction_beyond", "F_W(r > r_c)")):
+        ax.errorbar(r, [b[key] for b in rows], yerr=[b[f"{key}_err"] for b in rows], fmt="o-", ms=3, label=label)
+    ax.errorbar(r, [b["total"] for b in rows], yerr=[b["total_err"] for b in rows], fmt="ks-", ms=3,
+                label="sum (= F at every r_c)")
+    ax.axhline(layer.force_axis, color="C3", lw=1, ls="--", label="F measured (contacts + reaction)")
+    ax.set_xlabel(r"control sphere $r_c$")
+    ax.set_ylabel("force along the axis")
+    ax.set_title("force balance over the control spheres", fontsize=10)
+    ax.legend(fontsize=6, loc="best")
+    fig.suptitle(textwrap.fill(title, 150), fontsize=9)
+    fig.tight_layout()
+    return _save(fig, path)
