@@ -130,17 +130,15 @@ impl<const D: usize> WallLayer<D> {
         })
     }
 
-    /// Zero every sum (the configuration stays).
-    pub fn clear(&mut self) {
-        for v in [
+    /// The sums, in the order of the fields (checkpoints store them so).
+    fn arrays_mut(&mut self) -> [&mut Vec<f64>; 5] {
+        [
             &mut self.wall,
             &mut self.reaction,
             &mut self.kinetic_flux,
             &mut self.collisional_flux,
             &mut self.moments,
-        ] {
-            v.iter_mut().for_each(|x| *x = 0.0);
-        }
+        ]
     }
 
     /// The radial bin of distance r: the number of spheres at or inside r.
@@ -354,13 +352,7 @@ impl<const D: usize> WallLayer<D> {
     /// Restore the sums `sums` listed; false if their number does not fit the configuration.
     pub(crate) fn set_sums(&mut self, sums: &[f64]) -> bool {
         let mut rest = sums;
-        for v in [
-            &mut self.wall,
-            &mut self.reaction,
-            &mut self.kinetic_flux,
-            &mut self.collisional_flux,
-            &mut self.moments,
-        ] {
+        for v in self.arrays_mut() {
             if rest.len() < v.len() {
                 return false;
             }
