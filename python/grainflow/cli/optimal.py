@@ -25,7 +25,8 @@ from ._common import (
 )
 
 optimal_app = typer.Typer(rich_markup_mode=None, no_args_is_help=True,
-                          help="Optimal potentials: the W of given strength that drives the most flow (O(W^2)).")
+                          help="Optimal potentials: the W of given strength that drives the most flow (O(W^2), "
+                               "or the nonlinear hydrodynamics: `optimal hydro`).")
 
 
 class Norm(str, Enum):
@@ -79,6 +80,103 @@ def convection(
         return out_dict
 
     emit(guarded(work), as_json, "optimal potential")
+
+
+@optimal_app.command("hydro")
+def hydro(
+    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 960.0,
+    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 240.0,
+    rms: Annotated[float, typer.Option(help="rms of W (units of T_init)", callback=POSITIVE)] = 0.5,
+    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
+    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
+    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
+    nx: Annotated[int, typer.Option(help="hydrodynamic grid points along x", min=8)] = 64,
+    ny: Annotated[int, typer.Option(help="hydrodynamic grid points along y", min=8)] = 16,
+    maxiter: Annotated[int, typer.Option(help="L-BFGS iterations per start", min=1)] = 40,
+    mean_flow: Annotated[bool, typer.Option("--mean-flow/--no-mean-flow",
+                                            help="maximise u_kin with the net current (what MD's u_kin measures) "
+                                                 "or the flow relative to it")] = True,
+    validity: Annotated[bool, typer.Option("--validity", help="also the rms up to which the O(W^2) optimum's "
+                                                              "nonlinear flow stays within 90 % of its O(W^2) "
+                                                              "flow")] = False,
+    build_up: Annotated[bool, typer.Option("--build-up", help="also the time the optimum's and the two-mode W's "
+                                                              "flows take to build up from rest (the march, "
+                                                              "32 x 8)")] = False,
+    plot: PLOT = None,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """The W of given rms whose nonlinear steady flow (grainflow.hydro) is strongest: an
+    ascent with the exact gradient from the O(W^2) optimum and the two-mode W; its gain over
+    the two-mode W's nonlinear flow, beside the O(W^2) optimum's gain."""
+    from rich.console import Console
+
+    from ..theory.kinetics import DeltaModel
+    from ..theory.optimal import fourier_basis, reference_potential
+    from ..theory.optimal.hydro import build_up_time, optimal_convection_hydro, perturbative_validity
+
+    def work():
+        gas = DeltaModel(alpha, delta, density)
+        console = Console(stderr=True)
+        shown = (lambda i, u: console.print(f"solve {i}: objective {u:.4g}") if i % 10 == 0 else None) \
+            if not as_json else None
+        result = optimal_convection_hydro((lx, ly), gas, rms=rms, modes=modes, shape=(nx, ny), maxiter=maxiter,
+                                          mean_flow=mean_flow, progress=shown)
+        out_dict = result.to_dict()
+        if validity:
+            v = perturbative_validity((lx, ly), gas, modes=modes, shape=(nx, ny))
+            out_dict["perturbative_validity_rms"] = v["rms"]
+            out_dict["perturbative_validity"] = {"level": v["level"],
+                                                 "ratios": {f"{k:.6g}": r for k, r in sorted(v["ratios"].items())}}
+        if build_up:
+            coarse = (32, 8)
+            optimum_W = fourier_basis(result.lengths, modes, shape=coarse).field(result.coefficients)
+            two_mode_W = rms * reference_potential(result.lengths, "l2", coarse)
+            out_dict["build_up"] = {name: {k: b[k] for k in ("time", "fraction", "u_kin_steady", "wall_seconds")}
+                                    for name, W in (("optimum", optimum_W), ("two-mode", two_mode_W))
+                                    for b in [build_up_time(W, result.lengths, gas, shape=coarse)]}
+        write_dataset(out_dict, result.dataset(), out)
+        from ..reproduce.plotting import plot_optimal_hydro
+        draw(out_dict, plot, lambda path: plot_optimal_hydro(result, path))
+        return out_dict
+
+    emit(guarded(work), as_json, "optimal potential (nonlinear hydrodynamics)")
+
+
+@optimal_app.command("hydro-gains")
+def hydro_gains_command(
+    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 960.0,
+    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 240.0,
+    rms: Annotated[str, typer.Option(help="rms values of W, comma-separated")] = "0.05,0.1,0.25,0.5,1,2",
+    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
+    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
+    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
+    nx: Annotated[int, typer.Option(help="hydrodynamic grid points along x", min=8)] = 64,
+    ny: Annotated[int, typer.Option(help="hydrodynamic grid points along y", min=8)] = 16,
+    maxiter: Annotated[int, typer.Option(help="L-BFGS iterations per start", min=1)] = 12,
+    out: OUT = None,
+    as_json: JSON = False,
+):
+    """Against rms: the gain over the two-mode W of the hydrodynamic optimum and of the O(W^2)
+    optimum on the nonlinear hydrodynamics, beside the O(W^2) gain (theory.optimal.hydro_gains)."""
+    from ..theory.kinetics import DeltaModel
+    from ..theory.optimal.hydro import hydro_gains
+
+    def work():
+        try:
+            values = [float(v) for v in rms.split(",")]
+        except ValueError:
+            raise GrainflowInputError(f"--rms must be comma-separated numbers, got {rms!r}") from None
+        ds = hydro_gains((lx, ly), DeltaModel(alpha, delta, density), rms=values, modes=modes, shape=(nx, ny),
+                         maxiter=maxiter)
+        result = {"rms": values, **{k: ds[k].values.tolist() for k in ds.data_vars if ds[k].ndim == 1},
+                  "mean_flow_hydro_optimum": ds["mean_flow_hydro_optimum"].values.tolist()}
+        write_dataset(result, ds, out)
+        return result
+
+    emit(guarded(work), as_json, "optimal W against rms (nonlinear hydrodynamics)")
 
 
 @optimal_app.command("intruder")

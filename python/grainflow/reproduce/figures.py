@@ -20,6 +20,10 @@ from .ensembles import Ensembles, run_ensembles
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, nominal_coefficients
 from .summary import none_to_nan
 
+#: issue 30's MD gain of the O(W^2) optimum at rms 0.5 on 960 x 240, along the predicted flows
+#: (`examples/optimal_md_check.py`, 16 x 6e4 per W; docs/findings.md): (gain, error)
+OPTIMAL_MD_GAIN = (0.245, 0.043)
+
 
 def _save_both(plot, *args, stem: Path, **kwargs) -> list[str]:
     """A figure as PNG and PDF."""
@@ -225,6 +229,18 @@ class Reproduction:
         figs += _save_both(plot_optimal_patterns, patterns, stem=self.out / "figO_patterns",
                            suptitle=f"Fig. O: the optimal W (left) and the two-mode W of the same rms (right) with "
                                     f"their O(W^2) flows, xi = 3, Ly = {LY:g}, modes <= {modes}")
+        # the gains against rms on the nonlinear hydrodynamics: the shipped record of
+        # examples/optimal_hydro.py (an hour of solves; issue 37), with issue 30's MD point
+        from importlib import resources
+
+        from .plotting import plot_optimal_rms_gains
+        shipped = resources.files("grainflow") / "data" / "optimal" / "hydro_960x240.json"
+        hydro_record = None
+        if shipped.is_file():
+            import json as _json
+            hydro_record = _json.loads(shipped.read_text())
+            figs += _save_both(plot_optimal_rms_gains, hydro_record, stem=self.out / "figO_rms_gains",
+                               md_points=[(0.5, *OPTIMAL_MD_GAIN, "O(W^2) optimum, MD (issue 30)")])
         from ..theory.optimal import optimal_intruder
         from .plotting import plot_optimal_intruder
         intruder_xis = (0.5, 2.0) if smoke else (0.25, 0.5, 0.85, 2.0, 4.0)
@@ -238,6 +254,8 @@ class Reproduction:
         from ..theory.optimal import optimal_active_particle
         actives = [optimal_active_particle(xi=x, lmax=3) for x in intruder_xis]
         return {"active_gain": [r.gain for r in actives], "intruder_xi_over_R": list(intruder_xis),
+                "hydro_validity_rms": hydro_record["perturbative_validity_rms"] if hydro_record else None,
+                "hydro_gains": hydro_record["gains"] if hydro_record else None,
                 "intruder_gain": [r.gain for r in intruders],
                 "intruder_speed": [r.speed for r in intruders],
                 "intruder_speed_janus": [r.speed_janus for r in intruders],

@@ -557,6 +557,69 @@ def plot_optimal_patterns(results, path, *, resolution: int = 64, suptitle: str 
     return _save(fig, path)
 
 
+def plot_optimal_hydro(result, path) -> Path:
+    """The hydrodynamic optimum (`theory.optimal.hydro.optimal_convection_hydro`): W (colour)
+    with its nonlinear steady flow (streamlines, the net current in the title), and the
+    objective at every solve of the ascent from each start, against the two-mode W's."""
+    ds = result.flow
+    fig, (a, b) = plt.subplots(1, 2, figsize=(12, 4.0), layout="constrained", width_ratios=(2, 1))
+    Lx, Ly = result.lengths
+    W = result.W
+    x = np.arange(W.shape[0]) * Lx / W.shape[0]
+    y = np.arange(W.shape[1]) * Ly / W.shape[1]
+    limit = float(np.abs(W).max()) or 1.0
+    mesh_ = a.pcolormesh(x, y, W.T, shading="nearest", cmap="RdBu_r", vmin=-limit, vmax=limit, rasterized=True)
+    if ds is not None:
+        ux, uy = ds["ux"].values, ds["uy"].values
+        a.streamplot(x, y, ux.T, uy.T, color="k", density=1.0, linewidth=0.7, arrowsize=0.7)
+    a.set_aspect("equal")
+    a.set_xlim(0, x.max())
+    a.set_ylim(0, y.max())
+    U = result.mean_flow or [float("nan"), float("nan")]
+    a.set_title(_wrapped(f"hydrodynamic optimum, rms W = {result.rms_W:.3g}: u_kin = {result.u_kin:.3g} "
+                         f"({result.gain:.3g} x the two-mode W), net current U = ({U[0]:.3g}, {U[1]:.3g})", 70),
+                fontsize=8)
+    a.set_xlabel("x / sigma")
+    a.set_ylabel("y / sigma")
+    fig.colorbar(mesh_, ax=a, label="W", shrink=0.8)
+    for run in result.starts:
+        h = [v for v in run.get("history", []) if v is not None]
+        b.plot(np.arange(1, len(h) + 1), h, "o-", ms=3, label=f"from {run['start']}")
+    b.axhline(result.u_kin_two_mode, color="0.5", lw=0.8, ls="--", label="two-mode W")
+    b.set_yscale("log")
+    b.set_xlabel("solve")
+    b.set_ylabel(result.objective.replace("_", " "))
+    b.legend(fontsize=7)
+    b.set_title("the ascent", fontsize=8)
+    return _save(fig, path)
+
+
+def plot_optimal_rms_gains(record: dict, path, *, md_points=(), title: str = "") -> Path:
+    """Gain over the two-mode W of the same rms against rms (`examples/optimal_hydro.py`'s
+    record): the O(W^2) optimum by its O(W^2) theory (one number), by the nonlinear
+    hydrodynamics, and the hydrodynamic optimum; MD points (rms, gain, err, label) on top; and
+    the rms up to which the O(W^2) design holds (its flow within 90 % of the nonlinear one)."""
+    g, rms = record["gains"], np.asarray(record["rms"], dtype=float)
+    fig, ax = plt.subplots(figsize=(6.4, 4.4), layout="constrained")
+    ax.plot(rms, g["gain_perturbative_theory"], "k--", label="O(W^2) optimum, O(W^2) theory")
+    ax.plot(rms, g["gain_perturbative_optimum"], "s-", label="O(W^2) optimum, nonlinear hydrodynamics")
+    ax.plot(rms, g["gain_hydro_optimum"], "o-", label="hydrodynamic optimum, nonlinear hydrodynamics")
+    for r, gain, err, label in md_points:
+        ax.errorbar([r], [gain], yerr=[err], fmt="D", capsize=3, label=label)
+    valid = record.get("perturbative_validity_rms")
+    if valid:
+        ax.axvline(valid, color="0.5", lw=0.8, ls=":", label=f"O(W^2) design holds below rms {valid:.3g}")
+    ax.axhline(1.0, color="0.6", lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("rms W / T")
+    ax.set_ylabel("u_kin / u_kin(two-mode W of the same rms)")
+    ax.legend(fontsize=7)
+    ax.set_title(_wrapped(title or f"Optimal W on {record['lengths'][0]:g} x {record['lengths'][1]:g}, the paper's gas",
+                          80), fontsize=9)
+    return _save(fig, path)
+
+
 def plot_optimal_gains(scan: xr.Dataset, path, *, paper_gas: xr.Dataset | None = None, title: str = "") -> Path:
     """The optimal W's u_kin gain over the two-mode W of the same l2 norm versus Lx/Ly and
     versus xi (`theory.optimal.convection_gains`)."""

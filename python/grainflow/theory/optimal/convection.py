@@ -216,6 +216,17 @@ class OptimalPotential:
     gamma: float = float("nan")
     eta0: float = float("nan")
     flow: xr.Dataset | None = field(default=None, repr=False)
+    #: "perturbative" (the O(W^2) flow, W of unit norm) or "hydro" (the nonlinear steady
+    #: flow of `hydro.optimal_convection_hydro`, W of rms `rms`; u_kin and gain at that rms)
+    model: str = "perturbative"
+    rms: float | None = None
+    #: hydro: the O(W^2) flow of the W found, and the O(W^2) optimum's own gain
+    u_kin_perturbative: float | None = None
+    gain_perturbative: float | None = None
+    hydro_solves: int = 0
+    hydro_failures: int = 0
+    #: hydro: the density-weighted mean flow (net current) of the steady state
+    mean_flow: list[float] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         terms = [{"m": [int(v) for v in m], "kind": "cos" if k == 0 else "sin", "coefficient": float(c)}
@@ -229,7 +240,9 @@ class OptimalPotential:
                                    else None),
                 "check_relative_error": self.check_relative_error, "max_abs_W": self.max_abs_W,
                 "rms_W": self.rms_W, "xi": self.xi, "gamma": self.gamma, "eta0": self.eta0,
-                "seconds": self.seconds, "starts": self.starts,
+                "seconds": self.seconds, "starts": self.starts, "model": self.model, "rms": self.rms,
+                "u_kin_perturbative": self.u_kin_perturbative, "gain_perturbative": self.gain_perturbative,
+                "hydro_solves": self.hydro_solves, "hydro_failures": self.hydro_failures, "mean_flow": self.mean_flow,
                 "basis": "sqrt(2) cos(k.x), sqrt(2) sin(k.x), |m_i| <= modes", "terms": terms}
 
     def dataset(self) -> xr.Dataset:
