@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from enum import Enum
+from pathlib import Path
 from typing import Annotated, Optional
 
 import typer
@@ -177,6 +178,63 @@ def hydro_gains_command(
         return result
 
     emit(guarded(work), as_json, "optimal W against rms (nonlinear hydrodynamics)")
+
+
+@optimal_app.command("md")
+def md_loop(
+    out: Annotated[Path, typer.Option("--out", help="folder: every evaluation (resumable), optimal_md.json")],
+    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 480.0,
+    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 120.0,
+    rms: Annotated[float, typer.Option(help="rms of W (units of T_init)", callback=POSITIVE)] = 0.5,
+    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
+    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
+    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
+    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
+    generations: Annotated[int, typer.Option(help="CMA-ES generations", min=0)] = 6,
+    popsize: Annotated[Optional[int], typer.Option(help="CMA-ES population (default 4 + 3 ln dim)", min=2)] = None,
+    sigma0: Annotated[float, typer.Option(help="CMA-ES initial step on the unit sphere of coefficients",
+                                          callback=POSITIVE)] = 0.25,
+    realisations: Annotated[int, typer.Option(help="MD realisations per evaluation", min=3)] = 4,
+    duration: Annotated[float, typer.Option(help="measured time per realisation", callback=POSITIVE)] = 2e4,
+    equilibrate: Annotated[float, typer.Option(help="the least equilibration per realisation",
+                                               callback=POSITIVE)] = 2000.0,
+    build_up_factor: Annotated[float, typer.Option(help="equilibrate this many build-up times (the hydrodynamic "
+                                                        "march's)", callback=POSITIVE)] = 3.0,
+    max_equilibrate: Annotated[float, typer.Option(help="the most equilibration per realisation",
+                                                   callback=POSITIVE)] = 1e5,
+    seed: Annotated[int, typer.Option(help="master seed", min=0)] = 0,
+    verify_realisations: Annotated[Optional[int], typer.Option(help="fresh-seed realisations (default 2 x "
+                                                                    "--realisations)", min=3)] = None,
+    second_box: Annotated[Optional[str], typer.Option(help="LX,LY: also verify the winner in this box")] = None,
+    workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    as_json: JSON = False,
+):
+    """MD in the loop: CMA-ES over W of given rms on the MD flow itself (each evaluation a
+    compare run after the candidate's measured build-up), from the hydrodynamic optimum and
+    the two-mode W; the winner re-measured on fresh seeds (experiments.optimal_md)."""
+    from rich.console import Console
+
+    from ..experiments.optimal_md import optimal_md
+
+    def work():
+        box2 = None
+        if second_box is not None:
+            try:
+                box2 = tuple(float(v) for v in second_box.split(","))
+            except ValueError:
+                box2 = ()
+            if len(box2) != 2:
+                raise GrainflowInputError(f"--second-box must be LX,LY, got {second_box!r}")
+        console = Console(stderr=True)
+        r = optimal_md((lx, ly), rms=rms, modes=modes, alpha=alpha, delta=delta, density=density,
+                       generations=generations, popsize=popsize, sigma0=sigma0, realisations=realisations,
+                       duration=duration, equilibrate=equilibrate, build_up_factor=build_up_factor,
+                       max_equilibrate=max_equilibrate, seed=seed, out=out, workers=workers,
+                       verify_realisations=verify_realisations, second_box=box2,
+                       progress=None if as_json else console.print)
+        return {**r.to_dict(), "out": str(out)}
+
+    emit(guarded(work), as_json, "optimal W, MD in the loop")
 
 
 @optimal_app.command("intruder")
