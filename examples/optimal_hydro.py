@@ -11,7 +11,7 @@ at rms 0.5 (`build_up_time`: the conservative march from rest to 1 - 1/e of the 
 
     python examples/optimal_hydro.py --out docs/data/optimal/hydro_960x240.json
 
-About 1 - 2 hours on one core. It prints and writes one JSON object.
+About 1 - 2 hours on one core (`--rms 0.05,0.5,2 --maxiter 8`: ~40 min). It prints and writes one JSON object.
 """
 
 from __future__ import annotations
@@ -45,6 +45,8 @@ def main() -> None:
     parser.add_argument("--maxiter", type=int, default=12)
     parser.add_argument("--nx", type=int, default=64)
     parser.add_argument("--ny", type=int, default=16)
+    parser.add_argument("--t-max", type=float, default=3e5, help="the build-up march's longest time")
+    parser.add_argument("--build-up-budget", type=float, default=1800.0, help="its wall seconds")
     parser.add_argument("--out", type=Path, default=Path("hydro_960x240.json"))
     args = parser.parse_args()
     gas = DeltaModel(0.85, 0.1643, DENSITY)
@@ -59,7 +61,8 @@ def main() -> None:
     half = int(np.argmin(np.abs(scan["rms"].values - 0.5)))
     c_half = scan["coefficients_hydro_optimum"].values[half]
     build = {"two-mode": build_up_time(0.5 * reference_potential(LENGTHS, "l2", (32, 8)), LENGTHS, gas, chunk=500.0),
-             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, chunk=5000.0)}
+             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, chunk=5000.0, t_max=args.t_max,
+                                            time_budget=args.build_up_budget)}
     result = {
         "lengths": list(LENGTHS), "density": DENSITY, "alpha": 0.85, "delta": 0.1643, "modes": args.modes,
         "shape": list(shape), "maxiter": args.maxiter,

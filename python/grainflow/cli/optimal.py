@@ -29,6 +29,16 @@ optimal_app = typer.Typer(rich_markup_mode=None, no_args_is_help=True,
                           help="Optimal potentials: the W of given strength that drives the most flow (O(W^2), "
                                "or the nonlinear hydrodynamics: `optimal hydro`).")
 
+# the options the nonlinear and MD optima share (the paper's gas and Fig. K's boxes)
+BOX_LX = Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)]
+BOX_LY = Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)]
+MODES = Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)]
+GAS_ALPHA = Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)]
+GAS_DELTA = Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)]
+GAS_DENSITY = Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)]
+HYDRO_NX = Annotated[int, typer.Option(help="hydrodynamic grid points along x", min=8)]
+HYDRO_NY = Annotated[int, typer.Option(help="hydrodynamic grid points along y", min=8)]
+
 
 class Norm(str, Enum):
     l2 = "l2"
@@ -85,15 +95,15 @@ def convection(
 
 @optimal_app.command("hydro")
 def hydro(
-    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 960.0,
-    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 240.0,
+    lx: BOX_LX = 960.0,
+    ly: BOX_LY = 240.0,
     rms: Annotated[float, typer.Option(help="rms of W (units of T_init)", callback=POSITIVE)] = 0.5,
-    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
-    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
-    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
-    nx: Annotated[int, typer.Option(help="hydrodynamic grid points along x", min=8)] = 64,
-    ny: Annotated[int, typer.Option(help="hydrodynamic grid points along y", min=8)] = 16,
+    modes: MODES = 2,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.028,
+    nx: HYDRO_NX = 64,
+    ny: HYDRO_NY = 16,
     maxiter: Annotated[int, typer.Option(help="L-BFGS iterations per start", min=1)] = 40,
     mean_flow: Annotated[bool, typer.Option("--mean-flow/--no-mean-flow",
                                             help="maximise u_kin with the net current (what MD's u_kin measures) "
@@ -147,15 +157,15 @@ def hydro(
 
 @optimal_app.command("hydro-gains")
 def hydro_gains_command(
-    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 960.0,
-    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 240.0,
+    lx: BOX_LX = 960.0,
+    ly: BOX_LY = 240.0,
     rms: Annotated[str, typer.Option(help="rms values of W, comma-separated")] = "0.05,0.1,0.25,0.5,1,2",
-    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
-    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
-    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
-    nx: Annotated[int, typer.Option(help="hydrodynamic grid points along x", min=8)] = 64,
-    ny: Annotated[int, typer.Option(help="hydrodynamic grid points along y", min=8)] = 16,
+    modes: MODES = 2,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.028,
+    nx: HYDRO_NX = 64,
+    ny: HYDRO_NY = 16,
     maxiter: Annotated[int, typer.Option(help="L-BFGS iterations per start", min=1)] = 12,
     out: OUT = None,
     as_json: JSON = False,
@@ -183,13 +193,13 @@ def hydro_gains_command(
 @optimal_app.command("md")
 def md_loop(
     out: Annotated[Path, typer.Option("--out", help="folder: every evaluation (resumable), optimal_md.json")],
-    lx: Annotated[float, typer.Option("--lx", help="box length Lx (sigma)", callback=POSITIVE)] = 480.0,
-    ly: Annotated[float, typer.Option("--ly", help="box length Ly (sigma)", callback=POSITIVE)] = 120.0,
+    lx: BOX_LX = 480.0,
+    ly: BOX_LY = 120.0,
     rms: Annotated[float, typer.Option(help="rms of W (units of T_init)", callback=POSITIVE)] = 0.5,
-    modes: Annotated[int, typer.Option(help="Fourier modes |m_x|, |m_y| <= modes of W", min=1)] = 2,
-    alpha: Annotated[float, typer.Option(help="restitution (Delta model)", callback=FINITE)] = 0.85,
-    delta: Annotated[float, typer.Option(help="Delta-model kick", callback=FINITE)] = 0.1643,
-    density: Annotated[float, typer.Option(help="mean number density n0", callback=POSITIVE)] = 0.028,
+    modes: MODES = 2,
+    alpha: GAS_ALPHA = 0.85,
+    delta: GAS_DELTA = 0.1643,
+    density: GAS_DENSITY = 0.028,
     generations: Annotated[int, typer.Option(help="CMA-ES generations", min=0)] = 6,
     popsize: Annotated[Optional[int], typer.Option(help="CMA-ES population (default 4 + 3 ln dim)", min=2)] = None,
     sigma0: Annotated[float, typer.Option(help="CMA-ES initial step on the unit sphere of coefficients",

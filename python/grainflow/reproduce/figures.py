@@ -20,9 +20,9 @@ from .ensembles import Ensembles, run_ensembles
 from .presets import ALPHA, ASPECT_RATIOS, DELTA, LY, PRESETS, W0, nominal_coefficients
 from .summary import none_to_nan
 
-#: issue 30's MD gain of the O(W^2) optimum at rms 0.5 on 960 x 240, along the predicted flows
-#: (`examples/optimal_md_check.py`, 16 x 6e4 per W; docs/findings.md): (gain, error)
-OPTIMAL_MD_GAIN = (0.245, 0.043)
+#: issue 30's MD gain in u_kin (noise-corrected) of the O(W^2) optimum over the two-mode W at rms
+#: 0.5 on 960 x 240 (`examples/optimal_md_check.py`, 16 x 6e4 per W; docs/findings.md): (gain, error)
+OPTIMAL_MD_GAIN = (0.32, 0.21)
 
 
 def _save_both(plot, *args, stem: Path, **kwargs) -> list[str]:
