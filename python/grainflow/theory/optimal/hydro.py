@@ -99,7 +99,7 @@ def _mean_flow(ds: xr.Dataset) -> tuple[float, float]:
 
 class HydroFlow:
     """u_kin of the steady nonlinear flow of W = rms c/|c| and its exact gradient (module
-    docstring), warm-starting every solve from the last converged one."""
+    docstring), every solve from the barometric state at rest."""
 
     def __init__(self, basis: Basis, gas, *, n0: float, shape, tol: float = HYDRO_TOL, mean_flow: bool = True):
         from ...hydro.transport import transport_model
@@ -108,7 +108,6 @@ class HydroFlow:
         self.mean_flow = mean_flow
         self.T0 = float(getattr(gas, "steady_temperature", 1.0))
         self.m = transport_model(gas).mass
-        self.last: HydroSolve | None = None
         self.solves = 0
         self.failures = 0
 
@@ -125,9 +124,7 @@ class HydroFlow:
         ds = steady_state(W, self.basis.lengths, self.gas, n0=self.n0, shape=self.shape, tol=tol,
                           time_budget=300.0)
         self.solves += 1
-        out = HydroSolve(W, ds, float(ds.attrs["u_kin"]), _mean_flow(ds), time.perf_counter() - t0)
-        self.last = out
-        return out
+        return HydroSolve(W, ds, float(ds.attrs["u_kin"]), _mean_flow(ds), time.perf_counter() - t0)
 
     def u_kin_squared_gradient(self, solved: HydroSolve) -> np.ndarray:
         """d(objective^2)/dc_j at the converged state (forward sensitivities): u_kin^2, or
