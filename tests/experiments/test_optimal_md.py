@@ -28,7 +28,7 @@ def test_the_starts_are_measured_stored_and_resumed(tmp_path):
     b = fourier_basis(L, 1, shape=(32, 8))
     start = np.random.default_rng(1).normal(size=b.size)
     out = tmp_path / "opt"
-    args = {**SMALL, "generations": 0}
+    args = {**SMALL, "generations": 0, "verify": False}
     r = optimal_md(L, out=out, start_coefficients=start, **args)
     assert [e["label"] for e in r.evaluations] == ["the two-mode W", "the hydrodynamic optimum"]
     assert all(e["build_up"] is None or e["build_up"] > 0 for e in r.evaluations)

@@ -213,8 +213,12 @@ def md_loop(
     max_equilibrate: Annotated[float, typer.Option(help="the most equilibration per realisation",
                                                    callback=POSITIVE)] = 1e5,
     seed: Annotated[int, typer.Option(help="master seed", min=0)] = 0,
+    verify: Annotated[bool, typer.Option("--verify/--no-verify", help="re-measure the winner and the two-mode W "
+                                                                      "on fresh seeds")] = True,
     verify_realisations: Annotated[Optional[int], typer.Option(help="fresh-seed realisations (default 2 x "
                                                                     "--realisations)", min=3)] = None,
+    verify_duration: Annotated[Optional[float], typer.Option(help="fresh-seed time per realisation (default "
+                                                                  "--duration)", callback=POSITIVE)] = None,
     second_box: Annotated[Optional[str], typer.Option(help="LX,LY: also verify the winner in this box")] = None,
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
     as_json: JSON = False,
@@ -240,7 +244,8 @@ def md_loop(
                        generations=generations, popsize=popsize, sigma0=sigma0, realisations=realisations,
                        duration=duration, equilibrate=equilibrate, build_up_factor=build_up_factor,
                        max_equilibrate=max_equilibrate, seed=seed, out=out, workers=workers,
-                       verify_realisations=verify_realisations, second_box=box2,
+                       verify=verify, verify_realisations=verify_realisations,
+                       verify_duration=verify_duration, second_box=box2,
                        progress=None if as_json else console.print)
         return {**r.to_dict(), "out": str(out)}
 

@@ -94,6 +94,18 @@ def fourier_potential(lengths, modes_m, kinds, coefficients) -> Callable:
     return W
 
 
+def _mean_md_flow(folder: Path) -> list[float] | None:
+    """The MD gas's density-weighted mean flow (net current) from a compare folder's fields."""
+    import xarray as xr
+
+    path = folder / "fields.nc"
+    if not path.exists():
+        return None
+    with xr.open_dataset(path) as ds:
+        n = ds["md_n"].values
+        return [float(ds[f"md_j{a}"].values.sum() / n.sum()) for a in "xy"]
+
+
 def _key(c: np.ndarray) -> str:
     return hashlib.sha256(np.round(np.asarray(c, dtype=float), 12).tobytes()).hexdigest()[:16]
 
@@ -128,14 +140,16 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
                delta: float = 0.1643, density: float = 0.028, generations: int = 6, popsize: int | None = None,
                sigma0: float = 0.25, realisations: int = 4, duration: float = 2e4, equilibrate: float = 2000.0,
                build_up_factor: float = 3.0, max_equilibrate: float = 1e5, seed: int = 0, out=None,
-               workers: int | None = None, verify_realisations: int | None = None, second_box=None,
+               workers: int | None = None, verify: bool = True, verify_realisations: int | None = None,
+               verify_duration: float | None = None, second_box=None,
                hydro_shape=(64, 16), hydro_maxiter: int = 12, start_coefficients=None, build_up_shape=(32, 8),
                progress: Callable[[str], None] | None = None) -> OptimalMD:
     """CMA-ES over W of rms `rms` on the MD flow (module docstring). `generations` of
     `popsize` (CMA-ES's default 4 + 3 ln 24 = 13) evaluations, each `realisations` x
     `duration` after the measured build-up; then the winner and the two-mode W re-measured
-    on fresh seeds with `verify_realisations` (default 2 x realisations), at `lengths` and
-    at `second_box` (if given: the same integer modes, so the same pattern scaled).
+    on fresh seeds with `verify_realisations` (default 2 x realisations) x `verify_duration`
+    (default duration), at `lengths` and at `second_box` (if given: the same integer modes,
+    so the same pattern scaled); `verify=False` skips that.
     `start_coefficients` replaces the hydrodynamic optimum as the first start (basis order
     of `fourier_basis(lengths, modes)`); `build_up_shape` is the march's grid. `progress(text)`
     gets a line per step. Eqs. (ukin), (contfull) - (Gfull)."""
@@ -159,6 +173,9 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
     verify_realisations = integer("verify_realisations", verify_realisations if verify_realisations is not None
                                   else 2 * realisations, minimum=3)
     seed = seed_value("seed", seed)
+    verify_duration = positive("verify_duration", verify_duration if verify_duration is not None else duration)
+    if second_box is not None and (len(second_box) != 2 or not all(positive("second_box", v) for v in second_box)):
+        raise GrainflowInputError(f"second_box must be (Lx, Ly), got {second_box!r}")
     if out is None:
         raise GrainflowInputError("out is required: the loop stores every evaluation there (resumable)")
     check_output_folder(out, name="out")
@@ -175,7 +192,7 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
     say = progress or (lambda _msg: None)
 
     def measure(c_unit: np.ndarray, label: str, *, box=L, run_seed: int | None = None, n_real=realisations,
-                sub: str | None = None) -> dict:
+                sub: str | None = None, run_duration: float = duration) -> dict:
         c_unit = c_unit / np.linalg.norm(c_unit)
         found = store.find(c_unit) if sub is None else None
         if found is not None:
@@ -189,17 +206,23 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
         eq = float(min(max(equilibrate, build_up_factor * built), max_equilibrate))
         s = seed + 7919 * index if run_seed is None else run_seed
         name = sub or f"eval_{index:04d}"
-        say(f"{name} ({label}): build-up {built:.4g}, equilibrate {eq:.4g}, {n_real} x {duration:g}")
+        say(f"{name} ({label}): build-up {built:.4g}, equilibrate {eq:.4g}, {n_real} x {run_duration:g}")
         c = compare(fourier_potential(box, basis.m, basis.kind, rms * c_unit), box, alpha=alpha, delta=delta,
-                    density=density, realisations=n_real, duration=duration, equilibrate=eq, seed=s,
+                    density=density, realisations=n_real, duration=run_duration, equilibrate=eq, seed=s,
                     out=folder / name, workers=workers)
         md = c.md
         record = {"index": index, "key": _key(c_unit), "label": label, "coefficients": c_unit.tolist(),
-                  "lengths": list(box), "seed": s, "realisations": n_real, "duration": duration, "equilibrate": eq,
+                  "lengths": list(box), "seed": s, "realisations": n_real, "duration": run_duration, "equilibrate": eq,
                   "build_up": b["time"], "build_up_u_kin_steady": b["u_kin_steady"],
                   "u_kin": md["u_kin"], "u_kin_err": md["u_kin_err"], "events": c.events,
                   "wall_seconds": c.wall_seconds,
-                  "u_kin_hydro": c.hydro.get("u_kin") if c.hydro is not None else None}
+                  "u_kin_hydro": c.hydro.get("u_kin") if c.hydro is not None else None,
+                  # the flow along the hydrodynamic field of this W (a far smaller error than u_kin's
+                  # when the flow is below the noise) and the net current
+                  "hydro_field_amplitude": md.get("hydro_field_amplitude"),
+                  "hydro_field_amplitude_err": md.get("hydro_field_amplitude_err"),
+                  "u_kin_mode": md.get("u_kin_mode"), "u_kin_mode_err": md.get("u_kin_mode_err"),
+                  "mean_flow": _mean_md_flow(folder / name)}
         if sub is None:
             store.add(record)
         say(f"{name}: u_kin = {md['u_kin']:.4g} +- {md['u_kin_err']:.2g}")
@@ -241,15 +264,15 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
         e["gain"] = e["u_kin"] / reference
     winner = max(evaluations, key=lambda e: e["u_kin"] - WINNER_SIGMAS * e["u_kin_err"])
     verification = None
-    if generations > 0:
+    if verify:
         verification = {}
         boxes = [("box", L)] + ([("second_box", tuple(float(v) for v in second_box))] if second_box else [])
         for tag, box in boxes:
             fresh = seed + FRESH_SEED_OFFSET + (0 if tag == "box" else 17)
             w = measure(np.asarray(winner["coefficients"]), "winner, fresh seeds", box=box, run_seed=fresh,
-                        n_real=verify_realisations, sub=f"verify_{tag}_winner")
+                        n_real=verify_realisations, sub=f"verify_{tag}_winner", run_duration=verify_duration)
             t = measure(c_two, "two-mode W, fresh seeds", box=box, run_seed=fresh + 1, n_real=verify_realisations,
-                        sub=f"verify_{tag}_two_mode")
+                        sub=f"verify_{tag}_two_mode", run_duration=verify_duration)
             gain = w["u_kin"] / t["u_kin"] if t["u_kin"] > 0 else None
             err = (abs(gain) * math.hypot(w["u_kin_err"] / w["u_kin"], t["u_kin_err"] / t["u_kin"])
                    if gain is not None and w["u_kin"] > 0 else None)
