@@ -52,33 +52,44 @@ def main() -> None:
     gas = DeltaModel(0.85, 0.1643, DENSITY)
     shape = (args.nx, args.ny)
     rms = [float(v) for v in args.rms.split(",")]
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     t0 = time.perf_counter()
     validity = perturbative_validity(LENGTHS, gas, modes=args.modes, shape=shape)
-    scan = hydro_gains(LENGTHS, gas, rms=rms, modes=args.modes, shape=shape, maxiter=args.maxiter,
-                       progress=lambda i, n: print(f"rms {i}/{n} done ({time.perf_counter() - t0:.0f} s)",
-                                                   flush=True))
-    basis = fourier_basis(LENGTHS, args.modes, shape=(32, 8))
-    half = int(np.argmin(np.abs(scan["rms"].values - 0.5)))
-    c_half = scan["coefficients_hydro_optimum"].values[half]
-    build = {"two-mode": build_up_time(0.5 * reference_potential(LENGTHS, "l2", (32, 8)), LENGTHS, gas, chunk=500.0),
-             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, chunk=5000.0, t_max=args.t_max,
-                                            time_budget=args.build_up_budget)}
-    result = {
+    result: dict = {
         "lengths": list(LENGTHS), "density": DENSITY, "alpha": 0.85, "delta": 0.1643, "modes": args.modes,
         "shape": list(shape), "maxiter": args.maxiter,
         "perturbative_validity_rms": validity["rms"],
         "perturbative_validity_ratios": {f"{k:.6g}": v for k, v in sorted(validity["ratios"].items())},
-        "gains": {name: scan[name].values.tolist() for name in scan.data_vars},
-        "rms": scan["rms"].values.tolist(),
-        "basis_modes": basis.m.tolist(), "basis_kind": basis.kind.tolist(),
-        "build_up": {name: {k: b[k] for k in ("time", "fraction", "u_kin_steady", "mean_flow_steady", "shape",
-                                              "wall_seconds")} | {"times": b["times"], "u_kin": b["u_kin"],
-                                                                  "mean_flow_x": b["mean_flow_x"]}
-                     for name, b in build.items()},
-        "wall_seconds": time.perf_counter() - t0,
+        "perturbative_validity_currents": {f"{k:.6g}": v for k, v in sorted(validity["currents"].items())},
+        "rms": [], "gains": {}, "coefficients_hydro_optimum": [],
     }
+    basis = fourier_basis(LENGTHS, args.modes, shape=(32, 8))
+    result.update(basis_modes=basis.m.tolist(), basis_kind=basis.kind.tolist())
+    # one rms at a time, the record rewritten after each (a long scan keeps what it has done)
+    for r in rms:
+        scan = hydro_gains(LENGTHS, gas, rms=[r], modes=args.modes, shape=shape, maxiter=args.maxiter)
+        result["rms"].append(r)
+        for name in scan.data_vars:
+            if scan[name].dims == ("rms",):
+                result["gains"].setdefault(name, []).append(float(scan[name].values[0]))
+        result["gains"].setdefault("mean_flow_hydro_optimum", []).append(
+            scan["mean_flow_hydro_optimum"].values[0].tolist())
+        result["coefficients_hydro_optimum"].append(scan["coefficients_hydro_optimum"].values[0].tolist())
+        result["wall_seconds"] = time.perf_counter() - t0
+        write_json(args.out, json_safe(result))
+        print(f"rms {r:g} done ({result['wall_seconds']:.0f} s): gain {result['gains']['gain_hydro_optimum'][-1]:.3g}",
+              flush=True)
+    half = int(np.argmin(np.abs(np.asarray(result["rms"]) - 0.5)))
+    c_half = np.asarray(result["coefficients_hydro_optimum"][half])
+    build = {"two-mode": build_up_time(0.5 * reference_potential(LENGTHS, "l2", (32, 8)), LENGTHS, gas, chunk=500.0),
+             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, chunk=5000.0, t_max=args.t_max,
+                                            time_budget=args.build_up_budget)}
+    result["build_up"] = {name: {k: b[k] for k in ("time", "fraction", "u_kin_steady", "mean_flow_steady", "shape",
+                                                   "wall_seconds")} | {"times": b["times"], "u_kin": b["u_kin"],
+                                                                       "mean_flow_x": b["mean_flow_x"]}
+                          for name, b in build.items()}
+    result["wall_seconds"] = time.perf_counter() - t0
     text = json.dumps(json_safe(result), indent=1)
-    args.out.parent.mkdir(parents=True, exist_ok=True)
     write_json(args.out, json_safe(result))
     print(text if len(text) < 4000 else json.dumps({k: result[k] for k in ("perturbative_validity_rms", "gains",
                                                                           "rms")}, indent=1))

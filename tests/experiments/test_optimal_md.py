@@ -72,3 +72,35 @@ def test_bad_input_is_refused_before_md(tmp_path):
         optimal_md((40.0, 10.0, 10.0), out=tmp_path / "x", **SMALL)
     with pytest.raises(GrainflowInputError, match="start_coefficients"):
         optimal_md(L, out=tmp_path / "y", start_coefficients=[1.0, 2.0], **SMALL)
+
+
+def _verified(lengths, c):
+    from grainflow.experiments.optimal_md import OptimalMD
+
+    run = {"equilibrate": 10.0, "duration": 20.0, "realisations": 3, "seed": 9, "u_kin": 2.0, "u_kin_err": 0.1}
+    box = {"winner": run, "two_mode": {**run, "u_kin": 1.0, "seed": 10}, "gain": 2.0, "gain_err": 0.2}
+    return OptimalMD(lengths, 0.5, 1, [], {"coefficients": list(c)}, {}, {"box": box},
+                     {"density": 0.1}, 0.0)
+
+
+def test_the_shipped_winner_is_the_potential_at_the_cell_centres(tmp_path):
+    from grainflow.experiments.optimal_md import ship_winner
+    from grainflow.io import load_potential
+
+    b = fourier_basis(L, 1, shape=(8, 8))
+    c = np.random.default_rng(2).normal(size=b.size)
+    c /= np.linalg.norm(c)
+    npy, js = ship_winner(_verified(L, c), tmp_path)
+    assert npy.name == "W_40x10.npy" and js.name == "W_40x10.json"
+    W = np.load(npy)
+    x, y = np.meshgrid(np.arange(40) + 0.5, np.arange(10) + 0.5, indexing="ij")
+    assert np.allclose(W, fourier_potential(L, b.m, b.kind, 0.5 * c)(x, y), atol=1e-12)
+    assert np.sqrt(np.mean(W**2)) == pytest.approx(0.5, rel=1e-9)   # the rms on the cells: exact
+    protocol = json.loads(js.read_text())
+    assert protocol["potential_grid"] == "cells" and protocol["gain"] == 2.0 and protocol["seed"] == 9
+    assert "--potential-grid cells" in protocol["command"]
+    assert load_potential(npy)[0].shape == (40, 10)
+    bare = _verified(L, c)
+    bare.verification = None
+    with pytest.raises(GrainflowInputError, match="no fresh-seed verification"):
+        ship_winner(bare, tmp_path)

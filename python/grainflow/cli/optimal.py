@@ -221,6 +221,8 @@ def md_loop(
                                                                   "--duration)", callback=POSITIVE)] = None,
     second_box: Annotated[Optional[str], typer.Option(help="LX,LY: also verify the winner in this box")] = None,
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
+    ship: Annotated[Optional[Path], typer.Option(help="write the verified winner there as W_<Lx>x<Ly>.npy (cell "
+                                                     "centres) and .json (the protocol that verified it)")] = None,
     as_json: JSON = False,
 ):
     """MD in the loop: CMA-ES over W of given rms on the MD flow itself (each evaluation a
@@ -228,7 +230,7 @@ def md_loop(
     the two-mode W; the winner re-measured on fresh seeds (experiments.optimal_md)."""
     from rich.console import Console
 
-    from ..experiments.optimal_md import optimal_md
+    from ..experiments.optimal_md import optimal_md, ship_winner
 
     def work():
         box2 = None
@@ -247,7 +249,11 @@ def md_loop(
                        verify=verify, verify_realisations=verify_realisations,
                        verify_duration=verify_duration, second_box=box2,
                        progress=None if as_json else console.print)
-        return {**r.to_dict(), "out": str(out)}
+        result = {**r.to_dict(), "out": str(out)}
+        if ship is not None:
+            npy, js = ship_winner(r, ship)
+            result["shipped"] = [str(npy), str(js)]
+        return result
 
     emit(guarded(work), as_json, "optimal W, MD in the loop")
 

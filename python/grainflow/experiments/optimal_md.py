@@ -68,6 +68,16 @@ class OptimalMD:
     settings: dict
     seconds: float = 0.0
 
+    @classmethod
+    def load(cls, path) -> OptimalMD:
+        """An `optimal_md.json` (its history stands in for the evaluations)."""
+        try:
+            d = json.loads(Path(path).read_text())
+            return cls(tuple(d["lengths"]), d["rms"], d["modes"], d["history"], d["winner"], d["two_mode"],
+                       d["verification"], d["settings"], d.get("seconds", 0.0))
+        except (OSError, ValueError, KeyError) as exc:
+            raise GrainflowInputError(f"{path} is not an optimal_md.json: {exc}") from None
+
     def to_dict(self) -> dict[str, Any]:
         history = [{"index": e["index"], "label": e["label"], "u_kin": e["u_kin"], "u_kin_err": e["u_kin_err"],
                     "gain": e.get("gain"), "equilibrate": e["equilibrate"], "build_up": e["build_up"]}
@@ -121,7 +131,9 @@ class _Store:
                 old = json.loads(self.path.read_text())
             except (OSError, ValueError) as exc:
                 raise GrainflowInputError(f"{self.path} is damaged or not an optimal-md store: {exc}") from None
-            if old.get("settings") != json_safe(settings):
+            # more generations continue the same search: every other setting must match
+            same = {k: v for k, v in json_safe(settings).items() if k != "generations"}
+            if {k: v for k, v in old.get("settings", {}).items() if k != "generations"} != same:
                 raise GrainflowInputError(f"{self.path} was written with other settings ({old.get('settings')}); "
                                           "use another --out or the same arguments")
             self.evaluations = old["evaluations"]
@@ -281,3 +293,50 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
     result = OptimalMD(L, rms, modes, evaluations, winner, two, verification, settings, time.perf_counter() - t0)
     write_json(folder / "optimal_md.json", result.to_dict())
     return result
+
+
+def ship_winner(result: OptimalMD, folder) -> tuple[Path, Path]:
+    """Write the verified winner as `W_<Lx>x<Ly>.npy` (its values at the MD cell centres, unit
+    cells: `compare --potential W.npy --potential-grid cells`) and `W_<Lx>x<Ly>.json` (the
+    protocol that verified it: equilibrate, duration, realisations, seed, the measured gain
+    and its error, at the box and the second box, and the command that re-measures it).
+    Refuses a result without a fresh-seed verification."""
+    if not result.verification or "box" not in result.verification:
+        raise GrainflowInputError("the result has no fresh-seed verification: run optimal_md with verify=True")
+    Lx, Ly = result.lengths
+    nx, ny = int(round(Lx)), int(round(Ly))
+    if not (abs(nx - Lx) < 1e-9 and abs(ny - Ly) < 1e-9):
+        raise GrainflowInputError(f"the box {result.lengths} is not a whole number of unit cells")
+    from ..theory.optimal import fourier_basis
+
+    basis = fourier_basis(result.lengths, result.modes, shape=(8, 8))
+    c = result.rms * np.asarray(result.winner["coefficients"], dtype=float)
+    x = (np.arange(nx) + 0.5)[:, None] * np.ones((1, ny))
+    y = (np.arange(ny) + 0.5)[None, :] * np.ones((nx, 1))
+    W = fourier_potential(result.lengths, basis.m, basis.kind, c)(x, y)
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    stem = folder / f"W_{nx}x{ny}"
+    npy = stem.with_suffix(".npy")
+    tmp = npy.with_name(npy.name + ".tmp.npy")
+    np.save(tmp, W)
+    tmp.replace(npy)
+    v = result.verification["box"]
+    protocol = {
+        "lengths": [Lx, Ly], "rms": result.rms, "modes": result.modes, "potential_grid": "cells",
+        "max_abs_W": float(np.abs(W).max()), "rms_W_cells": float(np.sqrt(np.mean(W * W))),
+        "coefficients": list(map(float, c)), "basis": "sqrt(2) cos|sin(2 pi m.x/L), theory.optimal.fourier_basis",
+        "equilibrate": v["winner"]["equilibrate"], "duration": v["winner"]["duration"],
+        "realisations": v["winner"]["realisations"], "seed": v["winner"]["seed"],
+        "gain": v["gain"], "gain_err": v["gain_err"], "u_kin": v["winner"]["u_kin"],
+        "u_kin_err": v["winner"]["u_kin_err"], "u_kin_two_mode": v["two_mode"]["u_kin"],
+        "u_kin_two_mode_err": v["two_mode"]["u_kin_err"], "two_mode_seed": v["two_mode"]["seed"],
+        "second_box": result.verification.get("second_box"), "settings": result.settings,
+        "command": (f"grainflow compare --potential {npy.name} --potential-grid cells --lx {Lx:g} --ly {Ly:g} "
+                    f"--density {result.settings['density']:g} --realisations {v['winner']['realisations']} "
+                    f"--duration {v['winner']['duration']:g} --equilibrate {v['winner']['equilibrate']:g} "
+                    f"--seed {v['winner']['seed']}"),
+        "grainflow_version": __version__}
+    js = stem.with_suffix(".json")
+    write_json(js, protocol)
+    return npy, js
