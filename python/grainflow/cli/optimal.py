@@ -223,6 +223,7 @@ def md_loop(
     workers: Annotated[Optional[int], typer.Option(help="local processes (default: all cores)", min=1)] = None,
     ship: Annotated[Optional[Path], typer.Option(help="write the verified winner there as W_<Lx>x<Ly>.npy (cell "
                                                      "centres) and .json (the protocol that verified it)")] = None,
+    plot: PLOT = None,
     as_json: JSON = False,
 ):
     """MD in the loop: CMA-ES over W of given rms on the MD flow itself (each evaluation a
@@ -253,6 +254,9 @@ def md_loop(
         if ship is not None:
             npy, js = ship_winner(r, ship)
             result["shipped"] = [str(npy), str(js)]
+        if plot is not None and r.verification:
+            from ..reproduce.plotting import plot_optimal_md
+            draw(result, plot, lambda path: plot_optimal_md(out, path))
         return result
 
     emit(guarded(work), as_json, "optimal W, MD in the loop")

@@ -594,6 +594,56 @@ def plot_optimal_hydro(result, path) -> Path:
     return _save(fig, path)
 
 
+def _coarse_grained(a: np.ndarray, b: int = 8) -> np.ndarray:
+    """Means over b x b blocks of a 2D array (the trailing partial blocks dropped)."""
+    nx, ny = (a.shape[0] // b) * b, (a.shape[1] // b) * b
+    return a[:nx, :ny].reshape(nx // b, b, ny // b, b).mean(axis=(1, 3))
+
+
+def plot_optimal_md(folder, path) -> Path:
+    """An `optimal_md` folder's fresh-seed verification: the winner and the two-mode W (colour)
+    with MD's flow (black streamlines, coarse-grained to 8 x 8 cells) and the hydrodynamic flow
+    (white), each panel titled with MD's u_kin and net current."""
+    folder = Path(folder)
+    runs = [(name, folder / name / "fields.nc") for name in ("verify_box_winner", "verify_box_two_mode")]
+    missing = [str(p) for _, p in runs if not p.exists()]
+    if missing:
+        from ..errors import GrainflowInputError
+        raise GrainflowInputError(f"no fresh-seed verification in {folder}: missing {', '.join(missing)}")
+    fig, axes = plt.subplots(2, 1, figsize=(9.5, 6.2), layout="constrained")
+    for ax, (name, nc) in zip(axes, runs, strict=True):
+        with xr.open_dataset(nc) as ds:
+            ds = ds.load()
+        x, y = ds["x"].values, ds["y"].values
+        W = ds["W"].values
+        limit = float(np.abs(W).max()) or 1.0
+        mesh_ = ax.pcolormesh(x, y, W.T, shading="nearest", cmap="RdBu_r", vmin=-limit, vmax=limit, rasterized=True)
+        fig.colorbar(mesh_, ax=ax, label="W", shrink=0.8)
+        n = ds["md_n"].values
+        coarse = _coarse_grained   # the MD flow per 8 x 8 cells (per-cell noise)
+        ux, uy = coarse(ds["md_jx"].values) / coarse(n), coarse(ds["md_jy"].values) / coarse(n)
+        xc, yc = coarse(np.broadcast_to(x[:, None], W.shape))[:, 0], coarse(np.broadcast_to(y[None, :], W.shape))[0]
+        ax.streamplot(xc, yc, ux.T, uy.T, color="k", density=0.9, linewidth=0.7, arrowsize=0.7)
+        if "hydro_ux" in ds:
+            ax.streamplot(x, y, ds["hydro_ux"].values.T, ds["hydro_uy"].values.T, color="w", density=0.5,
+                          linewidth=0.5, arrowsize=0.5)
+        U = float(ds["md_jx"].values.sum() / n.sum())
+        summary = folder / name / "comparison.json"
+        label = name.replace("verify_box_", "").replace("_", "-")
+        title = f"{label}: MD net current U_x = {U:.3g}"
+        if summary.exists():
+            import json as _json
+            md = _json.loads(summary.read_text())["md"]
+            title += f", MD u_kin = {md['u_kin']:.3g} +- {md['u_kin_err']:.2g}"
+        ax.set_title(title + " (black: MD, white: hydrodynamics)", fontsize=8)
+        ax.set_xlim(0, float(x.max() + x.min()))
+        ax.set_ylim(0, float(y.max() + y.min()))
+        ax.set_aspect("equal")
+        ax.set_xlabel("x / sigma")
+        ax.set_ylabel("y / sigma")
+    return _save(fig, path)
+
+
 def plot_optimal_rms_gains(record: dict, path, *, md_points=(), title: str = "") -> Path:
     """Gain over the two-mode W of the same rms against rms (`examples/optimal_hydro.py`'s
     record): the O(W^2) optimum by its O(W^2) theory (one number), by the nonlinear
