@@ -86,7 +86,7 @@ def test_the_report_renders_headless(smoke_report):
     text or on a figure, no horizontal scroll; the screenshot is kept."""
     tmp_path = smoke_report
     seen = layout(tmp_path / "index.html", width=1280)
-    assert len(seen["images"]) == 6  # figA, fig2, kinetics and figO's three
+    assert len(seen["images"]) == 7  # figA, fig2, kinetics and figO's four (the gains against rms: issue 37)
     for img in seen["images"]:
         assert img["loaded"] and img["width"] > 300 and img["height"] > 200, img
     assert seen["overlaps"] == [] and seen["text_on_image"] == []
