@@ -210,10 +210,7 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
         if found is not None:
             return found
         index = len(store.evaluations)
-        coarse = fourier_basis(box, modes, shape=build_up_shape)
-        W_coarse = coarse.field(rms * c_unit)
-        b = build_up_time(W_coarse, box, gas, shape=build_up_shape, chunk=min(max(box[0], 500.0), max_equilibrate),
-                          t_max=max_equilibrate, time_budget=600.0)
+        b = _build_up(box, c_unit)
         built = b["time"] if b["time"] is not None else max_equilibrate
         eq = float(min(max(equilibrate, build_up_factor * built), max_equilibrate))
         s = seed + 7919 * index if run_seed is None else run_seed
@@ -239,6 +236,23 @@ def optimal_md(lengths=(480.0, 120.0), *, rms: float = 0.5, modes: int = 2, alph
             store.add(record)
         say(f"{name}: u_kin = {md['u_kin']:.4g} +- {md['u_kin_err']:.2g}")
         return record
+
+    def _build_up(box, c_unit) -> dict:
+        """The march's build-up time on build_up_shape, on a grid twice as fine if W is too
+        strong for it, else none (then the MD equilibrates max_equilibrate)."""
+        from ..hydro import SolverError
+
+        grid = tuple(build_up_shape)
+        for _ in range(2):
+            try:
+                W_grid = fourier_basis(box, modes, shape=grid).field(rms * c_unit)
+                return build_up_time(W_grid, box, gas, shape=grid, chunk=min(max(box[0], 500.0), max_equilibrate),
+                                     t_max=max_equilibrate, time_budget=600.0)
+            except (GrainflowInputError, SolverError) as exc:
+                reason = str(exc)
+                grid = (2 * grid[0], 2 * grid[1])
+        say(f"no build-up time ({reason[:120]}): equilibrating {max_equilibrate:g}")
+        return {"time": None, "u_kin_steady": None, "failed": reason}
 
     # the starts
     c_two = basis.coefficients_of(reference_potential(L, "l2", (32, 8)))
