@@ -63,7 +63,7 @@ def main() -> None:
         "perturbative_validity_currents": {f"{k:.6g}": v for k, v in sorted(validity["currents"].items())},
         "rms": [], "gains": {}, "coefficients_hydro_optimum": [],
     }
-    basis = fourier_basis(LENGTHS, args.modes, shape=(32, 8))
+    basis = fourier_basis(LENGTHS, args.modes, shape=shape)
     result.update(basis_modes=basis.m.tolist(), basis_kind=basis.kind.tolist())
     # one rms at a time, the record rewritten after each (a long scan keeps what it has done)
     for r in rms:
@@ -81,9 +81,11 @@ def main() -> None:
               flush=True)
     half = int(np.argmin(np.abs(np.asarray(result["rms"]) - 0.5)))
     c_half = np.asarray(result["coefficients_hydro_optimum"][half])
-    build = {"two-mode": build_up_time(0.5 * reference_potential(LENGTHS, "l2", (32, 8)), LENGTHS, gas, chunk=500.0),
-             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, chunk=5000.0, t_max=args.t_max,
-                                            time_budget=args.build_up_budget)}
+    # on the search's grid: a strong optimum is beyond 32 x 8 (this step failed there on 2026-12-25)
+    build = {"two-mode": build_up_time(0.5 * reference_potential(LENGTHS, "l2", shape), LENGTHS, gas, shape=shape,
+                                       chunk=500.0),
+             "hydro optimum": build_up_time(basis.field(c_half), LENGTHS, gas, shape=shape, chunk=5000.0,
+                                            t_max=args.t_max, time_budget=args.build_up_budget)}
     result["build_up"] = {name: {k: b[k] for k in ("time", "fraction", "u_kin_steady", "mean_flow_steady", "shape",
                                                    "wall_seconds")} | {"times": b["times"], "u_kin": b["u_kin"],
                                                                        "mean_flow_x": b["mean_flow_x"]}
