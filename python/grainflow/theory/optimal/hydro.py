@@ -40,6 +40,7 @@ flow: the radius within which that design can be trusted.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from collections.abc import Callable
@@ -167,8 +168,10 @@ class HydroFlow:
                 dy[k * N:(k + 1) * N] -= (2 * U * system.c * w / B).ravel()
         grad = np.zeros(self.basis.size)
         for j in range(self.basis.size):
-            shifted = LogForm(ConservativeForm(solved.W + self.basis.values[j], lengths, gas, shape), self.n0,
-                              self.T0)
+            # the same system with W + phi_j: W enters the rows only through the solver's grad W,
+            # so a shallow copy with that solver swapped (no new Jacobian pattern) gives the rows
+            shifted = copy.copy(system)
+            shifted.solver = ConservativeForm(solved.W + self.basis.values[j], lengths, gas, shape)
             dR = shifted.residual(y) - R0   # exact: R is affine in W
             x, _ = spla.gmres(A, dR, M=M, rtol=SENSITIVITY_RTOL, restart=80, maxiter=5)
             grad[j] = float(dy @ x)
