@@ -21,11 +21,10 @@ import json
 import math
 from pathlib import Path
 
-import numpy as np
-
 from grainflow.experiments.convection import compare
+from grainflow.experiments.optimal_md import fourier_potential
 from grainflow.theory.kinetics import DeltaModel
-from grainflow.theory.optimal import fourier_basis, optimal_convection
+from grainflow.theory.optimal import optimal_convection
 from grainflow.theory.periodic import two_mode_potential
 
 LENGTHS = (960.0, 240.0)
@@ -46,14 +45,8 @@ def main() -> None:
     gas = DeltaModel(0.85, 0.1643, DENSITY)
     state = gas.reference_state()
     opt = optimal_convection(LENGTHS, modes=args.modes, state=state)
-    basis = fourier_basis(LENGTHS, args.modes)
-    c = RMS * opt.coefficients
-
-    def optimal_W(x, y):
-        k = 2 * np.pi * basis.m / np.asarray(LENGTHS)
-        phase = [k[j, 0] * x + k[j, 1] * y for j in range(basis.size)]
-        return sum(cj * math.sqrt(2) * (np.cos(p) if kind == 0 else np.sin(p))
-                   for cj, p, kind in zip(c, phase, basis.kind, strict=True))
+    # the band-limited W at any point (the same series experiments.optimal_md evaluates)
+    optimal_W = fourier_potential(LENGTHS, opt.basis_modes, opt.basis_kind, RMS * opt.coefficients)
 
     potentials = {"two-mode": two_mode_potential(LENGTHS, RMS), "optimal": optimal_W}
     result: dict = {"lengths": list(LENGTHS), "density": DENSITY, "rms_W": RMS, "modes": args.modes,
